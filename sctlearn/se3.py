@@ -1,0 +1,415 @@
+"""Vectorised pose maths on batches of homogeneous transforms.
+
+Conventions (see ``docs/conventions.md``):
+
+* A pose is a ``(4, 4)`` float64 homogeneous matrix; batches are ``(..., 4, 4)``. A pose
+  ``A2B`` maps coordinates in frame A to frame B, so ``compose(A2B, B2C) == A2C``
+  (``B2C @ A2B``). In this package most poses are ``ee2world`` or ``ee2obj``.
+* Quaternions appear only at I/O boundaries, in ROS / scipy order ``(x, y, z, w)``.
+* Twists and SE(3) logarithms are ``(..., 6)`` vectors ``[v, w]`` (translation first).
+* Euler angles are extrinsic XYZ (roll about world X, then pitch about world Y, then yaw about
+  world Z), i.e. ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+
+All functions accept leading batch dimensions and broadcast where stated; none loops over
+poses in Python.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from sctlearn.errors import DataError
+
+__all__ = [
+    "ALPHA",
+    "check_poses",
+    "identity",
+    "make_pose",
+    "poses_from_pq",
+    "pq_from_poses",
+    "matrices_from_quaternions",
+    "quaternions_from_matrices",
+    "inv",
+    "compose",
+    "transform_points",
+    "skew",
+    "so3_exp",
+    "so3_log",
+    "se3_exp",
+    "se3_log",
+    "rotation_angle",
+    "dist",
+    "interpolate",
+    "slerp",
+    "matrices_from_euler_xyz",
+    "euler_xyz_from_matrices",
+    "limit_velocity",
+    "translation_distance",
+    "orthonormalize",
+]
+
+#: Weight of the rotation angle in :func:`dist` (thesis eq. 6.1), metres per radian.
+ALPHA = 0.2
+
+_EPS = 1e-12
+
+
+def check_poses(H: npt.ArrayLike, name: str = "poses", batch: bool = False) -> NDArray[np.float64]:
+    """Validate and return homogeneous transforms as float64.
+
+    Parameters
+    ----------
+    H : array_like, shape (..., 4, 4)
+        Homogeneous transforms.
+    name
+        Argument name used in the error message.
+    batch
+        If True, require exactly ``(N, 4, 4)``.
+
+    Raises
+    ------
+    DataError
+        On a wrong shape or non-finite entries.
+    """
+    arr = np.asarray(H, dtype=np.float64)
+    if arr.ndim < 2 or arr.shape[-2:] != (4, 4):
+        raise DataError(f"{name}: expected shape (..., 4, 4), got {arr.shape}")
+    if batch and arr.ndim != 3:
+        raise DataError(f"{name}: expected shape (N, 4, 4), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise DataError(f"{name}: contains NaN or inf")
+    return arr
+
+
+def identity(n: int | None = None) -> NDArray[np.float64]:
+    """Identity pose ``(4, 4)``, or a batch ``(n, 4, 4)`` of them."""
+    if n is None:
+        return np.eye(4)
+    return np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+
+
+def make_pose(
+    R: npt.ArrayLike | None = None, p: npt.ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """Build poses from rotations ``(..., 3, 3)`` and positions ``(..., 3)`` (broadcast)."""
+    R_arr = np.eye(3) if R is None else np.asarray(R, dtype=np.float64)
+    p_arr = np.zeros(3) if p is None else np.asarray(p, dtype=np.float64)
+    lead = np.broadcast_shapes(R_arr.shape[:-2], p_arr.shape[:-1])
+    H = np.zeros((*lead, 4, 4))
+    H[..., :3, :3] = R_arr
+    H[..., :3, 3] = p_arr
+    H[..., 3, 3] = 1.0
+    return H
+
+
+def matrices_from_quaternions(q: npt.ArrayLike) -> NDArray[np.float64]:
+    """Rotation matrices ``(..., 3, 3)`` from quaternions ``(..., 4)`` in (x, y, z, w) order.
+
+    Quaternions are normalised; zero quaternions raise :class:`DataError`.
+    """
+    q_arr = np.asarray(q, dtype=np.float64)
+    if q_arr.shape[-1:] != (4,):
+        raise DataError(f"quaternions: expected shape (..., 4), got {q_arr.shape}")
+    norm = np.linalg.norm(q_arr, axis=-1)
+    if np.any(norm < 1e-9):
+        raise DataError("quaternions: zero-norm quaternion")
+    lead = q_arr.shape[:-1]
+    R = Rotation.from_quat(q_arr.reshape(-1, 4)).as_matrix()
+    return R.reshape(*lead, 3, 3)
+
+
+def quaternions_from_matrices(R: npt.ArrayLike) -> NDArray[np.float64]:
+    """Quaternions ``(..., 4)`` (x, y, z, w), with w >= 0, from rotations ``(..., 3, 3)``."""
+    R_arr = np.asarray(R, dtype=np.float64)
+    lead = R_arr.shape[:-2]
+    q = Rotation.from_matrix(R_arr.reshape(-1, 3, 3)).as_quat()
+    q = np.where(q[:, 3:4] < 0, -q, q)
+    return q.reshape(*lead, 4)
+
+
+def poses_from_pq(p: npt.ArrayLike, q: npt.ArrayLike) -> NDArray[np.float64]:
+    """Poses ``(..., 4, 4)`` from positions ``(..., 3)`` and quaternions ``(..., 4)`` (x,y,z,w)."""
+    return make_pose(matrices_from_quaternions(q), p)
+
+
+def pq_from_poses(H: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Split poses ``(..., 4, 4)`` into positions ``(..., 3)`` and quaternions ``(..., 4)``."""
+    H_arr = np.asarray(H, dtype=np.float64)
+    return H_arr[..., :3, 3].copy(), quaternions_from_matrices(H_arr[..., :3, :3])
+
+
+def inv(H: npt.ArrayLike) -> NDArray[np.float64]:
+    """Inverse of rigid transforms ``(..., 4, 4)`` (uses Rᵀ, no general matrix inverse)."""
+    H_arr = np.asarray(H, dtype=np.float64)
+    Rt = np.swapaxes(H_arr[..., :3, :3], -1, -2)
+    out = np.zeros_like(H_arr)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, H_arr[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def compose(*transforms: npt.ArrayLike) -> NDArray[np.float64]:
+    """Chain transforms in reading order: ``compose(A2B, B2C, C2D) == A2D``.
+
+    Batch dimensions broadcast, so a single ``(4, 4)`` can be chained with ``(N, 4, 4)``.
+    """
+    if not transforms:
+        return np.eye(4)
+    out = np.asarray(transforms[0], dtype=np.float64)
+    for T in transforms[1:]:
+        out = np.matmul(np.asarray(T, dtype=np.float64), out)
+    return out
+
+
+def transform_points(A2B: npt.ArrayLike, points_A: npt.ArrayLike) -> NDArray[np.float64]:
+    """Map points ``(..., 3)`` from frame A to frame B with ``A2B`` ``(..., 4, 4)`` (broadcast)."""
+    T = np.asarray(A2B, dtype=np.float64)
+    P = np.asarray(points_A, dtype=np.float64)
+    return np.einsum("...ij,...j->...i", T[..., :3, :3], P) + T[..., :3, 3]
+
+
+def skew(w: npt.ArrayLike) -> NDArray[np.float64]:
+    """Skew-symmetric matrices ``(..., 3, 3)`` with ``skew(w) @ v == cross(w, v)``."""
+    w_arr = np.asarray(w, dtype=np.float64)
+    S = np.zeros((*w_arr.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -w_arr[..., 2], w_arr[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = w_arr[..., 2], -w_arr[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -w_arr[..., 1], w_arr[..., 0]
+    return S
+
+
+def so3_exp(w: npt.ArrayLike) -> NDArray[np.float64]:
+    """Rotation matrices ``(..., 3, 3)`` from rotation vectors ``(..., 3)`` (axis·angle, rad)."""
+    w_arr = np.asarray(w, dtype=np.float64)
+    lead = w_arr.shape[:-1]
+    return Rotation.from_rotvec(w_arr.reshape(-1, 3)).as_matrix().reshape(*lead, 3, 3)
+
+
+def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
+    """Rotation vectors ``(..., 3)`` of rotations ``(..., 3, 3)``; angle in [0, π].
+
+    Uses scipy's quaternion-based conversion, which is stable near 0 and near π.
+    """
+    R_arr = np.asarray(R, dtype=np.float64)
+    lead = R_arr.shape[:-2]
+    return Rotation.from_matrix(R_arr.reshape(-1, 3, 3)).as_rotvec().reshape(*lead, 3)
+
+
+def _so3_left_jacobian_coeffs(theta: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """Coefficients a = (1-cosθ)/θ², b = (θ-sinθ)/θ³ with series near 0."""
+    small = theta < 1e-4
+    t = np.where(small, 1.0, theta)
+    t2 = theta * theta
+    a = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(t)) / (t * t))
+    b = np.where(small, 1.0 / 6.0 - t2 / 120.0, (t - np.sin(t)) / (t * t * t))
+    return a, b
+
+
+def se3_exp(xi: npt.ArrayLike) -> NDArray[np.float64]:
+    """Poses ``(..., 4, 4)`` from twists ``(..., 6)`` = ``[v, w]`` (exponential map of SE(3))."""
+    xi_arr = np.asarray(xi, dtype=np.float64)
+    v, w = xi_arr[..., :3], xi_arr[..., 3:]
+    theta = np.linalg.norm(w, axis=-1)
+    a, b = _so3_left_jacobian_coeffs(theta)
+    W = skew(w)
+    WW = W @ W
+    V = np.eye(3) + a[..., None, None] * W + b[..., None, None] * WW
+    return make_pose(so3_exp(w), np.einsum("...ij,...j->...i", V, v))
+
+
+def se3_log(H: npt.ArrayLike) -> NDArray[np.float64]:
+    """Twists ``(..., 6)`` = ``[v, w]`` with ``se3_exp(se3_log(H)) == H``."""
+    H_arr = np.asarray(H, dtype=np.float64)
+    w = so3_log(H_arr[..., :3, :3])
+    theta = np.linalg.norm(w, axis=-1)
+    W = skew(w)
+    WW = W @ W
+    # V^-1 = I - W/2 + c W², c = (1 - θ sinθ / (2(1-cosθ))) / θ²
+    small = theta < 1e-4
+    t = np.where(small, 1.0, theta)
+    c = np.where(
+        small,
+        1.0 / 12.0 + theta**2 / 720.0,
+        (1.0 - t * np.sin(t) / (2.0 * (1.0 - np.cos(t)))) / (t * t),
+    )
+    Vinv = np.eye(3) - 0.5 * W + c[..., None, None] * WW
+    v = np.einsum("...ij,...j->...i", Vinv, H_arr[..., :3, 3])
+    return np.concatenate([v, w], axis=-1)
+
+
+def rotation_angle(R: npt.ArrayLike) -> NDArray[np.float64]:
+    """Rotation angle in [0, π] of rotations ``(..., 3, 3)`` (or of poses' rotation parts).
+
+    Computed as ``2·atan2(|q_xyz|, |q_w|)``-equivalent via ``atan2(‖axis‖, trace)`` form, which
+    is accurate near 0 and near π (``arccos`` of the trace is not).
+    """
+    R_arr = np.asarray(R, dtype=np.float64)
+    if R_arr.shape[-2:] == (4, 4):
+        R_arr = R_arr[..., :3, :3]
+    cos = (np.trace(R_arr, axis1=-2, axis2=-1) - 1.0) / 2.0
+    axis = np.stack(
+        [
+            R_arr[..., 2, 1] - R_arr[..., 1, 2],
+            R_arr[..., 0, 2] - R_arr[..., 2, 0],
+            R_arr[..., 1, 0] - R_arr[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    sin = np.linalg.norm(axis, axis=-1) / 2.0
+    angle = np.arctan2(sin, cos)
+    # Near π the skew part vanishes and loses precision; fall back to the quaternion route.
+    near_pi = angle > np.pi - 1e-3
+    if np.any(near_pi):
+        angle = np.where(near_pi, np.linalg.norm(so3_log(R_arr), axis=-1), angle)
+    return angle
+
+
+def translation_distance(HA: npt.ArrayLike, HB: npt.ArrayLike) -> NDArray[np.float64]:
+    """Euclidean distance ``‖p_A − p_B‖`` between the positions of poses (broadcast)."""
+    A = np.asarray(HA, dtype=np.float64)
+    B = np.asarray(HB, dtype=np.float64)
+    return np.linalg.norm(A[..., :3, 3] - B[..., :3, 3], axis=-1)
+
+
+def dist(HA: npt.ArrayLike, HB: npt.ArrayLike, alpha: float = ALPHA) -> NDArray[np.float64]:
+    """Pose distance of thesis eq. 6.1: ``‖p_A − p_B‖ + α·|θ(R_A R_Bᵀ)|``.
+
+    Parameters
+    ----------
+    HA, HB : array_like, shape (..., 4, 4)
+        Poses in the same frame; batch dimensions broadcast.
+    alpha : float
+        Metres per radian of rotation (0.2 in the thesis).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Distance, metres.
+    """
+    A = np.asarray(HA, dtype=np.float64)
+    B = np.asarray(HB, dtype=np.float64)
+    R_rel = A[..., :3, :3] @ np.swapaxes(B[..., :3, :3], -1, -2)
+    return translation_distance(A, B) + alpha * rotation_angle(R_rel)
+
+
+def slerp(RA: npt.ArrayLike, RB: npt.ArrayLike, s: npt.ArrayLike) -> NDArray[np.float64]:
+    """Spherical linear interpolation of rotations ``(..., 3, 3)`` at fractions ``s`` (broadcast).
+
+    ``s = 0`` gives ``RA``, ``s = 1`` gives ``RB``; the shorter arc is taken.
+    """
+    RA_arr = np.asarray(RA, dtype=np.float64)
+    RB_arr = np.asarray(RB, dtype=np.float64)
+    s_arr = np.asarray(s, dtype=np.float64)
+    R_rel = RB_arr @ np.swapaxes(RA_arr, -1, -2)
+    w = so3_log(R_rel)
+    return so3_exp(w * s_arr[..., None]) @ RA_arr
+
+
+def interpolate(HA: npt.ArrayLike, HB: npt.ArrayLike, s: npt.ArrayLike) -> NDArray[np.float64]:
+    """Interpolate poses: linear in position, slerp in rotation (thesis §3.4, frame interpolator).
+
+    Parameters
+    ----------
+    HA, HB : array_like, shape (..., 4, 4)
+    s : array_like, shape (...)
+        Fractions; 0 gives ``HA``, 1 gives ``HB``. Batch dimensions broadcast.
+    """
+    A = np.asarray(HA, dtype=np.float64)
+    B = np.asarray(HB, dtype=np.float64)
+    s_arr = np.asarray(s, dtype=np.float64)
+    p = A[..., :3, 3] + s_arr[..., None] * (B[..., :3, 3] - A[..., :3, 3])
+    return make_pose(slerp(A[..., :3, :3], B[..., :3, :3], s_arr), p)
+
+
+def matrices_from_euler_xyz(rpy: npt.ArrayLike) -> NDArray[np.float64]:
+    """Rotations ``(..., 3, 3)`` from extrinsic XYZ angles ``(..., 3)`` = (roll, pitch, yaw), rad."""
+    a = np.asarray(rpy, dtype=np.float64)
+    lead = a.shape[:-1]
+    return Rotation.from_euler("xyz", a.reshape(-1, 3)).as_matrix().reshape(*lead, 3, 3)
+
+
+def euler_xyz_from_matrices(R: npt.ArrayLike) -> NDArray[np.float64]:
+    """Extrinsic XYZ angles ``(..., 3)`` (roll, pitch, yaw) of rotations ``(..., 3, 3)``.
+
+    Pitch lies in [-π/2, π/2]; at gimbal lock (|pitch| = π/2) roll is set to 0.
+    """
+    R_arr = np.asarray(R, dtype=np.float64)
+    lead = R_arr.shape[:-2]
+    R2 = R_arr.reshape(-1, 3, 3)
+    sp = np.clip(-R2[:, 2, 0], -1.0, 1.0)
+    pitch = np.arcsin(sp)
+    cp = np.sqrt(R2[:, 2, 1] ** 2 + R2[:, 2, 2] ** 2)
+    lock = cp < 1e-9
+    roll = np.where(lock, 0.0, np.arctan2(R2[:, 2, 1], R2[:, 2, 2]))
+    # with roll = 0, R = Rz(yaw) Ry(±π/2): yaw is read from the second column
+    yaw = np.where(
+        lock, np.arctan2(-R2[:, 0, 1], R2[:, 1, 1]), np.arctan2(R2[:, 1, 0], R2[:, 0, 0])
+    )
+    pitch = np.where(lock, np.arctan2(sp, cp), pitch)
+    return np.stack([roll, pitch, yaw], axis=-1).reshape(*lead, 3)
+
+
+def limit_velocity(
+    H_new: npt.ArrayLike,
+    H_prev: npt.ArrayLike,
+    v_max: float,
+    w_max: float,
+    dt: float,
+) -> NDArray[np.float64]:
+    """Pull ``H_new`` towards ``H_prev`` so one step respects the velocity limits (eq. 3.7).
+
+    Translation and rotation are limited independently: the position moves along the straight
+    line from ``p_prev`` by at most ``v_max·dt``; the rotation moves along the geodesic from
+    ``R_prev`` by at most ``w_max·dt``. Poses already within both limits are returned unchanged.
+
+    Parameters
+    ----------
+    H_new, H_prev : array_like, shape (..., 4, 4)
+        Proposed and previous poses (broadcast).
+    v_max : float
+        Translational limit, m/s.
+    w_max : float
+        Rotational limit, rad/s.
+    dt : float
+        Time step, s.
+
+    Returns
+    -------
+    ndarray, shape (..., 4, 4)
+    """
+    if v_max < 0 or w_max < 0 or dt < 0:
+        raise DataError("limit_velocity: v_max, w_max and dt must be non-negative")
+    N = np.asarray(H_new, dtype=np.float64)
+    P = np.asarray(H_prev, dtype=np.float64)
+    N, P = np.broadcast_arrays(N, P)
+    d = N[..., :3, 3] - P[..., :3, 3]
+    dn = np.linalg.norm(d, axis=-1)
+    max_t = v_max * dt
+    scale_t = np.where(dn > max_t, max_t / np.maximum(dn, _EPS), 1.0)
+    p = P[..., :3, 3] + scale_t[..., None] * d
+
+    R_rel = N[..., :3, :3] @ np.swapaxes(P[..., :3, :3], -1, -2)
+    w = so3_log(R_rel)
+    wn = np.linalg.norm(w, axis=-1)
+    max_r = w_max * dt
+    over = wn > max_r
+    R = N[..., :3, :3].copy()
+    if np.any(over):
+        scale_r = np.where(over, max_r / np.maximum(wn, _EPS), 1.0)
+        R_lim = so3_exp(w * scale_r[..., None]) @ P[..., :3, :3]
+        R = np.where(over[..., None, None], R_lim, R)
+    return make_pose(R, p)
+
+
+def orthonormalize(R: npt.ArrayLike) -> NDArray[np.float64]:
+    """Closest rotation matrices ``(..., 3, 3)`` (SVD projection onto SO(3))."""
+    R_arr = np.asarray(R, dtype=np.float64)
+    U, _, Vt = np.linalg.svd(R_arr)
+    det = np.linalg.det(U @ Vt)
+    D = np.ones((*R_arr.shape[:-2], 3))
+    D[..., 2] = np.sign(det)
+    return (U * D[..., None, :]) @ Vt
