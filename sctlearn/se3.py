@@ -41,6 +41,7 @@ __all__ = [
     "se3_exp",
     "se3_log",
     "rotation_angle",
+    "relative_angle",
     "dist",
     "interpolate",
     "slerp",
@@ -244,28 +245,42 @@ def se3_log(H: npt.ArrayLike) -> NDArray[np.float64]:
 def rotation_angle(R: npt.ArrayLike) -> NDArray[np.float64]:
     """Rotation angle in [0, π] of rotations ``(..., 3, 3)`` (or of poses' rotation parts).
 
-    Computed as ``2·atan2(|q_xyz|, |q_w|)``-equivalent via ``atan2(‖axis‖, trace)`` form, which
-    is accurate near 0 and near π (``arccos`` of the trace is not).
+    ``atan2(‖axial(R − Rᵀ)‖/2, (tr R − 1)/2)``: accurate near 0 and near π, where
+    ``arccos`` of the trace alone loses half the digits.
     """
     R_arr = np.asarray(R, dtype=np.float64)
     if R_arr.shape[-2:] == (4, 4):
         R_arr = R_arr[..., :3, :3]
     cos = (np.trace(R_arr, axis1=-2, axis2=-1) - 1.0) / 2.0
-    axis = np.stack(
-        [
-            R_arr[..., 2, 1] - R_arr[..., 1, 2],
-            R_arr[..., 0, 2] - R_arr[..., 2, 0],
-            R_arr[..., 1, 0] - R_arr[..., 0, 1],
-        ],
-        axis=-1,
-    )
-    sin = np.linalg.norm(axis, axis=-1) / 2.0
-    angle = np.arctan2(sin, cos)
-    # Near π the skew part vanishes and loses precision; fall back to the quaternion route.
-    near_pi = angle > np.pi - 1e-3
-    if np.any(near_pi):
-        angle = np.where(near_pi, np.linalg.norm(so3_log(R_arr), axis=-1), angle)
-    return angle
+    x = R_arr[..., 2, 1] - R_arr[..., 1, 2]
+    y = R_arr[..., 0, 2] - R_arr[..., 2, 0]
+    z = R_arr[..., 1, 0] - R_arr[..., 0, 1]
+    return np.arctan2(np.sqrt(x * x + y * y + z * z) / 2.0, cos)
+
+
+def relative_angle(RA: npt.ArrayLike, RB: npt.ArrayLike) -> NDArray[np.float64]:
+    """Angle ``θ(R_A R_Bᵀ)`` in [0, π] of rotations (or poses) ``(..., 3, 3)``, broadcast.
+
+    Computed without forming the product: ``tr(R_A R_Bᵀ)`` is the Frobenius inner product and
+    the axial vector of ``R_A R_Bᵀ − (R_A R_Bᵀ)ᵀ`` is a sum of row dot products.
+    """
+    A = np.asarray(RA, dtype=np.float64)
+    B = np.asarray(RB, dtype=np.float64)
+    if A.shape[-2:] == (4, 4):
+        A = A[..., :3, :3]
+    if B.shape[-2:] == (4, 4):
+        B = B[..., :3, :3]
+    cos = (np.einsum("...ij,...ij->...", A, B) - 1.0) / 2.0
+    a0, a1, a2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
+    b0, b1, b2 = B[..., 0, :], B[..., 1, :], B[..., 2, :]
+
+    def dot(u: NDArray, v: NDArray) -> NDArray:
+        return np.einsum("...j,...j->...", u, v)
+
+    x = dot(a2, b1) - dot(a1, b2)
+    y = dot(a0, b2) - dot(a2, b0)
+    z = dot(a1, b0) - dot(a0, b1)
+    return np.arctan2(np.sqrt(x * x + y * y + z * z) / 2.0, cos)
 
 
 def translation_distance(HA: npt.ArrayLike, HB: npt.ArrayLike) -> NDArray[np.float64]:
@@ -292,8 +307,7 @@ def dist(HA: npt.ArrayLike, HB: npt.ArrayLike, alpha: float = ALPHA) -> NDArray[
     """
     A = np.asarray(HA, dtype=np.float64)
     B = np.asarray(HB, dtype=np.float64)
-    R_rel = A[..., :3, :3] @ np.swapaxes(B[..., :3, :3], -1, -2)
-    return translation_distance(A, B) + alpha * rotation_angle(R_rel)
+    return translation_distance(A, B) + alpha * relative_angle(A, B)
 
 
 def slerp(RA: npt.ArrayLike, RB: npt.ArrayLike, s: npt.ArrayLike) -> NDArray[np.float64]:
@@ -326,7 +340,7 @@ def interpolate(HA: npt.ArrayLike, HB: npt.ArrayLike, s: npt.ArrayLike) -> NDArr
 
 
 def matrices_from_euler_xyz(rpy: npt.ArrayLike) -> NDArray[np.float64]:
-    """Rotations ``(..., 3, 3)`` from extrinsic XYZ angles ``(..., 3)`` = (roll, pitch, yaw), rad."""
+    """Rotations ``(..., 3, 3)`` from extrinsic XYZ angles ``(..., 3)`` (roll, pitch, yaw), rad."""
     a = np.asarray(rpy, dtype=np.float64)
     lead = a.shape[:-1]
     return Rotation.from_euler("xyz", a.reshape(-1, 3)).as_matrix().reshape(*lead, 3, 3)

@@ -87,9 +87,7 @@ class Demonstration:
         self.poses = se3.check_poses(self.poses, f"{self._where()}poses", batch=True)
         n = self.t.shape[0]
         if self.poses.shape[0] != n:
-            raise DataError(
-                f"{self._where()}{self.poses.shape[0]} poses for {n} timestamps"
-            )
+            raise DataError(f"{self._where()}{self.poses.shape[0]} poses for {n} timestamps")
         if n < 2:
             raise DataError(f"{self._where()}fewer than two samples ({n})")
         if not np.all(np.isfinite(self.t)):
@@ -99,11 +97,15 @@ class Demonstration:
         if self.wrench is not None:
             self.wrench = np.asarray(self.wrench, dtype=np.float64)
             if self.wrench.shape != (n, 6):
-                raise DataError(f"{self._where()}wrench: expected ({n}, 6), got {self.wrench.shape}")
+                raise DataError(
+                    f"{self._where()}wrench: expected ({n}, 6), got {self.wrench.shape}"
+                )
         if self.gripper is not None:
             self.gripper = np.asarray(self.gripper, dtype=np.float64).reshape(-1)
             if self.gripper.shape != (n,):
-                raise DataError(f"{self._where()}gripper: expected ({n},), got {self.gripper.shape}")
+                raise DataError(
+                    f"{self._where()}gripper: expected ({n},), got {self.gripper.shape}"
+                )
         self.triggers = np.asarray(self.triggers, dtype=np.float64).reshape(-1)
         objs = {}
         for name, P in self.objects.items():
@@ -111,7 +113,9 @@ class Demonstration:
             if arr.ndim == 2:
                 arr = np.broadcast_to(arr, (n, 4, 4)).copy()
             if arr.shape != (n, 4, 4):
-                raise DataError(f"{self._where()}object {name!r}: expected ({n}, 4, 4), got {arr.shape}")
+                raise DataError(
+                    f"{self._where()}object {name!r}: expected ({n}, 4, 4), got {arr.shape}"
+                )
             objs[name] = arr
         self.objects = objs
 
@@ -217,9 +221,7 @@ class Demonstration:
             poses=se3.interpolate(self.poses[idx], self.poses[idx + 1], s),
             wrench=None if self.wrench is None else lerp(self.wrench),
             gripper=None if self.gripper is None else lerp(self.gripper),
-            objects={
-                k: se3.interpolate(v[idx], v[idx + 1], s) for k, v in self.objects.items()
-            },
+            objects={k: se3.interpolate(v[idx], v[idx + 1], s) for k, v in self.objects.items()},
         )
 
     def summary(self) -> dict[str, Any]:
