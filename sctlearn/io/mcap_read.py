@@ -1,0 +1,352 @@
+"""Low-level MCAP access: recordings (files or rosbag2 directories), channel listing and
+per-channel decoding that never lets one undecodable channel stop a read.
+
+A *recording* is one ``.mcap`` file or a rosbag2 directory (``metadata.yaml`` plus one or
+more ``*_N.mcap`` splits, read in order). Files without a Summary or Statistics record are
+read linearly; truncated files (no closing magic, e.g. a crashed recorder) raise
+:class:`~sctlearn.errors.TruncatedFileError` unless ``allow_truncated`` is set, in which case
+they are read in file order up to the cut with a :class:`~sctlearn.errors.DataWarning`.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import re
+import warnings
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+
+from sctlearn.errors import DataWarning, InputFileError, TruncatedFileError, UnsupportedSchemaError
+from sctlearn.io.ros2_msgs import normalize_type_name
+
+__all__ = [
+    "MAGIC",
+    "ChannelInfo",
+    "RecordingIndex",
+    "recording_files",
+    "is_recording",
+    "scan_recording",
+    "iter_messages",
+    "ChannelDecoders",
+]
+
+log = logging.getLogger(__name__)
+
+#: The 8 bytes every MCAP file starts and ends with.
+MAGIC = b"\x89MCAP0\r\n"
+
+_READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OSError, MemoryError)
+
+
+@dataclass
+class ChannelInfo:
+    """One topic of a recording (channels of the same topic in several splits are merged)."""
+
+    topic: str
+    schema_name: str
+    schema_encoding: str
+    message_encoding: str
+    count: int | None = None
+
+    @property
+    def type_name(self) -> str:
+        """Schema name with ``/msg/`` removed (``geometry_msgs/PoseStamped``)."""
+        return normalize_type_name(self.schema_name)
+
+
+@dataclass
+class RecordingIndex:
+    """What a recording contains (see :func:`scan_recording`)."""
+
+    path: Path
+    files: list[Path]
+    channels: dict[str, ChannelInfo] = field(default_factory=dict)
+    start_ns: int | None = None
+    end_ns: int | None = None
+    truncated: bool = False
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def duration_s(self) -> float:
+        if self.start_ns is None or self.end_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) * 1e-9
+
+    def topics_line(self) -> str:
+        """``/a (pkg/msg/T), /b (...)`` — for error messages."""
+        if not self.channels:
+            return "none"
+        return ", ".join(
+            f"{c.topic} ({c.schema_name or 'no schema'})"
+            for c in sorted(self.channels.values(), key=lambda c: c.topic)
+        )
+
+
+def _split_key(p: Path) -> tuple[int, str]:
+    m = re.search(r"_(\d+)\.mcap$", p.name)
+    return (int(m.group(1)) if m else -1, p.name)
+
+
+def is_recording(path: Path) -> bool:
+    """True for an ``.mcap`` file or a rosbag2 directory holding ``.mcap`` splits."""
+    if path.is_dir():
+        return (path / "metadata.yaml").is_file() or any(path.glob("*.mcap"))
+    return path.suffix.lower() == ".mcap"
+
+
+def recording_files(path: str | Path) -> list[Path]:
+    """The ``.mcap`` files of a recording, in reading order.
+
+    Raises
+    ------
+    InputFileError
+        Missing path, or a directory without ``.mcap`` files.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError(f"{p}: no such file or directory")
+    if p.is_file():
+        return [p]
+    files: list[Path] = []
+    meta = p / "metadata.yaml"
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text(encoding="utf-8")) or {}
+            rel = info.get("rosbag2_bagfile_information", {}).get("relative_file_paths") or []
+            files = [p / r for r in rel if (p / r).is_file()]
+        except (yaml.YAMLError, AttributeError, OSError) as exc:
+            log.info("%s: unreadable metadata.yaml (%s); using the .mcap files", meta, exc)
+    if not files:
+        files = sorted(p.glob("*.mcap"), key=_split_key)
+    if not files:
+        raise InputFileError(f"{p}: directory holds no .mcap files (not a rosbag2 recording)")
+    return files
+
+
+def _check_file(path: Path) -> bool:
+    """Validate the magic bytes; return True when the file is truncated (no end magic)."""
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as fh:
+            head = fh.read(len(MAGIC))
+            if size >= 2 * len(MAGIC):
+                fh.seek(-len(MAGIC), 2)
+                tail = fh.read(len(MAGIC))
+            else:
+                tail = b""
+    except IsADirectoryError as exc:
+        raise InputFileError(f"{path}: is a directory") from exc
+    except OSError as exc:
+        raise InputFileError(f"{path}: cannot read ({exc.strerror})") from exc
+    if head != MAGIC:
+        raise InputFileError(f"{path}: not an MCAP file (missing MCAP magic bytes)")
+    return tail != MAGIC
+
+
+def _truncated_error(path: Path) -> TruncatedFileError:
+    return TruncatedFileError(
+        f"{path}: MCAP file is truncated (cut before its end, e.g. by a crashed recorder); "
+        "pass --allow-truncated (allow_truncated=True) to recover the messages before the cut"
+    )
+
+
+def _stream(
+    path: Path,
+    topics: set[str] | None,
+    seen: dict[str, tuple[Channel, Schema | None]] | None = None,
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """Messages in file order, tolerating a cut at the end (stops there).
+
+    ``seen`` (optional) collects every channel met, by topic, with its schema."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(path, "rb") as fh:
+        records = StreamReader(fh, skip_magic=False).records
+        while True:
+            try:
+                rec = next(records)
+            except StopIteration:
+                return
+            except _READ_ERRORS as exc:
+                log.info("%s: stream stops at the cut (%s)", path, exc)
+                return
+            if isinstance(rec, Message):
+                ch = channels.get(rec.channel_id)
+                if ch is None or (topics is not None and ch.topic not in topics):
+                    continue
+                yield schemas.get(ch.schema_id), ch, rec
+            elif isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+                if seen is not None:
+                    seen[rec.topic] = (rec, schemas.get(rec.schema_id))
+
+
+def _info(ch: Channel, schema: Schema | None) -> ChannelInfo:
+    return ChannelInfo(
+        topic=ch.topic,
+        schema_name=schema.name if schema is not None else "",
+        schema_encoding=schema.encoding if schema is not None else "",
+        message_encoding=ch.message_encoding,
+    )
+
+
+def _merge(index: RecordingIndex, info: ChannelInfo) -> None:
+    old = index.channels.get(info.topic)
+    if old is None:
+        index.channels[info.topic] = info
+    elif info.count is not None:
+        old.count = info.count if old.count is None else old.count + info.count
+
+
+def _span(index: RecordingIndex, start: int, end: int) -> None:
+    index.start_ns = start if index.start_ns is None else min(index.start_ns, start)
+    index.end_ns = end if index.end_ns is None else max(index.end_ns, end)
+
+
+def scan_recording(path: str | Path, allow_truncated: bool = False) -> RecordingIndex:
+    """List the topics of a recording with message counts and the log-time span.
+
+    Uses the Summary/Statistics records when present, otherwise reads the file once
+    (without decoding).
+
+    Raises
+    ------
+    InputFileError, TruncatedFileError
+    """
+    p = Path(path)
+    files = recording_files(p)
+    index = RecordingIndex(path=p, files=files)
+    for f in files:
+        truncated = _check_file(f)
+        if truncated:
+            if not allow_truncated:
+                raise _truncated_error(f)
+            index.truncated = True
+        summary = None
+        if not truncated:
+            try:
+                with open(f, "rb") as fh:
+                    summary = make_reader(fh).get_summary()
+            except _READ_ERRORS as exc:
+                raise InputFileError(f"{f}: corrupt MCAP summary ({exc})") from exc
+        if summary is not None and summary.statistics is not None:
+            st = summary.statistics
+            per_topic: dict[str, ChannelInfo] = {}
+            for cid, ch in summary.channels.items():
+                info = _info(ch, summary.schemas.get(ch.schema_id))
+                info.count = st.channel_message_counts.get(cid, 0)
+                if ch.topic in per_topic:
+                    per_topic[ch.topic].count = (per_topic[ch.topic].count or 0) + info.count
+                else:
+                    per_topic[ch.topic] = info
+            for info in per_topic.values():
+                _merge(index, info)
+            if st.message_count:
+                _span(index, st.message_start_time, st.message_end_time)
+            continue
+        # No statistics: one linear pass, counting messages per topic.
+        counts: dict[str, int] = {}
+        seen: dict[str, tuple[Channel, Schema | None]] = {}
+        start = end = None
+        for _schema, ch, msg in _stream(f, None, seen):
+            counts[ch.topic] = counts.get(ch.topic, 0) + 1
+            start = msg.log_time if start is None else min(start, msg.log_time)
+            end = msg.log_time if end is None else max(end, msg.log_time)
+        for topic, (ch, schema) in seen.items():
+            info = _info(ch, schema)
+            info.count = counts.get(topic, 0)
+            _merge(index, info)
+        if start is not None and end is not None:
+            _span(index, start, end)
+    if index.truncated:
+        msg = (
+            f"{p}: MCAP file is truncated; recovered the messages before the cut "
+            "(the interrupted chunk is lost)"
+        )
+        index.notes.append(msg)
+        warnings.warn(msg, DataWarning, stacklevel=2)
+    for info in index.channels.values():
+        if info.schema_encoding == "ros2idl":
+            index.notes.append(
+                f"{p}: topic {info.topic} ({info.schema_name}) has a ros2idl schema, which "
+                "sctlearn cannot decode; skipped"
+            )
+    return index
+
+
+def iter_messages(
+    index: RecordingIndex, topics: Iterable[str]
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """Raw messages of ``topics`` from every file of a recording (file order within a split
+    for truncated files, index order otherwise)."""
+    wanted = set(topics)
+    if not wanted:
+        return
+    for f in index.files:
+        if index.truncated and _check_file(f):
+            yield from _stream(f, wanted)
+            continue
+        with open(f, "rb") as fh:
+            yield from make_reader(fh).iter_messages(topics=list(wanted), log_time_order=False)
+
+
+class ChannelDecoders:
+    """Decoders per channel (ROS 2 CDR, protobuf, JSON), built once per schema.
+
+    :meth:`get` raises :class:`~sctlearn.errors.UnsupportedSchemaError` for a channel that
+    cannot be decoded; callers decide whether that is fatal (a requested topic) or a note.
+    """
+
+    def __init__(self) -> None:
+        from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+        from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+
+        self._ros2 = Ros2DecoderFactory()
+        self._proto = ProtobufDecoderFactory()
+        self._cache: dict[tuple[int, int], Callable[[bytes], Any]] = {}
+
+    def get(self, schema: Schema | None, channel: Channel, where: str = "") -> Callable:
+        key = (id(schema), channel.id)
+        dec = self._cache.get(key)
+        if dec is not None:
+            return dec
+        enc = channel.message_encoding
+        s_enc = schema.encoding if schema is not None else ""
+        name = schema.name if schema is not None else "no schema"
+        prefix = f"{where}: " if where else ""
+        if s_enc == "ros2idl":
+            raise UnsupportedSchemaError(
+                f"{prefix}topic {channel.topic} ({name}) has a ros2idl schema; only ros2msg "
+                "schemas can be decoded"
+            )
+        try:
+            if enc == "cdr" and s_enc == "ros2msg":
+                dec = self._ros2.decoder_for(enc, schema)
+            elif enc == "protobuf" and s_enc == "protobuf":
+                dec = self._proto.decoder_for(enc, schema)
+            elif enc == "json":
+                dec = json.loads
+            else:
+                dec = None
+        except Exception as exc:  # noqa: BLE001 - any schema parse failure is "unsupported"
+            raise UnsupportedSchemaError(
+                f"{prefix}topic {channel.topic}: cannot parse schema {name} ({exc})"
+            ) from exc
+        if dec is None:
+            raise UnsupportedSchemaError(
+                f"{prefix}topic {channel.topic}: unsupported encoding {enc!r} with schema "
+                f"{name} ({s_enc or 'none'}); supported: cdr+ros2msg, protobuf, json"
+            )
+        self._cache[key] = dec
+        return dec
