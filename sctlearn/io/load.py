@@ -47,6 +47,8 @@ log = logging.getLogger(__name__)
 #: File name endings read by :mod:`sctlearn.io.tabular`.
 TABLE_SUFFIXES = (".csv", ".tsv", ".txt", ".log", ".dat", ".npz", ".npy", ".mat")
 TIME_BASES = ("header", "log")
+#: Documentation files skipped when a folder is expanded (``SOURCE.txt`` beside the data).
+_DOC_NAMES = ("README", "SOURCE", "LICENSE", "NOTICE", "CHANGELOG")
 
 
 def load_demonstration(
@@ -395,7 +397,8 @@ class _Loader:
 
 def expand_paths(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
     """Folders → their recordings (``.mcap`` files, rosbag2 sub-directories, tables), sorted;
-    a rosbag2 directory (with ``metadata.yaml``) counts as one recording."""
+    a rosbag2 directory (with ``metadata.yaml``) counts as one recording. Documentation files
+    (``README*``, ``SOURCE*``, ``LICENSE*``…) are skipped."""
     out: list[Path] = []
     for raw in paths:
         p = Path(raw)
@@ -407,7 +410,11 @@ def expand_paths(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
         found = sorted(
             c
             for c in p.iterdir()
-            if (c.is_file() and c.suffix.lower() in (".mcap", *TABLE_SUFFIXES))
+            if (
+                c.is_file()
+                and c.suffix.lower() in (".mcap", *TABLE_SUFFIXES)
+                and not c.name.upper().startswith(_DOC_NAMES)
+            )
             or (c.is_dir() and (c / "metadata.yaml").is_file())
         )
         if not found:
@@ -421,8 +428,19 @@ def load_demonstrations(
 ) -> list[Demonstration]:
     """Load several demonstrations; folders expand to their recordings (sorted).
 
-    Keyword arguments are those of :func:`load_demonstration`.
+    Keyword arguments are those of :func:`load_demonstration` (plus ``key`` for ``.npz``
+    tables). Table files holding several demonstrations (``format="lasa"``, ``"figueroa"``,
+    ``"andps"``) contribute all of them, in file order.
     """
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
-    return [load_demonstration(p, **kw) for p in expand_paths(paths)]
+    from sctlearn.io.tabular import load_tables
+
+    table_kw = {k: kw[k] for k in ("columns", "rate", "format", "key") if kw.get(k) is not None}
+    out: list[Demonstration] = []
+    for p in expand_paths(paths):
+        if p.is_file() and p.suffix.lower() in TABLE_SUFFIXES:
+            out.extend(load_tables(p, **table_kw))  # a table may hold several demos
+        else:
+            out.append(load_demonstration(p, **{k: v for k, v in kw.items() if k != "key"}))
+    return out
