@@ -29,6 +29,7 @@ app = typer.Typer(
 #: Command modules of this package, each exposing ``register(app)``. Add yours here.
 COMMAND_MODULES: tuple[str, ...] = (
     # one line per command module, e.g. "info",
+    "info",
 )
 
 

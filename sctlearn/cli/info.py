@@ -1,0 +1,104 @@
+"""``sctlearn info``: what a recording holds and which topics sctlearn would use."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from sctlearn.cli import _io_options as io_opt
+from sctlearn.cli._common import console, emit_json, handle_errors
+from sctlearn.errors import DataWarning
+from sctlearn.io.inspect import inspect_recording
+
+__all__ = ["register", "info"]
+
+_ROLES = (
+    ("pose_topic", "pose"),
+    ("wrench_topic", "wrench"),
+    ("trigger_topic", "trigger"),
+    ("gripper_topic", "gripper"),
+)
+
+
+@handle_errors
+def info(
+    files: Annotated[
+        list[Path],
+        typer.Argument(
+            help="MCAP files, rosbag2 directories or table files (CSV, text, NPZ, MAT).",
+            show_default=False,
+        ),
+    ],
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+    pose_topic: io_opt.PoseTopic = None,
+    allow_truncated: io_opt.AllowTruncated = False,
+    format: io_opt.Format = None,  # noqa: A002
+    columns: io_opt.Columns = None,
+    rate: io_opt.Rate = None,
+) -> None:
+    """Show duration, topics (schema, encoding, message count) and the detected pose, wrench,
+    trigger and gripper topics of each recording.
+
+    Detection goes by schema: a role is filled when exactly one topic fits (several
+    candidates are listed as a warning; choose with --pose-topic in other commands).
+
+    Example: sctlearn info demos/samples/drawer_demo.mcap
+    """
+    reports = [
+        inspect_recording(
+            f,
+            pose_topic=pose_topic,
+            allow_truncated=allow_truncated,
+            format=format,
+            columns=columns,
+            rate=rate,
+        )
+        for f in files
+    ]
+    for r in reports:
+        for note in r["warnings"]:
+            warnings.warn(note, DataWarning, stacklevel=1)
+    if json_out:
+        emit_json({"files": reports})
+        return
+    con = console()
+    for r in reports:
+        roles = {r[k]: name for k, name in _ROLES if r[k]}
+        for t in r["tf_topics"]:
+            roles.setdefault(t, "tf")
+        extra = ", truncated" if r["truncated"] else ""
+        split = f", {r['n_files']} splits" if r["n_files"] > 1 else ""
+        con.print(
+            f"[bold]{r['path']}[/bold] — {r['duration_s']:.3f} s, "
+            f"{len(r['topics'])} topics{split}{extra}"
+        )
+        if r["topics"]:
+            table = Table(show_edge=False, pad_edge=False)
+            for col, just in (
+                ("topic", "left"),
+                ("schema", "left"),
+                ("encoding", "left"),
+                ("count", "right"),
+                ("role", "left"),
+            ):
+                table.add_column(col, justify=just)  # type: ignore[arg-type]
+            for tp in r["topics"]:
+                count = "?" if tp["count"] is None else str(tp["count"])
+                table.add_row(
+                    tp["name"], tp["schema"], tp["encoding"], count, roles.get(tp["name"], "")
+                )
+            con.print(table)
+        else:
+            con.print(f"  table: {r.get('n_demos', 1)} demonstration(s)")
+        detected = "  ".join(f"{name}: {r[k] or '—'}" for k, name in _ROLES)
+        n = "—" if r["n_poses"] is None else r["n_poses"]
+        con.print(f"  {detected}  poses: {n}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``info`` to the CLI."""
+    app.command("info")(info)

@@ -1,0 +1,97 @@
+"""What a recording holds, for ``sctlearn info``: topics with schema, encoding and count,
+duration, and the topics auto-detection would pick for each role."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+from sctlearn.io.load import TABLE_SUFFIXES
+from sctlearn.io.mcap_read import scan_recording
+from sctlearn.io.topics import candidates, detect_topics
+
+__all__ = ["inspect_recording"]
+
+
+def inspect_recording(
+    path: str | os.PathLike[str],
+    *,
+    pose_topic: str | None = None,
+    allow_truncated: bool = False,
+    format: str | None = None,  # noqa: A002 - mirrors --format
+    columns: str | None = None,
+    rate: float | None = None,
+) -> dict[str, Any]:
+    """Summarise one recording (MCAP file, rosbag2 directory, or table file).
+
+    Returns
+    -------
+    dict
+        ``{"path", "duration_s", "topics": [{"name", "schema", "encoding",
+        "schema_encoding", "count"}], "pose_topic", "wrench_topic", "trigger_topic",
+        "gripper_topic", "tf_topics", "n_poses", "truncated", "n_files", "warnings"}``.
+        ``count`` is None only when unknown; ambiguous roles are None with a warning.
+    """
+    p = Path(path)
+    if p.is_file() and p.suffix.lower() in TABLE_SUFFIXES:
+        return _inspect_table(p, format=format, columns=columns, rate=rate)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        index = scan_recording(p, allow_truncated=allow_truncated)
+    found = detect_topics(index, pose_topic)
+    notes = list(dict.fromkeys([*index.notes, *found["notes"], *(str(w.message) for w in caught)]))
+    pose = found["pose"]
+    return {
+        "path": str(p),
+        "duration_s": index.duration_s,
+        "topics": [
+            {
+                "name": c.topic,
+                "schema": c.schema_name,
+                "encoding": c.message_encoding,
+                "schema_encoding": c.schema_encoding,
+                "count": c.count,
+            }
+            for c in sorted(index.channels.values(), key=lambda c: c.topic)
+        ],
+        "pose_topic": pose,
+        "wrench_topic": found["wrench"],
+        "trigger_topic": found["bool"],
+        "gripper_topic": found["joint_state"],
+        "tf_topics": [c.topic for c in candidates(index, "tf")],
+        "n_poses": index.channels[pose].count if pose else None,
+        "truncated": index.truncated,
+        "n_files": len(index.files),
+        "warnings": notes,
+    }
+
+
+def _inspect_table(p: Path, **kw: Any) -> dict[str, Any]:
+    from sctlearn.io.tabular import load_tables
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        demos = load_tables(p, **kw)
+    return {
+        "path": str(p),
+        "duration_s": float(sum(d.duration for d in demos)),
+        "topics": [],
+        "pose_topic": None,
+        "wrench_topic": None,
+        "trigger_topic": None,
+        "gripper_topic": None,
+        "tf_topics": [],
+        "n_poses": int(sum(d.n for d in demos)),
+        "n_demos": len(demos),
+        "has_orientation": all(d.has_orientation for d in demos),
+        "has_wrench": all(d.has_wrench for d in demos),
+        "truncated": False,
+        "n_files": 1,
+        "warnings": list(
+            dict.fromkeys(
+                [*(n for d in demos for n in d.source.notes), *(str(w.message) for w in caught)]
+            )
+        ),
+    }
