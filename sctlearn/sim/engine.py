@@ -1,0 +1,257 @@
+"""The simulated EDAN control chain (thesis Fig. 3.2): interpolator → whole-body impedance.
+
+:class:`EdanSim` advances the robot and the world one SCT period (1/30 s) at a time:
+
+* shared control: :meth:`EdanSim.step_shared` takes ``E_SCT``, runs the 1 kHz frame
+  interpolator over the period in closed form (one vectorised batch), and feeds the samples
+  to the whole-body controller at ``controller_hz`` (default 30 Hz = once per period at the
+  period's last sample; the controller's target moves at most ``v_max/30`` m between calls
+  so a few damped-least-squares iterations track it — see ``docs/sim.md``);
+* direct control: :meth:`EdanSim.step_direct` integrates the decoded velocity with eq. 3.8
+  (stopping at workspace boundaries) to give ``E_VEL`` and feeds it to the same controller.
+
+The controller's reached pose is passed through the world's quasi-static contact model and
+the workspace boundaries to give ``E_MEASURED``; the impedance wrench estimate is
+``K·(x_D − x_MEASURED)`` plus uniform ±3 N (±0.3 N·m) noise (§4.4.4 "[-3, 3] N"), and a
+safety stop (§3.4.3) fires when its force magnitude exceeds the active threshold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sctlearn import se3
+from sctlearn.sim.interpolator import FrameInterpolator
+from sctlearn.sim.robot import HOME_Q, WholeBodyController, forward_kinematics
+from sctlearn.sim.world import SimWorld
+
+__all__ = ["EdanSim", "SimStatus", "SAFETY_LEVELS", "WRENCH_SIGN"]
+
+#: Force thresholds (N) of the safety stop (§3.4.3): default and ``torque_safety_level: high``.
+SAFETY_LEVELS = {"default": 40.0, "normal": 40.0, "low": 25.0, "high": 60.0}
+#: The reported wrench is ``WRENCH_SIGN · K·(x_desired − x_measured)``: with +1 it is the
+#: force the hand applies to the environment through the impedance spring, so pressing down
+#: on a table gives ``fz < 0`` and pushing onto a drawer handle gives a force along the push
+#: (the sign the skill-file examples use: ``range: [-8, .inf]`` on z fires on 8 N downwards).
+WRENCH_SIGN = 1.0
+
+
+@dataclass
+class SimStatus:
+    """Robot status after a period (what the SCT runtime reads, §4.5).
+
+    Attributes
+    ----------
+    t : float
+        Simulated time, s.
+    ee_frame, ee_measured, ee_desired : (4, 4) arrays
+        ``E_FRAME`` (interpolator output), ``E_MEASURED`` and the controller's desired pose.
+    wrench : (6,) array
+        Impedance wrench estimate, world frame, N and N·m (see :data:`WRENCH_SIGN`).
+    q : (8,) array
+        Arm joints, rad.
+    chair : (3,) array
+        Wheelchair ``(x, y, yaw)``.
+    fingers_closed : bool
+    attached : str or None
+    safety_stop : bool
+        True in the period a safety stop fired.
+    """
+
+    t: float
+    ee_frame: NDArray[np.float64]
+    ee_measured: NDArray[np.float64]
+    ee_desired: NDArray[np.float64]
+    wrench: NDArray[np.float64]
+    q: NDArray[np.float64]
+    chair: NDArray[np.float64]
+    fingers_closed: bool = False
+    attached: str | None = None
+    safety_stop: bool = False
+    extra: dict = field(default_factory=dict)
+
+
+class EdanSim:
+    """Simulated EDAN in a :class:`~sctlearn.sim.world.SimWorld`.
+
+    Parameters
+    ----------
+    world : SimWorld
+    seed : int
+        Seed of the wrench-noise generator.
+    v_max, w_max : float
+        Interpolator limits (m/s, rad/s); states may lower them per period.
+    controller_hz : float
+        Whole-body controller rate (Hz); a multiple of 30 up to 1000.
+    noise : float
+        Half-width of the uniform force noise, N (torque noise is a tenth, N·m).
+    """
+
+    sct_rate = 30.0
+    rate = 1000.0
+
+    def __init__(
+        self,
+        world: SimWorld,
+        seed: int = 0,
+        v_max: float = 0.1,
+        w_max: float = 0.5,
+        controller_hz: float = 30.0,
+        noise: float = 3.0,
+        home_q: NDArray[np.float64] | None = None,
+    ) -> None:
+        self.world = world
+        self.seed = int(seed)
+        self.v_max, self.w_max = float(v_max), float(w_max)
+        self.controller_hz = float(controller_hz)
+        self.noise = float(noise)
+        self.home_q = HOME_Q.copy() if home_q is None else np.asarray(home_q, float)
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ state
+    def reset(self, seed: int | None = None) -> None:
+        """Reset robot, wheelchair, world and noise generator."""
+        if seed is not None:
+            self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.world.reset()
+        self.ctrl = WholeBodyController(chair=self.world.chair_start.copy(), q=self.home_q.copy())
+        ee = self.ctrl.ee2world()
+        self.interp = FrameInterpolator(ee, self.v_max, self.w_max, self.rate, self.sct_rate)
+        self.t = 0.0
+        self.fingers_closed = False
+        self.safety_level = "default"
+        self.safety_stops = 0
+        self.max_force = 0.0
+        self.desired = ee.copy()
+        self.status = SimStatus(
+            0.0,
+            ee.copy(),
+            ee.copy(),
+            ee.copy(),
+            np.zeros(6),
+            self.ctrl.q.copy(),
+            self.ctrl.chair.copy(),
+        )
+
+    def ee_home(self) -> NDArray[np.float64]:
+        """End-effector pose of the home configuration at the wheelchair start."""
+        from sctlearn.sim.robot import chair_pose
+
+        return chair_pose(*self.world.chair_start) @ forward_kinematics(self.home_q)
+
+    def user2world(self) -> NDArray[np.float64]:
+        """Current wheelchair (user) frame."""
+        return self.ctrl.chair2world()
+
+    # ------------------------------------------------------------------ stepping
+    def _substeps(self) -> int:
+        return max(1, int(round(self.controller_hz / self.sct_rate)))
+
+    def _control(self, targets: NDArray[np.float64], dt_period: float) -> SimStatus:
+        """Run the controller over ``targets`` ``(m, 4, 4)`` (evenly spread over the period)."""
+        m = targets.shape[0]
+        dt = dt_period / m
+        K = self.world.stiffness
+        stop = False
+        wrench = np.zeros(6)
+        measured = self.status.ee_measured
+        for k in range(m):
+            D = targets[k]
+            M = self.world.constrain(D, dt)
+            if len(self.world.boundaries):
+                M[:3, 3] = self.world.boundaries.project_out(M[:3, 3])
+            A = self.ctrl.track(M, dt)
+            measured = A
+            dev = np.empty(6)
+            dev[:3] = D[:3, 3] - A[:3, 3]
+            dev[3:] = se3.so3_log(D[:3, :3] @ A[:3, :3].T)
+            wrench = K * dev
+            wrench[2] += self.world.held_weight()  # the hand also carries the held object
+            wrench *= WRENCH_SIGN
+            f = float(np.linalg.norm(wrench[:3]))
+            self.max_force = max(self.max_force, f)
+            if f > SAFETY_LEVELS.get(self.safety_level, 40.0):
+                stop = True
+                self.safety_stops += 1
+                self.interp.reset(A)  # maximally compliant: the desired pose yields
+                self.desired = A.copy()
+                wrench = np.zeros(6)
+                break
+        self.desired = measured.copy() if stop else targets[-1].copy()
+        noise = self.rng.uniform(-1.0, 1.0, 6) * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
+        self.world.flow(dt_period)
+        self.t += dt_period
+        self.status = SimStatus(
+            t=self.t,
+            ee_frame=self.interp.output.copy(),
+            ee_measured=measured.copy(),
+            ee_desired=self.desired.copy(),
+            wrench=wrench + noise,
+            q=self.ctrl.q.copy(),
+            chair=self.ctrl.chair.copy(),
+            fingers_closed=self.fingers_closed,
+            attached=self.world.attached,
+            safety_stop=stop,
+        )
+        return self.status
+
+    def set_fingers(self, closed: bool) -> str | None:
+        """Open or close the fingers at the measured pose; returns a newly grasped id."""
+        closed = bool(closed)
+        if closed == self.fingers_closed:
+            return None
+        self.fingers_closed = closed
+        return self.world.set_fingers(closed, self.status.ee_measured)
+
+    def step_shared(
+        self,
+        ee_sct: NDArray[np.float64],
+        v_max: float | None = None,
+        w_max: float | None = None,
+    ) -> tuple[SimStatus, NDArray[np.float64], NDArray[np.float64]]:
+        """One SCT period towards ``E_SCT``.
+
+        Returns
+        -------
+        status : SimStatus
+        linear, frame : (n, 4, 4) arrays
+            The 1 kHz interpolator samples (before / after the filter).
+        """
+        linear, frame = self.interp.period(ee_sct, v_max=v_max, w_max=w_max)
+        m = self._substeps()
+        idx = np.linspace(0, frame.shape[0] - 1, m + 1)[1:].round().astype(int)
+        status = self._control(frame[idx], frame.shape[0] / self.rate)
+        return status, linear, frame
+
+    def step_direct(
+        self, velocity: NDArray[np.float64], angular: NDArray[np.float64] | None = None
+    ) -> SimStatus:
+        """One period of direct control: velocity integration with eq. 3.8 → controller.
+
+        Parameters
+        ----------
+        velocity : (3,) array
+            Desired translational velocity ``k_trans·u`` in the world, m/s.
+        angular : (3,) array, optional
+            Desired angular velocity in the world, rad/s.
+        """
+        dt = 1.0 / self.sct_rate
+        D = self.desired.copy()
+        if len(self.world.boundaries):
+            p, _ = self.world.boundaries.integrate_velocity(D[:3, 3], velocity, dt)
+        else:
+            p = D[:3, 3] + np.asarray(velocity, float) * dt
+        R = D[:3, :3]
+        if angular is not None and np.any(angular):
+            R = se3.so3_exp(np.asarray(angular, float) * dt) @ R
+        new = se3.make_pose(R, p)
+        m = self._substeps()
+        s = np.arange(1, m + 1) / m
+        targets = se3.interpolate(D, new, s)
+        status = self._control(targets, dt)
+        self.interp.reset(self.desired)
+        return status

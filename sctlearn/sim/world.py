@@ -1,0 +1,603 @@
+"""Kitchen worlds with articulated objects, contacts, grasping and liquid (SPEC "Simulated EDAN").
+
+A world file (``library/worlds/*.yaml``) names the wheelchair start, the user (mouth frame),
+the virtual workspace boundaries (§3.4.2) and object instances of object-database classes.
+Each class belongs to a physics *kind*:
+
+* ``fixed`` — tables: a top slab the end-effector and held objects rest on;
+* ``prismatic`` — drawers: the object origin is the handle (closed), the drawer opens along
+  the object's +x axis up to ``travel`` (end stop) against Coulomb ``friction`` (N);
+* ``revolute`` — cabinet and room doors: origin at the handle (closed), a vertical hinge at
+  object ``y = +width``, the door opens towards +x up to ``max_angle`` against ``friction``
+  (N·m);
+* ``graspable`` — mugs, bottles, thermoses: free bodies that attach to the hand when the
+  fingers close within ``grasp_radius`` of the grasp frame and detach when they open, with a
+  liquid model (flow ``q = k·max(0, θ − θ₀(fill))^1.5``; what does not land in an opening is
+  spilled).
+
+Contacts are quasi-static: the end-effector (or the held object) is pushed out of the
+obstacles; the impedance controller then reports the wrench ``K·(x_desired − x_measured)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from sctlearn import se3
+from sctlearn.errors import WorldError
+from sctlearn.sim.boundaries import Boundaries, boundaries_from_yaml
+
+__all__ = [
+    "CLASS_PHYSICS",
+    "SimObject",
+    "SimWorld",
+    "WorldWarning",
+    "LIBRARY_WORLDS",
+    "resolve_world",
+]
+
+log = logging.getLogger(__name__)
+
+LIBRARY_WORLDS = Path(__file__).resolve().parents[2] / "library" / "worlds"
+
+
+class WorldWarning(UserWarning):
+    """A suspicious but usable world file (e.g. overlapping fixed objects)."""
+
+
+#: Physics of the object-database classes (kind, geometry, joint parameters). A world entry's
+#: ``joint:`` / ``physics:`` keys override these; an object class's ``attributes.physics`` too.
+CLASS_PHYSICS: dict[str, dict[str, Any]] = {
+    "table": {"kind": "fixed", "size": [0.8, 1.2, 0.75], "top": 0.75},
+    "kitchen_drawer": {
+        "kind": "prismatic",
+        "travel": 0.35,
+        "friction": 8.0,
+        # obstacles in the handle frame (closed drawer) as [lo, hi, exit face]: the drawer
+        # front (pushed out towards +x) and the handle bar (pushed out upwards)
+        "boxes": [
+            [[-0.5, -0.25, -0.12], [-0.02, 0.25, 0.12], "+x"],
+            [[-0.025, -0.08, -0.06], [0.015, 0.08, -0.005], "+z"],
+        ],
+        "footprint": [[-0.5, -0.25, -0.12], [0.0, 0.25, 0.12]],
+    },
+    "cabinet_door": {
+        "kind": "revolute",
+        "width": 0.35,
+        "max_angle": 1.75,
+        "friction": 1.0,
+        "boxes": [[[-0.3, -0.02, -0.25], [-0.02, 0.35, 0.25], "+x"]],
+        "footprint": [[-0.3, 0.0, -0.25], [0.0, 0.35, 0.25]],
+    },
+    "room_door": {
+        "kind": "revolute",
+        "width": 0.8,
+        "max_angle": 1.6,
+        "friction": 4.0,
+        "boxes": [[[-0.3, -0.02, -1.0], [-0.04, 0.8, 1.0], "+x"]],
+        "footprint": [[-0.1, 0.0, -1.0], [0.0, 0.8, 1.0]],
+    },
+    "red_mug": {
+        "kind": "graspable",
+        "capacity_ml": 300,
+        "opening_radius": 0.04,
+        "height": 0.1,
+        "mass": 0.3,
+    },
+    "mug": {
+        "kind": "graspable",
+        "capacity_ml": 300,
+        "opening_radius": 0.04,
+        "height": 0.1,
+        "mass": 0.3,
+    },
+    "bottle": {
+        "kind": "graspable",
+        "capacity_ml": 500,
+        "opening_radius": 0.012,
+        "height": 0.25,
+        "mass": 0.35,
+    },
+    "thermos": {
+        "kind": "graspable",
+        "capacity_ml": 750,
+        "opening_radius": 0.02,
+        "height": 0.28,
+        "mass": 0.6,
+    },
+}
+
+#: Default grasp frames (object frame) used when no object database provides them.
+DEFAULT_FRAMES: dict[str, dict[str, NDArray[np.float64]]] = {}
+
+#: Liquid model parameters: q = k·max(0, θ − θ₀)^1.5 (ml/s, θ rad); θ₀ falls linearly from
+#: ``theta_empty`` (empty) to ``theta_full`` (full).
+LIQUID = {"k": 250.0, "theta_empty": 1.9, "theta_full": 0.5}
+
+
+def resolve_world(name_or_path: str | Path) -> Path:
+    """Path of a world file: an existing path, or a name in ``library/worlds``."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    cand = LIBRARY_WORLDS / f"{name_or_path}.yaml"
+    if cand.is_file():
+        return cand
+    known = sorted(x.stem for x in LIBRARY_WORLDS.glob("*.yaml"))
+    raise WorldError(f"{name_or_path}: no such world file or library world (known: {known})")
+
+
+def _pose_from_entry(e: dict[str, Any], where: str) -> NDArray[np.float64]:
+    try:
+        xyz = np.asarray(e.get("xyz", [0, 0, 0]), dtype=float).reshape(3)
+        if "rpy" in e:
+            rpy = np.asarray(e["rpy"], dtype=float).reshape(3)
+        else:
+            rpy = np.array([0.0, 0.0, float(e.get("yaw", 0.0))])
+    except (ValueError, TypeError) as exc:
+        raise WorldError(f"{where}: bad xyz/rpy/yaw ({exc})") from None
+    return se3.make_pose(se3.matrices_from_euler_xyz(rpy), xyz)
+
+
+@dataclass
+class SimObject:
+    """A simulated object instance.
+
+    Attributes
+    ----------
+    id, cls, kind : str
+    base : (4, 4) array
+        ``obj2world`` of the object at joint value 0 (closed / where it was placed).
+    q : float
+        Joint value: drawer opening (m) or door angle (rad); 0 for others.
+    params : dict
+        Physics parameters (see :data:`CLASS_PHYSICS`).
+    fill_ml : float
+        Liquid content, ml.
+    frames : dict of str → (4, 4)
+        Named frames in the object frame (``grasp_frame`` etc.).
+    """
+
+    id: str
+    cls: str
+    kind: str
+    base: NDArray[np.float64]
+    params: dict[str, Any]
+    q: float = 0.0
+    fill_ml: float = 0.0
+    frames: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    pose_: NDArray[np.float64] | None = None  # free bodies: current pose
+    received_ml: float = 0.0
+
+    def pose(self) -> NDArray[np.float64]:
+        """Current ``obj2world`` ``(4, 4)``."""
+        if self.kind == "prismatic":
+            H = self.base.copy()
+            H[:3, 3] += self.q * self.base[:3, 0]
+            return H
+        if self.kind == "revolute":
+            w = float(self.params["width"])
+            hinge = se3.make_pose(np.eye(3), [0.0, w, 0.0])
+            c, s = math.cos(self.q), math.sin(self.q)
+            rot = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+            return self.base @ hinge @ rot @ se3.inv(hinge)
+        if self.pose_ is not None:
+            return self.pose_
+        return self.base
+
+    def frame(self, name: str) -> NDArray[np.float64]:
+        """``frame2world`` of a named object frame (``origin`` is the object pose)."""
+        if name in ("origin", "", None):
+            return self.pose()
+        if name not in self.frames:
+            raise WorldError(f"object {self.id!r} ({self.cls}) has no frame {name!r}")
+        return self.pose() @ self.frames[name]
+
+    def grasp2obj(self) -> NDArray[np.float64]:
+        return self.frames.get("grasp_frame", np.eye(4))
+
+    @property
+    def capacity_ml(self) -> float:
+        return float(self.params.get("capacity_ml", 0.0))
+
+    def tilt(self) -> float:
+        """Angle (rad) between the object's z axis and the world's."""
+        return float(math.acos(np.clip(self.pose()[2, 2], -1.0, 1.0)))
+
+    def opening2world(self) -> NDArray[np.float64]:
+        """Centre of the container's opening (top, object z = height)."""
+        H = self.pose()
+        return H[:3, 3] + float(self.params.get("height", 0.1)) * H[:3, 2]
+
+
+_FACES = {"+x": (0, 1), "-x": (0, 0), "+y": (1, 1), "-y": (1, 0), "+z": (2, 1), "-z": (2, 0)}
+
+
+def _box_push_out(
+    p: NDArray[np.float64], lo: NDArray, hi: NDArray, face: str | None = None
+) -> NDArray[np.float64]:
+    """Move a point inside an axis-aligned box to its exit ``face`` (default: the nearest).
+
+    Returns ``p`` itself (same object) when the point is outside the box.
+    """
+    if np.any(p <= lo) or np.any(p >= hi):
+        return p
+    if face is not None:
+        axis, upper = _FACES[face]
+        q = p.copy()
+        q[axis] = hi[axis] if upper else lo[axis]
+        return q
+    d_lo = p - lo
+    d_hi = hi - p
+    k_lo, k_hi = int(np.argmin(d_lo)), int(np.argmin(d_hi))
+    q = p.copy()
+    if d_lo[k_lo] < d_hi[k_hi]:
+        q[k_lo] = lo[k_lo]
+    else:
+        q[k_hi] = hi[k_hi]
+    return q
+
+
+class SimWorld:
+    """Objects, the user and the boundaries of one world, with contact and liquid physics.
+
+    Build with :meth:`from_yaml`. The world is reset to its file state by :meth:`reset`.
+    """
+
+    def __init__(
+        self,
+        objects: list[SimObject],
+        boundaries: Boundaries,
+        chair_start: NDArray[np.float64],
+        mouth: NDArray[np.float64] | None,
+        path: str = "",
+        raw: dict[str, Any] | None = None,
+    ) -> None:
+        self.objects = {o.id: o for o in objects}
+        self.boundaries = boundaries
+        self.chair_start = np.asarray(chair_start, dtype=float)
+        self.mouth = mouth
+        self.path = path
+        self.raw = raw or {}
+        self._initial = copy.deepcopy(objects)
+        self.attached: str | None = None
+        self.obj_in_ee: NDArray[np.float64] | None = None
+        self.spilled_ml = 0.0
+        self.poured_ml = 0.0
+        self.stiffness = np.array([1000.0, 1000.0, 1000.0, 100.0, 100.0, 100.0])
+        self.supported = False
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def from_yaml(
+        cls, path: str | Path, frames: dict[str, dict[str, NDArray[np.float64]]] | None = None
+    ) -> SimWorld:
+        """Load a world file.
+
+        Parameters
+        ----------
+        path : str or Path
+            World YAML (or a library world name).
+        frames : dict, optional
+            Object id → frame name → ``frame2obj`` from the object database; objects without
+            entries get a ``grasp_frame`` at their origin (articulated) or at mid-height.
+
+        Raises
+        ------
+        WorldError
+            Unknown class, duplicate id, malformed entries.
+        """
+        p = resolve_world(path)
+        try:
+            raw = yaml.safe_load(p.read_text())
+        except yaml.YAMLError as exc:
+            raise WorldError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        if not isinstance(raw, dict):
+            raise WorldError(f"{p}: expected a mapping at the top level")
+        chair = raw.get("wheelchair", {}) or {}
+        cp = chair.get("pose", {}) or {}
+        xyz = list(cp.get("xyz", [0, 0, 0]))
+        chair_start = np.array([float(xyz[0]), float(xyz[1]), float(cp.get("yaw", 0.0))])
+        mouth = None
+        user = raw.get("user", {}) or {}
+        if "mouth" in user:
+            mouth = _pose_from_entry(user["mouth"], f"{p}: user.mouth")
+        boundaries = boundaries_from_yaml(raw.get("boundaries"), f"{p}: boundaries")
+        objs: list[SimObject] = []
+        seen: set[str] = set()
+        entries = raw.get("objects", []) or []
+        if not isinstance(entries, list):
+            raise WorldError(f"{p}: objects: expected a list")
+        for i, e in enumerate(entries):
+            where = f"{p}: objects[{i}]"
+            if not isinstance(e, dict) or "id" not in e or "class" not in e:
+                raise WorldError(f"{where}: expected a mapping with 'id' and 'class'")
+            oid, ocls = str(e["id"]), str(e["class"])
+            if oid in seen:
+                raise WorldError(f"{where}: duplicate object id {oid!r}")
+            seen.add(oid)
+            if ocls not in CLASS_PHYSICS:
+                raise WorldError(
+                    f"{where}: unknown object class {ocls!r} for {oid!r} "
+                    f"(known: {sorted(CLASS_PHYSICS)})"
+                )
+            params = dict(CLASS_PHYSICS[ocls])
+            params.update(e.get("joint", {}) or {})
+            params.update(e.get("physics", {}) or {})
+            base = _pose_from_entry(e, where)
+            ofr = dict((frames or {}).get(oid, {}))
+            if "grasp_frame" not in ofr:
+                g = np.eye(4)
+                if params["kind"] == "graspable":
+                    g[2, 3] = 0.5 * float(params.get("height", 0.1))
+                ofr["grasp_frame"] = g
+            obj = SimObject(
+                id=oid,
+                cls=ocls,
+                kind=params["kind"],
+                base=base,
+                params=params,
+                q=float(e.get("q", 0.0)),
+                fill_ml=float(e.get("fill_ml", 0.0)),
+                frames=ofr,
+            )
+            if obj.kind == "graspable" and obj.fill_ml > obj.capacity_ml:
+                raise WorldError(
+                    f"{where}: fill_ml {obj.fill_ml} exceeds capacity {obj.capacity_ml} of {oid!r}"
+                )
+            objs.append(obj)
+        world = cls(objs, boundaries, chair_start, mouth, str(p), raw)
+        world.check_overlaps()
+        return world
+
+    def check_overlaps(self) -> list[tuple[str, str]]:
+        """Warn (:class:`WorldWarning`) about fixed/articulated objects whose boxes overlap."""
+        boxes = []
+        for o in self.objects.values():
+            if o.kind == "graspable":
+                continue
+            if o.kind == "fixed":
+                sx, sy, _ = o.params["size"]
+                top = float(o.params["top"])
+                lo, hi = [-sx / 2, -sy / 2, top - 0.03], [sx / 2, sy / 2, top]
+            else:
+                lo, hi = o.params["footprint"]
+            corners = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
+            w = se3.transform_points(o.base, corners)
+            boxes.append((o.id, w.min(axis=0), w.max(axis=0)))
+        pairs = []
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                overlap = np.minimum(a[2], b[2]) - np.maximum(a[1], b[1])
+                if np.all(overlap > 1e-3):
+                    pairs.append((a[0], b[0]))
+                    warnings.warn(
+                        f"{self.path}: fixed objects {a[0]!r} and {b[0]!r} overlap",
+                        WorldWarning,
+                        stacklevel=2,
+                    )
+        return pairs
+
+    def reset(self) -> None:
+        """Restore all objects to the file state."""
+        objs = copy.deepcopy(self._initial)
+        self.objects = {o.id: o for o in objs}
+        self.attached = None
+        self.obj_in_ee = None
+        self.spilled_ml = 0.0
+        self.poured_ml = 0.0
+
+    def get(self, oid: str) -> SimObject:
+        if oid not in self.objects:
+            raise WorldError(
+                f"{self.path}: unknown world object {oid!r} (known: {sorted(self.objects)})"
+            )
+        return self.objects[oid]
+
+    # ------------------------------------------------------------------ contact
+    def _supports(self) -> list[tuple[NDArray, NDArray, float]]:
+        out = []
+        for o in self.objects.values():
+            if o.kind == "fixed":
+                sx, sy, _ = o.params["size"]
+                out.append((o.base, np.array([sx / 2, sy / 2]), float(o.params["top"])))
+        return out
+
+    def support_height(self, p: NDArray[np.float64]) -> float:
+        """Height (m) of the highest support surface below the point (0 = floor)."""
+        h = 0.0
+        for H, half, top in self._supports():
+            local = se3.inv(H) @ np.r_[p, 1.0]
+            if abs(local[0]) <= half[0] and abs(local[1]) <= half[1] and p[2] >= top - 0.06:
+                h = max(h, H[2, 3] + top)
+        return h
+
+    def _push_out_obstacles(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        for o in self.objects.values():
+            boxes = o.params.get("boxes")
+            if not boxes:
+                continue
+            H = o.pose()
+            local = (se3.inv(H) @ np.r_[p, 1.0])[:3]
+            moved = local
+            for box in boxes:
+                face = box[2] if len(box) > 2 else None
+                moved = _box_push_out(
+                    moved, np.asarray(box[0], float), np.asarray(box[1], float), face
+                )
+            if moved is not local:
+                p = (H @ np.r_[moved, 1.0])[:3]
+        return p
+
+    def constrain(self, desired: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """Where the end-effector ends up when commanded to ``desired`` (quasi-static contact).
+
+        Updates joint values of a held articulated object (Coulomb friction as a play
+        operator, end stops) and the pose of a held free object.
+
+        Parameters
+        ----------
+        desired : (4, 4) array
+            Desired ``ee2world``.
+        dt : float
+            Step, s (unused by the quasi-static model, kept for the interface).
+
+        Returns
+        -------
+        (4, 4) array
+            Geometrically feasible ``ee2world``.
+        """
+        K = self.stiffness[0]
+        if self.attached is not None:
+            o = self.objects[self.attached]
+            ee_in_obj = self.ee_in_obj
+            if o.kind == "prismatic":
+                handle_d = desired @ se3.inv(ee_in_obj)
+                a = float((handle_d[:3, 3] - o.base[:3, 3]) @ o.base[:3, 0])
+                play = float(o.params["friction"]) / K
+                qn = min(max(o.q, a - play), a + play)
+                o.q = float(np.clip(qn, 0.0, float(o.params["travel"])))
+                return o.pose() @ ee_in_obj
+            if o.kind == "revolute":
+                w = float(o.params["width"])
+                handle_d = desired @ se3.inv(ee_in_obj)
+                loc = (se3.inv(o.base) @ handle_d[:, 3])[:3] - np.array([0.0, w, 0.0])
+                phi_d = math.atan2(loc[0], -loc[1])  # 0 when closed, >0 opening towards +x
+                play = float(o.params["friction"]) / (K * w * w)
+                qn = min(max(o.q, phi_d - play), phi_d + play)
+                o.q = float(np.clip(qn, 0.0, float(o.params["max_angle"])))
+                return o.pose() @ ee_in_obj
+            # free body: held rigidly; keep its bottom above supports
+            M = desired.copy()
+            obj = M @ self.obj_in_ee
+            bottom = self._lowest_point(obj, o)
+            h = self.support_height(bottom)
+            self.supported = bool(bottom[2] < h + 1e-3)
+            if bottom[2] < h:
+                M[2, 3] += h - bottom[2]
+            o.pose_ = M @ self.obj_in_ee
+            return M
+        M = desired.copy()
+        M[:3, 3] = self._push_out_obstacles(desired[:3, 3])
+        h = self.support_height(M[:3, 3])
+        if h > 0 and M[2, 3] < h + 0.005:  # fingertips on a table top
+            M[2, 3] = h + 0.005
+        return M
+
+    @staticmethod
+    def _lowest_point(obj2world: NDArray[np.float64], o: SimObject) -> NDArray[np.float64]:
+        r = float(o.params.get("opening_radius", 0.03))
+        H = obj2world
+        # lowest point of the bottom disc of radius r
+        down = np.array([0.0, 0.0, -1.0])
+        radial = down - (down @ H[:3, 2]) * H[:3, 2]
+        n = np.linalg.norm(radial)
+        off = r * radial / n if n > 1e-9 else np.zeros(3)
+        return H[:3, 3] + off
+
+    def held_weight(self) -> float:
+        """Weight (N) the hand carries: a held free object off its support, with its liquid."""
+        if self.attached is None or self.supported:
+            return 0.0
+        o = self.objects[self.attached]
+        if o.kind != "graspable":
+            return 0.0
+        return 9.81 * (float(o.params.get("mass", 0.3)) + 1e-3 * o.fill_ml)
+
+    # ------------------------------------------------------------------ grasping
+    def set_fingers(
+        self, closed: bool, ee2world: NDArray[np.float64], radius: float = 0.03
+    ) -> str | None:
+        """Close or open the fingers at ``ee2world``; returns the newly attached object id.
+
+        Closing attaches the nearest object whose grasp frame lies within ``radius`` (m) of the
+        end-effector; opening detaches (a free body then drops onto the support below it).
+        """
+        if not closed:
+            if self.attached is not None:
+                o = self.objects[self.attached]
+                if o.kind == "graspable":
+                    self._drop(o)
+                self.attached = None
+                self.obj_in_ee = None
+            return None
+        if self.attached is not None:
+            return None
+        best, best_d = None, radius
+        for o in self.objects.values():
+            if o.kind == "fixed":
+                continue
+            g = o.pose() @ o.grasp2obj()
+            d = float(np.linalg.norm(g[:3, 3] - ee2world[:3, 3]))
+            if d <= best_d:
+                best, best_d = o, d
+        if best is None:
+            return None
+        self.attached = best.id
+        self.ee_in_obj = se3.inv(best.pose()) @ ee2world  # ee2obj
+        self.obj_in_ee = se3.inv(self.ee_in_obj)  # obj2ee
+        if best.kind == "graspable":
+            best.pose_ = best.pose().copy()
+        return best.id
+
+    def _drop(self, o: SimObject) -> None:
+        H = o.pose().copy()
+        h = self.support_height(self._lowest_point(H, o))
+        bottom = self._lowest_point(H, o)
+        H[2, 3] -= bottom[2] - h
+        if h == 0.0 and o.fill_ml > 0:  # fell on the floor
+            self.spilled_ml += o.fill_ml
+            o.fill_ml = 0.0
+        o.pose_ = H
+
+    # ------------------------------------------------------------------ liquid
+    def flow(self, dt: float) -> float:
+        """Advance the liquid model by ``dt`` s; returns the volume (ml) that left containers."""
+        total = 0.0
+        for o in self.objects.values():
+            if o.kind != "graspable" or o.fill_ml <= 0 or o.capacity_ml <= 0:
+                continue
+            theta = o.tilt()
+            frac = o.fill_ml / o.capacity_ml
+            theta0 = LIQUID["theta_empty"] - (LIQUID["theta_empty"] - LIQUID["theta_full"]) * frac
+            if theta <= theta0:
+                continue
+            q = LIQUID["k"] * (theta - theta0) ** 1.5
+            vol = min(o.fill_ml, q * dt)
+            o.fill_ml -= vol
+            total += vol
+            spout = o.opening2world()
+            receiver = self._receiver(o, spout)
+            if receiver is None:
+                self.spilled_ml += vol
+            else:
+                room = receiver.capacity_ml - receiver.fill_ml
+                landed = min(vol, max(room, 0.0))
+                receiver.fill_ml += landed
+                receiver.received_ml += landed
+                self.poured_ml += landed
+                self.spilled_ml += vol - landed
+        return total
+
+    def _receiver(self, source: SimObject, spout: NDArray[np.float64]) -> SimObject | None:
+        for o in self.objects.values():
+            if o is source or o.kind != "graspable":
+                continue
+            top = o.opening2world()
+            r = float(o.params.get("opening_radius", 0.03))
+            if np.hypot(*(spout[:2] - top[:2])) < r and spout[2] > top[2] - 0.005:
+                return o
+        return None
