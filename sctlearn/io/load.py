@@ -236,9 +236,13 @@ class _Loader:
                 f"{self.where}: object {objects[0]!r} needs /tf, but the "
                 f"recording has no transform topic"
             )
-        required = {t for t in (pose, wrench, trigger, gripper) if t}
-        wanted = list(required) + [t for t in tf_topics if t not in required]
-        rows = self._read(wanted, required)
+        # decoding failures are fatal only for the pose and explicitly requested topics
+        explicit = (pose_topic, wrench_topic, trigger_topic, gripper_topic)
+        required = {pose} | {t for t in explicit if t}
+        required.discard(None)
+        selected = [t for t in (pose, wrench, trigger, gripper) if t]
+        wanted = selected + [t for t in tf_topics if t not in selected]
+        rows = self._read(wanted, required)  # type: ignore[arg-type]
         for role, topic in (
             ("pose", pose),
             ("wrench", wrench),
