@@ -54,7 +54,7 @@ def check_quaternions(
         i = int(bad[0])
         kind = "zero" if norm[i] < 1e-9 else f"non-unit (norm {norm[i]:.6g})"
         raise DataError(
-            f"{where}: {kind} quaternion at t={t_arr[i]:.9f} s ({bad.size} such samples; "
+            f"{where}: {kind} quaternion at t={t_arr[i]:.6f} s ({bad.size} such samples; "
             f"accepted |norm-1| <= {tol:g})"
         )
     n_warn = int(np.sum(dev > QUAT_WARN))
@@ -79,7 +79,7 @@ def poses_from_arrays(
     if not finite.all():
         i = int(np.flatnonzero(~finite)[0])
         raise DataError(
-            f"{where}: NaN or inf in pose at t={t_arr[i]:.9f} s "
+            f"{where}: NaN or inf in pose at t={t_arr[i]:.6f} s "
             f"({int((~finite).sum())} such samples)"
         )
     q_arr = check_quaternions(q_arr, t_arr, where)

@@ -357,7 +357,7 @@ class _Loader:
         bad = ~np.isfinite(W).all(axis=1)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise DataError(f"{where}: NaN or inf in wrench at t={tw[i]:.9f} s")
+            raise DataError(f"{where}: NaN or inf in wrench at t={tw[i]:.6f} s")
         tw, order = clean_samples(tw, where)
         W = W[order]
         return np.stack([np.interp(t, tw, W[:, k]) for k in range(6)], axis=1)

@@ -209,7 +209,7 @@ def demo_from_columns(
         rpy = data[:, [col["roll"], col["pitch"], col["yaw"]]]
         if not np.isfinite(rpy).all():
             i = int(np.flatnonzero(~np.isfinite(rpy).all(axis=1))[0])
-            raise DataError(f"{where}: NaN or inf in pose at t={t[i]:.9f} s (row {i})")
+            raise DataError(f"{where}: NaN or inf in pose at t={t[i]:.6f} s (row {i})")
         q = se3.quaternions_from_matrices(se3.matrices_from_euler_xyz(rpy))
     else:
         q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
@@ -228,7 +228,7 @@ def demo_from_columns(
             notes.append("no torque columns; torque set to zero")
         if not np.isfinite(wrench).all():
             i = int(np.flatnonzero(~np.isfinite(wrench).all(axis=1))[0])
-            raise DataError(f"{where}: NaN or inf in wrench at t={t[i]:.9f} s (row {i})")
+            raise DataError(f"{where}: NaN or inf in wrench at t={t[i]:.6f} s (row {i})")
     gripper = data[:, col["gripper"]].astype(np.float64) if "gripper" in col else None
     t, order = clean_samples(t, where)
     require_samples(t.shape[0], where)
