@@ -6,6 +6,13 @@ DTW alignment (:mod:`~sctlearn.segment.align`), per-demo boundary candidates
 (:mod:`~sctlearn.segment.document`) read by the fitting, KMP and transfer stages.
 """
 
+from sctlearn.segment.align import Alignment, align
+from sctlearn.segment.candidates import (
+    Candidate,
+    contact_candidates,
+    curvature_candidates,
+    event_candidates,
+)
 from sctlearn.segment.document import (
     Boundary,
     Segment,
@@ -14,8 +21,17 @@ from sctlearn.segment.document import (
     read_segments,
     write_segments,
 )
+from sctlearn.segment.pipeline import METHODS, segment_demonstrations
 
 __all__ = [
+    "Alignment",
+    "align",
+    "Candidate",
+    "contact_candidates",
+    "curvature_candidates",
+    "event_candidates",
+    "METHODS",
+    "segment_demonstrations",
     "Boundary",
     "Segment",
     "SegmentDocument",

@@ -1,0 +1,416 @@
+"""Per-demonstration segmentation candidates (thesis §6.3.2).
+
+Three kinds of candidate boundary, each a :class:`Candidate` (demo, sample index, time,
+signal, strength):
+
+* **curvature** — sharp turns of the path. The path is first re-parameterised by arc length
+  so that pauses and speed changes do not matter: positions are lightly smoothed in time
+  (against sensor noise), then a node is emitted each time the path has moved ``step`` metres
+  from the previous node (a pause emits no node). The turning angle at node k is the angle
+  between the chords to the nodes ``chord`` metres behind and ahead, i.e. the curvature
+  integrated over an arc of ``2·chord``. Peaks are found with :func:`scipy.signal.find_peaks`
+  with a prominence of ``min_turn_deg`` (so a straight or gently bowed stroke gives none) and
+  a minimum peak spacing of ``min_distance`` metres of arc length.
+* **contact** — rising (``contact_on``) and falling (``contact_off``) edges of the contact force
+  magnitude, with hysteresis thresholds between the free-motion baseline and the contact
+  level, and contact / gap debouncing.
+* **events** — gripper closing / opening (hysteresis on the opening) and trigger presses.
+
+:func:`enforce_min_length` applies the minimum segment length to one demo's candidates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import find_peaks
+
+from sctlearn.errors import SegmentationError
+from sctlearn.io.demonstration import Demonstration
+
+__all__ = [
+    "Candidate",
+    "SIGNALS",
+    "PRIORITY",
+    "PathCurvature",
+    "path_curvature",
+    "curvature_candidates",
+    "contact_state",
+    "contact_candidates",
+    "event_candidates",
+    "enforce_min_length",
+]
+
+#: Candidate signals. Consensus matches candidates of the same signal only.
+SIGNALS = (
+    "trigger",
+    "gripper_close",
+    "gripper_open",
+    "contact_on",
+    "contact_off",
+    "curvature",
+)
+
+#: Priority when two candidates compete for one place (lower wins): discrete events are
+#: exact, contact edges are sharper in time than a turn of the path.
+PRIORITY = {s: i for i, s in enumerate(SIGNALS)}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A candidate boundary: the next segment would start at sample ``index`` of ``demo``.
+
+    Attributes
+    ----------
+    demo : int
+    index : int
+    time : float
+        ``t[index]``, seconds.
+    signal : str
+        One of :data:`SIGNALS`.
+    strength : float
+        Turning angle (rad) for curvature, force contrast (N) for contact, 1 for events.
+    """
+
+    demo: int
+    index: int
+    time: float
+    signal: str
+    strength: float
+
+    def to_dict(self) -> dict:
+        return {
+            "demo": self.demo,
+            "signal": self.signal,
+            "index": self.index,
+            "time": round(self.time, 6),
+            "strength": round(self.strength, 6),
+        }
+
+
+def _sigma_samples(t: NDArray[np.float64], seconds: float) -> float:
+    dt = float(np.median(np.diff(t)))
+    return max(seconds / dt, 0.0)
+
+
+@dataclass(frozen=True)
+class PathCurvature:
+    """Arc-length curvature profile of one demonstration (see :func:`path_curvature`).
+
+    Attributes
+    ----------
+    node_index : ndarray, shape (M,)
+        Sample index at which each arc-length node was emitted.
+    node_arc : ndarray, shape (M,)
+        Arc length (m) of each node, ``step`` apart.
+    nodes : ndarray, shape (M, 3)
+        Node positions (m).
+    turn : ndarray, shape (M,)
+        Turning angle (rad) at each node over an arc of ``2·chord``.
+    curvature : ndarray, shape (N,)
+        Per sample, ``turn / (2·chord)`` (rad/m) of the node in effect.
+    """
+
+    node_index: NDArray[np.intp]
+    node_arc: NDArray[np.float64]
+    nodes: NDArray[np.float64]
+    turn: NDArray[np.float64]
+    curvature: NDArray[np.float64]
+
+
+def _arc_nodes(p: NDArray[np.float64], step: float) -> NDArray[np.intp]:
+    """Indices where the path has moved ``step`` from the previous node (loop per node)."""
+    n = p.shape[0]
+    idx = [0]
+    i = 0
+    chunk = 256
+    while i < n - 1:
+        j0 = i + 1
+        found = -1
+        while j0 < n:
+            j1 = min(n, j0 + chunk)
+            d = np.linalg.norm(p[j0:j1] - p[i], axis=1)
+            hit = np.flatnonzero(d >= step)
+            if hit.size:
+                found = j0 + int(hit[0])
+                break
+            j0 = j1
+        if found < 0:
+            break
+        idx.append(found)
+        i = found
+    return np.asarray(idx, dtype=np.intp)
+
+
+def path_curvature(
+    demo: Demonstration,
+    *,
+    step: float = 0.005,
+    chord: float = 0.015,
+    time_smooth: float = 0.03,
+) -> PathCurvature:
+    """Turning angle of the path per arc length, robust to noise and pauses.
+
+    Parameters
+    ----------
+    demo : Demonstration
+    step : float
+        Arc-length node spacing (m), default 5 mm (well above the smoothed noise).
+    chord : float
+        Half-width (m) of the arc over which the turning angle is measured, default 15 mm.
+    time_smooth : float
+        Gaussian smoothing of the positions in time (s, standard deviation), default 30 ms.
+
+    Returns
+    -------
+    PathCurvature
+    """
+    if not (step > 0 and chord >= step):
+        raise SegmentationError(f"curvature: need 0 < step <= chord, got {step}, {chord}")
+    p = demo.positions
+    sig = _sigma_samples(demo.t, time_smooth)
+    if sig > 0:
+        p = gaussian_filter1d(p, sig, axis=0, mode="nearest")
+    node_idx = _arc_nodes(p, step)
+    nodes = p[node_idx]
+    m = nodes.shape[0]
+    w = max(1, int(round(chord / step)))
+    turn = np.zeros(m)
+    if m > 2 * w:
+        back = nodes[w:-w] - nodes[: -2 * w]
+        ahead = nodes[2 * w :] - nodes[w:-w]
+        cosang = np.einsum("ij,ij->i", back, ahead) / (
+            np.linalg.norm(back, axis=1) * np.linalg.norm(ahead, axis=1)
+        )
+        turn[w:-w] = np.arccos(np.clip(cosang, -1.0, 1.0))
+    which = np.clip(np.searchsorted(node_idx, np.arange(demo.n), side="right") - 1, 0, m - 1)
+    return PathCurvature(
+        node_index=node_idx,
+        node_arc=np.arange(m) * step,
+        nodes=nodes,
+        turn=turn,
+        curvature=turn[which] / (2 * w * step),
+    )
+
+
+def curvature_candidates(
+    demo: Demonstration,
+    demo_index: int = 0,
+    *,
+    step: float = 0.005,
+    chord: float = 0.015,
+    time_smooth: float = 0.03,
+    min_turn_deg: float = 20.0,
+    min_distance: float = 0.03,
+    speed_smooth: float = 0.1,
+) -> list[Candidate]:
+    """Sharp turns of the path (§6.3.2 "sharp turns in the curvature").
+
+    Parameters
+    ----------
+    demo : Demonstration
+    demo_index : int
+        Index stored in the candidates.
+    step, chord, time_smooth : float
+        See :func:`path_curvature`.
+    min_turn_deg : float
+        Peak prominence of the turning angle (degrees), default 35°: a turn must stand out
+        of its surroundings by this much.
+    min_distance : float
+        Minimum arc length (m) between two turns, default 3 cm (peaks closer than that are
+        one turn; the most prominent is kept).
+
+    speed_smooth : float
+        Gaussian smoothing (s) of the positions for the speed used to place the boundary in
+        time, default 0.1 s.
+
+    Returns
+    -------
+    list of Candidate
+        The sample of each candidate is the middle of the slowest stretch (speed within 15 %
+        of the local range above its minimum) between the chord ends around the turn, so a
+        pause at a corner puts the boundary in the middle of the pause.
+    """
+    pc = path_curvature(demo, step=step, chord=chord, time_smooth=time_smooth)
+    if pc.turn.size < 3:
+        return []
+    peaks, props = find_peaks(
+        pc.turn,
+        prominence=np.deg2rad(min_turn_deg),
+        distance=max(1, int(round(min_distance / step))),
+    )
+    speed = _speed(demo, speed_smooth)
+    out = []
+    m = pc.node_index.shape[0]
+    w = max(1, int(round(chord / step)))
+    for k, prom in zip(peaks, props["prominences"], strict=True):
+        # the turn happens where the motion is slowest between the chord ends (humans slow
+        # down in corners; a pause there puts the boundary in its middle)
+        a = int(pc.node_index[max(k - w, 0)])
+        b = int(pc.node_index[min(k + w, m - 1)])
+        v = speed[a : b + 1]
+        low = v <= v.min() + 0.15 * (v.max() - v.min())
+        j = int(np.argmin(v))
+        lo = j - int(np.argmin(low[j::-1])) + 1 if not low[: j + 1].all() else 0
+        hi = j + int(np.argmin(low[j:])) if not low[j:].all() else len(v)
+        idx = a + (lo + hi - 1) // 2
+        out.append(Candidate(demo_index, idx, float(demo.t[idx]), "curvature", float(prom)))
+    return out
+
+
+def _speed(demo: Demonstration, time_smooth: float) -> NDArray[np.float64]:
+    """Speed (m/s) from positions smoothed in time (Gaussian, ``time_smooth`` s)."""
+    p = demo.positions
+    sig = _sigma_samples(demo.t, time_smooth)
+    if sig > 0:
+        p = gaussian_filter1d(p, sig, axis=0, mode="nearest")
+    return np.linalg.norm(np.gradient(p, demo.t, axis=0), axis=1)
+
+
+def _hysteresis(x: NDArray[np.float64], on: float, off: float) -> NDArray[np.bool_]:
+    """Boolean state: switches on when ``x > on``, off when ``x < off`` (vectorised)."""
+    ev = np.zeros(x.shape[0], dtype=np.int8)
+    ev[x > on] = 1
+    ev[x < off] = -1
+    last = np.where(ev != 0, np.arange(x.shape[0]), -1)
+    last = np.maximum.accumulate(last)
+    state = np.where(last >= 0, ev[np.maximum(last, 0)], -1)
+    return state > 0
+
+
+def _runs(mask: NDArray[np.bool_]) -> NDArray[np.intp]:
+    """``(R, 2)`` start / end (exclusive) indices of the True runs of ``mask``."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return np.stack([np.flatnonzero(d == 1), np.flatnonzero(d == -1)], axis=1)
+
+
+def _debounce(
+    mask: NDArray[np.bool_], t: NDArray[np.float64], min_on: float, min_gap: float
+) -> NDArray[np.bool_]:
+    out = mask.copy()
+    n = t.shape[0]
+    for a, b in _runs(~out):  # fill short gaps between contacts
+        if 0 < a and b < n and t[b] - t[a - 1] < min_gap:
+            out[a:b] = True
+    for a, b in _runs(out):  # drop short contacts
+        if t[b - 1] - t[a] < min_on:
+            out[a:b] = False
+    return out
+
+
+def contact_state(
+    demo: Demonstration,
+    *,
+    on: float | None = None,
+    off: float | None = None,
+    time_smooth: float = 0.03,
+    min_contrast: float = 2.0,
+    min_duration: float = 0.2,
+) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
+    """Contact state from the force magnitude ``‖f‖`` with hysteresis.
+
+    Parameters
+    ----------
+    demo : Demonstration
+        Must have a wrench.
+    on, off : float, optional
+        Thresholds (N). Default: with baseline ``b`` (5th percentile of the smoothed ``‖f‖``)
+        and contact level ``c`` (99th percentile), ``on = b + 0.3 (c - b)`` and
+        ``off = b + 0.2 (c - b)``.
+    time_smooth : float
+        Gaussian smoothing of ``‖f‖`` in time (s), default 30 ms.
+    min_contrast : float
+        With automatic thresholds, no contact is detected unless ``c - b`` ≥ this (N).
+    min_duration : float
+        Contacts and gaps shorter than this (s) are ignored.
+
+    Returns
+    -------
+    state : ndarray of bool, shape (N,)
+    force : ndarray, shape (N,)
+        Smoothed force magnitude (N).
+    on, off : float
+        Thresholds used (N; NaN when no contact was possible).
+    """
+    if demo.wrench is None:
+        raise SegmentationError(f"{demo.source.path or 'demo'}: no wrench for contact detection")
+    f = np.linalg.norm(demo.wrench[:, :3], axis=1)
+    sig = _sigma_samples(demo.t, time_smooth)
+    if sig > 0:
+        f = gaussian_filter1d(f, sig, mode="nearest")
+    if on is None or off is None:
+        b, c = np.percentile(f, [5, 99])
+        if c - b < min_contrast:
+            return np.zeros(demo.n, dtype=bool), f, float("nan"), float("nan")
+        on = b + 0.3 * (c - b) if on is None else on
+        off = b + 0.2 * (c - b) if off is None else off
+    if off > on:
+        raise SegmentationError(f"contact thresholds: off ({off}) must not exceed on ({on})")
+    state = _hysteresis(f, float(on), float(off))
+    state = _debounce(state, demo.t, min_duration, min_duration)
+    return state, f, float(on), float(off)
+
+
+def contact_candidates(
+    demo: Demonstration, demo_index: int = 0, **kwargs: float | None
+) -> list[Candidate]:
+    """Rising and falling edges of the contact state (§6.3.2 "contact forces at rising and
+    falling edges"); keyword arguments go to :func:`contact_state`."""
+    state, f, on, off = contact_state(demo, **kwargs)  # type: ignore[arg-type]
+    out = []
+    contrast = float(np.ptp(f)) if f.size else 0.0
+    for a, b in _runs(state):
+        if a > 0:
+            out.append(Candidate(demo_index, int(a), float(demo.t[a]), "contact_on", contrast))
+        if b < demo.n:
+            out.append(Candidate(demo_index, int(b), float(demo.t[b]), "contact_off", contrast))
+    return out
+
+
+def event_candidates(demo: Demonstration, demo_index: int = 0) -> list[Candidate]:
+    """Gripper closing / opening edges and trigger presses as candidates.
+
+    The gripper opening is thresholded with hysteresis at 40 % / 60 % of its range (when the
+    range exceeds 5 % of its maximum magnitude).
+    """
+    out = []
+    if demo.gripper is not None:
+        g = demo.gripper
+        lo, hi = float(np.min(g)), float(np.max(g))
+        if hi - lo > 0.05 * max(abs(hi), abs(lo), 1e-9):
+            opened = _hysteresis(g, lo + 0.6 * (hi - lo), lo + 0.4 * (hi - lo))
+            ch = np.flatnonzero(np.diff(opened.astype(np.int8)))
+            for i in ch + 1:
+                sig = "gripper_open" if opened[i] else "gripper_close"
+                out.append(Candidate(demo_index, int(i), float(demo.t[i]), sig, 1.0))
+    for tt in demo.triggers:
+        if demo.t[0] < tt <= demo.t[-1]:
+            i = int(np.searchsorted(demo.t, tt, side="left"))
+            out.append(Candidate(demo_index, i, float(demo.t[i]), "trigger", 1.0))
+    return out
+
+
+def _rank(c: Candidate) -> tuple[int, float]:
+    return PRIORITY[c.signal], -c.strength
+
+
+def enforce_min_length(
+    candidates: Iterable[Candidate], t: NDArray[np.float64], min_length: float
+) -> list[Candidate]:
+    """Keep candidates at least ``min_length`` seconds from each other and from both ends.
+
+    Competing candidates are resolved by :data:`PRIORITY`, then strength. Returns them sorted
+    by index.
+    """
+    kept: list[Candidate] = []
+    t0, t1 = float(t[0]), float(t[-1])
+    for c in sorted(candidates, key=_rank):
+        if c.time - t0 < min_length or t1 - c.time < min_length:
+            continue
+        if all(abs(c.time - k.time) >= min_length for k in kept):
+            kept.append(c)
+    return sorted(kept, key=lambda c: c.index)

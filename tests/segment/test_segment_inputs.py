@@ -1,0 +1,153 @@
+"""Alignment properties and the bad inputs of issue 6 (type and message of each)."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from segment_generator import drawer_task, make_demos, random_task
+
+from sctlearn.errors import DataWarning, SegmentationError
+from sctlearn.io.demonstration import Provenance
+from sctlearn.segment.align import align, dtw_numpy, dtw_tslearn
+from sctlearn.segment.candidates import _hysteresis, curvature_candidates
+from sctlearn.segment.pipeline import segment_demonstrations
+
+
+@pytest.fixture(scope="module")
+def drawer():
+    return make_demos(drawer_task(), 5, np.random.default_rng(7))
+
+
+def _named(demos):
+    return [
+        replace(d, source=Provenance(path=f"demo{i}.mcap", time_base="header"))
+        for i, d in enumerate(demos)
+    ]
+
+
+@pytest.mark.parametrize("shape", [(5, 7), (40, 33), (1, 4), (120, 120)])
+def test_dtw_numpy_matches_tslearn(rng, shape):
+    a = rng.normal(size=(shape[0], 3))
+    b = rng.normal(size=(shape[1], 3))
+    p1, c1 = dtw_numpy(a, b)
+    p2, c2 = dtw_tslearn(a, b)
+    assert c1 == pytest.approx(c2, rel=1e-12)
+    np.testing.assert_array_equal(p1, p2)
+
+
+def test_phase_is_monotone_and_aligns_boundaries(drawer):
+    al = align(drawer.demos)
+    for i, s in enumerate(al.phase):
+        assert s.shape == (drawer.demos[i].n,)
+        assert np.all(np.diff(s) >= 0) and 0 <= s[0] and s[-1] <= 1
+        p = al.paths[i]
+        assert np.all(np.diff(p, axis=0) >= 0)
+    # the same true boundary lands at nearby phases in every demo
+    for k in range(3):
+        s_k = [
+            al.phase[i][np.searchsorted(d.t, drawer.boundaries[i][k])]
+            for i, d in enumerate(drawer.demos)
+        ]
+        assert np.ptp(s_k) < 0.15
+    assert np.allclose(np.diag(al.costs), 0)
+    assert al.reference == int(np.argmin(al.costs.sum(axis=1)))
+
+
+def test_time_warp_recovered(drawer):
+    # a demo and its copy played 1.5x slower align onto the identity phase
+    d = drawer.demos[0]
+    slow = replace(d, t=d.t * 1.5)
+    al = align([d, slow], time_weight=0.0)
+    np.testing.assert_allclose(al.phase[1], al.phase[0], atol=0.02)
+
+
+def test_hysteresis_switches_only_past_thresholds():
+    x = np.array([0, 2, 4, 6, 4, 2.5, 6, 2, 1, 4])
+    np.testing.assert_array_equal(_hysteresis(x, on=5, off=3), [0, 0, 0, 1, 1, 0, 1, 0, 0, 0])
+
+
+def test_pause_does_not_create_turns(rng):
+    sd = make_demos(random_task(rng, n_segments=1, contact=False), 1, rng, pause_prob=1.0)
+    assert curvature_candidates(sd.demos[0]) == []
+
+
+def test_contact_without_wrench_names_demos(drawer):
+    demos = _named(drawer.demos)
+    demos[1] = replace(demos[1], wrench=None)
+    demos[3] = replace(demos[3], wrench=None)
+    with pytest.raises(
+        SegmentationError, match=r"contact needs a wrench.*demo1\.mcap.*demo3\.mcap"
+    ):
+        segment_demonstrations(demos, method="contact")
+
+
+def test_auto_without_some_wrench_warns(drawer):
+    demos = _named(drawer.demos)
+    demos[2] = replace(demos[2], wrench=None)
+    with pytest.warns(DataWarning, match=r"contact candidates skipped: no wrench in demo 2"):
+        segment_demonstrations(demos, method="auto")
+
+
+def test_unrelated_demo_is_named(drawer):
+    other = make_demos(random_task(np.random.default_rng(3)), 1, np.random.default_rng(4))
+    demos = _named(drawer.demos[:4] + other.demos)
+    with pytest.warns(DataWarning, match=r"demo 4 \(demo4\.mcap\) looks unrelated"):
+        al = align(demos)
+    assert al.outliers == [4]
+    assert al.reference != 4
+
+
+def test_related_demos_have_no_outlier(drawer):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DataWarning)
+        assert align(drawer.demos).outliers == []
+
+
+def test_single_demo_warns_consensus_off(drawer):
+    with pytest.warns(DataWarning, match="only one demonstration: consensus is off"):
+        doc = segment_demonstrations(drawer.demos[:1], method="auto")
+    assert doc.n_segments == 4  # its own candidates
+    assert doc.params["consensus"] is False
+
+
+def test_too_short_demos(drawer):
+    demos = _named(drawer.demos)
+    demos[2] = demos[2].slice(0, 80)  # 0.8 s
+    with pytest.raises(
+        SegmentationError,
+        match=r"shorter than two minimum segment lengths.*"
+        r"demo 2 \(demo2\.mcap\): 0\.79 s",
+    ):
+        segment_demonstrations(demos, min_length=0.5)
+
+
+def test_different_frames(drawer):
+    demos = _named(drawer.demos)
+    demos[1] = replace(demos[1], frame="world")
+    with pytest.raises(
+        SegmentationError,
+        match=r"different frames.*demo 1 \(demo1\.mcap\) in "
+        r"'world'.*--object",
+    ):
+        segment_demonstrations(demos)
+
+
+def test_unknown_method(drawer):
+    with pytest.raises(SegmentationError, match="unknown method 'magic'"):
+        segment_demonstrations(drawer.demos, method="magic")
+
+
+def test_events_become_boundaries(drawer):
+    demos = []
+    for i, d in enumerate(drawer.demos):
+        g = np.where(d.t < drawer.boundaries[i][2], 0.08, 0.0)  # close when pulling starts
+        trig = np.array([drawer.boundaries[i][0]])
+        demos.append(replace(d, gripper=g, triggers=trig))
+    doc = segment_demonstrations(demos, method="events")
+    assert [s.event for s in doc.segments] == ["start", "trigger", "gripper_close"]
+    for i, d in enumerate(demos):
+        b = doc.boundaries[1]
+        assert d.t[b.indices[i]] == pytest.approx(drawer.boundaries[i][2], abs=0.011)
