@@ -1,0 +1,94 @@
+"""Benchmark: reading a 60 s, 100 Hz recording (6000 PoseStamped + 6000 WrenchStamped) into a
+Demonstration vs. bare decoding of the same messages with mcap-ros2-support.
+
+Run: ``python benchmarks/bench_io.py [--repeat 7]``. Goal (issue 2): overhead <= 20 %.
+The file is written with sctlearn's own writer to a temporary directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sctlearn import se3
+from sctlearn.io import Ros2McapWriter, load_demonstration
+
+
+def make_file(path: Path, seconds: float = 60.0, rate: float = 100.0) -> int:
+    rng = np.random.default_rng(0)
+    n = int(seconds * rate)
+    t = 1.7e9 + np.arange(n) / rate
+    R = se3.so3_exp(np.cumsum(rng.normal(scale=0.01, size=(n, 3)), axis=0))
+    p = np.cumsum(rng.normal(scale=1e-3, size=(n, 3)), axis=0)
+    with Ros2McapWriter(path) as w:
+        w.write_pose("/ee_pose", t, se3.make_pose(R, p), "world")
+        w.write_wrench("/ee_wrench", t, rng.normal(size=(n, 6)), "world")
+    return n
+
+
+def bare_decode(path: Path, log_time_order: bool = True) -> int:
+    """Decode every message with mcap-ros2-support's DecoderFactory (no array building)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    count = 0
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _schema, _channel, _message, _decoded in reader.iter_decoded_messages(
+            topics=["/ee_pose", "/ee_wrench"], log_time_order=log_time_order
+        ):
+            count += 1
+    return count
+
+
+def bare_decode_file_order(path: Path) -> int:
+    """As :func:`bare_decode` without the log-time merge (the order sctlearn reads in)."""
+    return bare_decode(path, log_time_order=False)
+
+
+def ours(path: Path) -> int:
+    d = load_demonstration(path, pose_topic="/ee_pose", wrench_topic="/ee_wrench")
+    return d.n
+
+
+def best_of(fn, path: Path, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn(path)
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeat", type=int, default=7)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench_60s_100hz.mcap"
+        t0 = time.perf_counter()
+        n = make_file(path)
+        t_write = time.perf_counter() - t0
+        assert bare_decode(path) == 2 * n and ours(path) == n  # warm-up + sanity
+        t_bare = best_of(bare_decode, path, args.repeat)
+        t_bare_fo = best_of(bare_decode_file_order, path, args.repeat)
+        t_ours = best_of(ours, path, args.repeat)
+        size = path.stat().st_size
+    print(
+        f"file: {n} PoseStamped + {n} WrenchStamped, {size / 1e6:.2f} MB (zstd), "
+        f"written in {t_write:.3f} s"
+    )
+    print(f"bare decode (mcap-ros2-support): {t_bare * 1e3:.1f} ms (best of {args.repeat})")
+    print(f"bare decode, file order:         {t_bare_fo * 1e3:.1f} ms (best of {args.repeat})")
+    print(f"load_demonstration:              {t_ours * 1e3:.1f} ms (best of {args.repeat})")
+    print(
+        f"ratio ours / bare: {t_ours / t_bare:.3f}  (overhead {100 * (t_ours / t_bare - 1):+.1f} %)"
+    )
+
+
+if __name__ == "__main__":
+    main()
