@@ -55,13 +55,16 @@ def ours(path: Path) -> int:
     return d.n
 
 
-def best_of(fn, path: Path, repeat: int) -> float:
-    times = []
+def best_of(fns, path: Path, repeat: int) -> list[float]:
+    """Best wall time of each function; runs are interleaved so that load from other
+    processes on a shared machine hits all of them alike."""
+    times: list[list[float]] = [[] for _ in fns]
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn(path)
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for k, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn(path)
+            times[k].append(time.perf_counter() - t0)
+    return [min(ts) for ts in times]
 
 
 def main() -> None:
@@ -74,9 +77,9 @@ def main() -> None:
         n = make_file(path)
         t_write = time.perf_counter() - t0
         assert bare_decode(path) == 2 * n and ours(path) == n  # warm-up + sanity
-        t_bare = best_of(bare_decode, path, args.repeat)
-        t_bare_fo = best_of(bare_decode_file_order, path, args.repeat)
-        t_ours = best_of(ours, path, args.repeat)
+        t_bare, t_bare_fo, t_ours = best_of(
+            (bare_decode, bare_decode_file_order, ours), path, args.repeat
+        )
         size = path.stat().st_size
     print(
         f"file: {n} PoseStamped + {n} WrenchStamped, {size / 1e6:.2f} MB (zstd), "
