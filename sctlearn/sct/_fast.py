@@ -1,0 +1,84 @@
+"""Single-pose fast paths of the runtime hot loop, with :mod:`sctlearn.se3` as the reference.
+
+The SCT step (§4.5) handles one pose at 30 Hz; calling the batched, scipy-backed functions of
+:mod:`sctlearn.se3` on ``(1, 4, 4)`` arrays costs tens of microseconds each. These helpers do the
+same maths on one ``(4, 4)`` pose with plain NumPy; ``tests/sct/test_sct_fast.py`` checks them
+against the batched reference functions (parity test, STYLE.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sctlearn import se3
+
+__all__ = ["rot_log", "rot_exp", "limit_velocity1", "euler_to_matrix", "matrix_to_euler"]
+
+
+def rot_log(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation vector ``(3,)`` of one rotation ``(3, 3)``; angle in [0, π]."""
+    c = (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) * 0.5
+    ax = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = 0.5 * math.sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2])
+    angle = math.atan2(s, c)
+    if angle < 1e-8:
+        return 0.5 * ax
+    if angle > math.pi - 1e-3:
+        return se3.so3_log(R)
+    return ax * (angle / (2.0 * s))
+
+
+def rot_exp(w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation ``(3, 3)`` of one rotation vector ``(3,)`` (Rodrigues)."""
+    th = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if th < 1e-8:
+        return np.eye(3) + K + 0.5 * (K @ K)
+    a = math.sin(th) / th
+    b = (1.0 - math.cos(th)) / (th * th)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def limit_velocity1(
+    H_new: NDArray[np.float64], H_prev: NDArray[np.float64], v_max: float, w_max: float, dt: float
+) -> NDArray[np.float64]:
+    """One-pose version of :func:`sctlearn.se3.limit_velocity` (eq. 3.7); same semantics."""
+    out = H_new.copy()
+    d = H_new[:3, 3] - H_prev[:3, 3]
+    n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    max_t = v_max * dt
+    if n > max_t:
+        out[:3, 3] = H_prev[:3, 3] + d * (max_t / n)
+    R_rel = H_new[:3, :3] @ H_prev[:3, :3].T
+    w = rot_log(R_rel)
+    wn = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    max_r = w_max * dt
+    if wn > max_r:
+        out[:3, :3] = rot_exp(w * (max_r / wn)) @ H_prev[:3, :3]
+    return out
+
+
+def euler_to_matrix(rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """One extrinsic-XYZ rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` (as ``se3``'s batched one)."""
+    cr, sr = math.cos(rpy[0]), math.sin(rpy[0])
+    cp, sp = math.cos(rpy[1]), math.sin(rpy[1])
+    cy, sy = math.cos(rpy[2]), math.sin(rpy[2])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def matrix_to_euler(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Extrinsic XYZ angles ``(3,)`` of one rotation, as ``se3.euler_xyz_from_matrices``."""
+    sp = min(1.0, max(-1.0, -R[2, 0]))
+    cp = math.sqrt(R[2, 1] ** 2 + R[2, 2] ** 2)
+    if cp < 1e-9:
+        return np.array([0.0, math.atan2(sp, cp), math.atan2(-R[0, 1], R[1, 1])])
+    return np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(sp), math.atan2(R[1, 0], R[0, 0])])

@@ -1,0 +1,955 @@
+"""Running an instantiated skill: the SCT step of thesis §4.5 and the FSM rules of §4.4.
+
+:class:`SkillInstance` binds a flattened :class:`~sctlearn.sct.skill.Skill` to world-model
+instances and turns user commands ``u (3,)`` into SCT targets E_SCT, one call to
+:meth:`SkillInstance.step` per SCT cycle (30 Hz):
+
+1. δH = map(u) for every input mapping of the active state, applied in order on its feature
+   frame (Algorithm 1, eq. 4.1–4.3);
+2. velocity limits against E_SCT(t−1) (eq. 3.7, §4.2.3);
+3. every active constraint projects its feature frame (Algorithm 2, eq. 4.4);
+4. velocity limits again (§4.3.2); then the maximum-force virtual walls (§4.4.1);
+5. transitions, first whose predicates all hold fires, gated by the interpolator transition
+   condition (§4.4.4.1: the state changes only once ``Dist(E_SCT_no_velocity_limits, E_FRAME)`` is
+   below ``interpolator_transition_threshold``) and the candidate-command rule (§4.4.4.2: while
+   blocked, a command that keeps the predicate true is discarded; one leading back is applied).
+
+A zero command produces no displacement; only an E_SCT outside a constraint is pulled back in,
+under the velocity limits. Target pose correction (§4.6) moves the bound target instance with
+the end-effector while :attr:`SkillInstance.correcting`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from sctlearn import se3
+from sctlearn.errors import DataError, ModelError, SkillError, WorldError
+from sctlearn.sct._fast import euler_to_matrix, limit_velocity1, matrix_to_euler, rot_exp, rot_log
+from sctlearn.sct.expr import parse_mapping_row
+from sctlearn.sct.frames import EE_VARIANTS, FrameContext, FrameSpec, split_name
+from sctlearn.sct.odb import WorldModel
+from sctlearn.sct.skill import (
+    ActiveConstraint,
+    InputMapping,
+    Predicate,
+    Skill,
+    Transition,
+    load_skill,
+    model_kwargs_names,
+)
+
+__all__ = ["RobotStatus", "StepResult", "SkillInstance"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RobotStatus:
+    """What the robot reports at one SCT cycle (all optional).
+
+    Attributes
+    ----------
+    ee_frame : ndarray (4, 4) or None
+        E_FRAME, the frame interpolator's output (§3.4.5). When None, E_SCT(t−1) stands in.
+    ee_measured : ndarray (4, 4) or None
+        E_MEASURED. When None, ``ee_frame`` stands in.
+    wrench : ndarray (6,) or None
+        ``[fx, fy, fz, tx, ty, tz]`` exerted BY the environment ON the end-effector, world frame
+        (N, N·m). When None, zeros.
+    fingers : str or None
+        Current finger configuration name reported by the hand.
+    gripper : float or None
+        Gripper opening, for the simulator's own bookkeeping.
+    """
+
+    ee_frame: NDArray[np.float64] | None = None
+    ee_measured: NDArray[np.float64] | None = None
+    wrench: NDArray[np.float64] | None = None
+    fingers: str | None = None
+    gripper: float | None = None
+
+
+@dataclass
+class StepResult:
+    """Output of one :meth:`SkillInstance.step`.
+
+    Attributes
+    ----------
+    ee_target : ndarray (4, 4)
+        E_SCT(t), to send to the frame interpolator.
+    state : str
+        Active state after the step (``"exit"`` when done).
+    events : list of dict
+        State changes and other events of this step, each with ``type`` (``enter``,
+        ``transition``, ``blocked``, ``force_wall``, ``exit``, ``correction_start``,
+        ``correction_end``) and ``t``.
+    ee_config : str or None
+        Finger configuration name of the active state (``EE_config.config_name``).
+    ee_config_params : dict
+        That configuration's settings from the object database (``{fingers: open}``).
+    torque_safety_level : str
+        ``low`` | ``default`` | ``high`` (§4.4.1, §3.4.3).
+    max_force : dict or None
+        Active virtual walls ``{x: (lo, hi), ...}`` in N (force applied to the environment).
+    velocity_limits : tuple of float
+        ``(k_trans m/s, k_rot rad/s)`` of the active state.
+    parameters : dict
+        All effective parameters of the active state (stiffness, whole-body mode … pass through).
+    done : bool
+        True once ``exit`` is reached.
+    blocked : bool
+        True while a transition waits for the interpolator transition condition.
+    correcting : bool
+        True in target pose correction mode.
+    """
+
+    ee_target: NDArray[np.float64]
+    state: str
+    events: list[dict[str, Any]]
+    ee_config: str | None
+    ee_config_params: dict[str, Any]
+    torque_safety_level: str
+    max_force: dict[str, tuple[float, float]] | None
+    velocity_limits: tuple[float, float]
+    parameters: dict[str, Any]
+    done: bool
+    blocked: bool = False
+    correcting: bool = False
+    t: float = 0.0
+
+
+def _interp(x: float, xs: tuple[float, float], ys: tuple[float, float]) -> float:
+    x0, x1 = xs
+    if x1 <= x0:
+        return ys[1] if x >= x1 else ys[0]
+    s = min(1.0, max(0.0, (x - x0) / (x1 - x0)))
+    return ys[0] + s * (ys[1] - ys[0])
+
+
+def _deadzone(u: NDArray[np.float64], dz: float) -> NDArray[np.float64]:
+    if dz <= 0:
+        return u
+    a = np.maximum(np.abs(u) - dz, 0.0) / (1.0 - dz)
+    return np.sign(u) * a
+
+
+# --------------------------------------------------------------------------- compiled parts
+
+
+class _Feature:
+    """Feature frame F of Algorithms 1 and 2 on the current pose (identity shortcut for EE)."""
+
+    def __init__(self, spec: FrameSpec, ctx: FrameContext) -> None:
+        self.spec = spec
+        self.ctx = ctx
+        self.simple = spec.is_simple_ee()
+
+    def of(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.simple:
+            return H
+        self.ctx.ee = H
+        return self.ctx.pose(self.spec)
+
+
+def _reattach(
+    H: NDArray[np.float64], F: NDArray[np.float64], F_new: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """E after moving its feature frame from F to F_new: ``F_new · (F⁻¹ · E)``."""
+    if F is H:
+        return F_new
+    return F_new @ (se3.inv(F) @ H)
+
+
+class _Mapping:
+    """One compiled input mapping (Algorithm 1): feature frame, displacement, re-attachment."""
+
+    def __init__(self, im: InputMapping, ctx: FrameContext) -> None:
+        self.im = im
+        self.ctx = ctx
+        self.feature = _Feature(im.frame, ctx)
+        self.M = np.asarray(im.matrix, dtype=np.float64)
+
+    def apply(
+        self, H: NDArray[np.float64], u: NDArray[np.float64], k_t: float, k_r: float, dt: float
+    ) -> NDArray[np.float64]:
+        im = self.im
+        u = _deadzone(u, im.deadzone)
+        if not u.any():
+            return H
+        F = self.feature.of(H)
+        scale = im.scale
+        if im.distance_scaling is not None:
+            ds = im.distance_scaling
+            ref = self.ctx.pose(ds.reference)
+            d = float(np.linalg.norm(F[:3, 3] - ref[:3, 3]))
+            scale *= _interp(d, ds.distance, ds.scale)
+        if scale == 0.0:
+            return H
+        if im.kind == "pour":
+            return self._pour(H, F, u, scale * im.gain * k_r * dt)
+        v = (self.M @ u) * scale
+        t = v[:3] * (k_t * dt)
+        r = v[3:] * (k_r * dt)
+        dR = euler_to_matrix(r) if r.any() else None
+        F_new = F.copy()
+        if im.reference == "local":
+            if dR is not None:
+                F_new[:3, :3] = F[:3, :3] @ dR
+            F_new[:3, 3] = F[:3, 3] + F[:3, :3] @ t
+        else:
+            R_u = self.ctx.world.user2world[:3, :3] if im.reference == "user" else np.eye(3)
+            if dR is not None:
+                F_new[:3, :3] = (R_u @ dR @ R_u.T) @ F[:3, :3]
+            F_new[:3, 3] = F[:3, 3] + R_u @ t
+        return _reattach(H, F, F_new)
+
+    def _pour(
+        self, H: NDArray[np.float64], F: NDArray[np.float64], u: NDArray[np.float64], k: float
+    ) -> NDArray[np.float64]:
+        """Pour mapping (§4.2.2): rotate about the feature frame's origin, about the horizontal
+        axis ``up × x`` where x points at the target, by ``k · ([u1, u2, 0] · x)`` (user frame)."""
+        x = _pour_axis(self.ctx, F, self.im.target)
+        if x is None:
+            return H
+        R_u = self.ctx.world.user2world[:3, :3]
+        s = float((R_u[:, :2] @ u[:2]) @ x)
+        if s == 0.0:
+            return H
+        axis = np.array([-x[1], x[0], 0.0])  # up × x
+        dR = rot_exp(axis * (k * s))
+        F_new = F.copy()
+        F_new[:3, :3] = dR @ F[:3, :3]
+        return _reattach(H, F, F_new)
+
+
+def _pour_axis(
+    self_ctx: FrameContext, F: NDArray[np.float64], target: FrameSpec | None
+) -> NDArray[np.float64] | None:
+    """Horizontal unit axis pointing at the target (§4.2.2), or the container's tilt direction."""
+    cands = []
+    if target is not None:
+        d = self_ctx.pose(target)[:3, 3] - F[:3, 3]
+        cands.append((d, 0.01))
+    cands.append((F[:3, 2], 1e-3))
+    cands.append((F[:3, 0], 1e-6))
+    for d, tol in cands:
+        h = np.array([d[0], d[1], 0.0])
+        n = float(np.linalg.norm(h))
+        if n > tol:
+            return h / n
+    return None
+
+
+def _resolve_kwarg(v: Any, ctx: FrameContext, attrs: dict[str, dict[str, Any]]) -> Any:
+    if isinstance(v, FrameSpec):
+        return ctx.value(v)
+    if isinstance(v, tuple) and v and isinstance(v[0], str):
+        tag = v[0]
+        if tag == "origin_position":
+            return ctx.pose(v[1])[:3, 3].copy()
+        if tag == "origin_axis":
+            from sctlearn.sct.frames import AXES
+
+            H = ctx.pose(v[1])
+            ax = str(v[2]).upper()
+            if ax not in AXES:
+                raise SkillError(f"Prismatic: unknown axis {v[2]!r} (valid: X, Y, Z, -X, -Y, -Z)")
+            i, s = AXES[ax]
+            return s * H[:3, i]
+        if tag == "origin_quaternion":
+            return se3.quaternions_from_matrices(ctx.pose(v[1])[:3, :3])
+        if tag == "attribute":
+            ent, attr = split_name(v[1])
+            return attrs[ent][attr]
+    if isinstance(v, tuple):
+        return np.asarray(v, dtype=np.float64)
+    return v
+
+
+def _kwarg_dynamic(v: Any, skill: Skill) -> bool:
+    specs = []
+    if isinstance(v, FrameSpec):
+        specs = [v]
+    elif isinstance(v, tuple) and len(v) > 1 and isinstance(v[1], FrameSpec):
+        specs = [v[1]]
+    for s in specs:
+        for n in s.names():
+            ent, _ = split_name(n)
+            if n == "EE.START_OF_STATE":
+                continue  # constant within a state; the cache key includes the state entry
+            if (
+                n in EE_VARIANTS
+                or ent == "EE"
+                or (ent in skill.entities and skill.entities[ent].attached)
+            ):
+                return True
+    return False
+
+
+class _Constraint:
+    """Common interface: ``apply(H) -> H`` and ``distance(H) -> float``."""
+
+    def __init__(self, ac: ActiveConstraint, ctx: FrameContext) -> None:
+        self.ac = ac
+        self.ctx = ctx
+        self.feature = _Feature(ac.frame, ctx)
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
+        raise NotImplementedError
+
+    def distance(self, H: NDArray[np.float64]) -> float:  # pragma: no cover
+        raise NotImplementedError
+
+
+class _DofFix(_Constraint):
+    """DoF fixing in a reference frame (§4.3.2): fixed values or [lo, hi] ranges per DoF."""
+
+    def __init__(self, ac: ActiveConstraint, ctx: FrameContext) -> None:
+        super().__init__(ac, ctx)
+        self.pos = [(i, v) for i, v in enumerate(ac.fixed[:3]) if v is not None]
+        self.rot = [(i, v) for i, v in enumerate(ac.fixed[3:]) if v is not None]
+        self.R_fixed = None
+        if len(self.rot) == 3 and all(not isinstance(v, tuple) for _, v in self.rot):
+            self.R_fixed = euler_to_matrix(np.array([v for _, v in self.rot], dtype=np.float64))
+
+    def _target(self, F_ref: NDArray[np.float64]) -> NDArray[np.float64]:
+        out = F_ref.copy()
+        for i, v in self.pos:
+            if isinstance(v, tuple):
+                out[i, 3] = min(max(out[i, 3], v[0]), v[1])
+            else:
+                out[i, 3] = v
+        if self.R_fixed is not None:
+            out[:3, :3] = self.R_fixed
+        elif self.rot:
+            rpy = matrix_to_euler(F_ref[:3, :3])
+            for i, v in self.rot:
+                if isinstance(v, tuple):
+                    rpy[i] = min(max(rpy[i], v[0]), v[1])
+                else:
+                    rpy[i] = v
+            out[:3, :3] = euler_to_matrix(rpy)
+        return out
+
+    def _ref(self) -> NDArray[np.float64] | None:
+        return None if self.ac.reference is None else self.ctx.pose(self.ac.reference)
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of(H)
+        ref = self._ref()
+        if ref is None:
+            F_new = self._target(F)
+        else:
+            F_new = ref @ self._target(se3.inv(ref) @ F)
+        return _reattach(H, F, F_new)
+
+    def distance(self, H: NDArray[np.float64]) -> float:
+        F = self.feature.of(H)
+        ref = self._ref()
+        F_ref = F if ref is None else se3.inv(ref) @ F
+        T = self._target(F_ref)
+        return float(
+            np.linalg.norm(T[:3, 3] - F_ref[:3, 3])
+            + se3.ALPHA * np.linalg.norm(rot_log(T[:3, :3] @ F_ref[:3, :3].T))
+        )
+
+
+class _Model(_Constraint):
+    """An explicit model of :mod:`sctlearn.constraints` applied to a feature frame (Algorithm 2)."""
+
+    def __init__(
+        self,
+        ac: ActiveConstraint,
+        ctx: FrameContext,
+        skill: Skill,
+        attrs: dict[str, dict[str, Any]],
+        version_of,
+    ) -> None:
+        super().__init__(ac, ctx)
+        from sctlearn.constraints import get_model_class
+
+        self.cls = get_model_class(ac.model)
+        self.kwargs = model_kwargs_names(self.cls.name, ac.kwargs)
+        self.dynamic = any(_kwarg_dynamic(v, skill) for v in self.kwargs.values())
+        self.attrs = attrs
+        self.version_of = version_of
+        self._key: Any = None
+        self._model: Any = None
+
+    def model(self) -> Any:
+        key = self.version_of()
+        if self._model is None or self.dynamic or key != self._key:
+            kw = {k: _resolve_kwarg(v, self.ctx, self.attrs) for k, v in self.kwargs.items()}
+            if self.ac.projection is not None:
+                kw["projection"] = self.ac.projection
+            ori = kw.get("orientation")
+            if isinstance(ori, np.ndarray) and ori.shape == (4, 4):
+                if hasattr(self.cls, "orientation_from_pose"):
+                    kw["orientation"] = None
+                    kw["orientation"] = self.cls(**kw).orientation_from_pose(ori)
+                else:
+                    kw["orientation"] = se3.quaternions_from_matrices(ori[:3, :3])
+            try:
+                self._model = self.cls(**kw)
+            except ModelError:
+                raise
+            except (TypeError, ValueError) as exc:
+                raise ModelError(f"{self.cls.name}: bad parameters ({exc})") from None
+            self._key = key
+        return self._model
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of(H)
+        m = self.model()
+        F_new = np.asarray(m.project(F[None]))[0]
+        return _reattach(H, F, F_new)
+
+    def distance(self, H: NDArray[np.float64]) -> float:
+        F = self.feature.of(H)
+        return float(np.asarray(self.model().distance(F[None]))[0])
+
+
+class _TiltTowards(_Constraint):
+    """Orientation of the feature frame tilted towards a target by an angle that is a function of
+    the horizontal distance (pour skill, Fig. 4.1 'Tilt towards target')."""
+
+    def _target(self, F: NDArray[np.float64]) -> NDArray[np.float64]:
+        T = self.ctx.pose(self.ac.target)
+        d = T[:3, 3] - F[:3, 3]
+        d[2] = 0.0
+        dist = float(np.linalg.norm(d))
+        up = np.array([0.0, 0.0, 1.0])
+        z = F[:3, 2]
+        w = np.cross(z, up)
+        sn = float(np.linalg.norm(w))
+        cz = float(z @ up)
+        if sn > 1e-12:
+            R_up = rot_exp(w * (math.atan2(sn, cz) / sn)) @ F[:3, :3]
+        elif cz > 0:
+            R_up = F[:3, :3]
+        else:
+            R_up = rot_exp(np.array([math.pi, 0.0, 0.0])) @ F[:3, :3]
+        out = F.copy()
+        if dist < 1e-9:
+            out[:3, :3] = R_up
+            return out
+        alpha = _interp(dist, self.ac.distance, self.ac.angle)
+        h = np.cross(up, d / dist)
+        out[:3, :3] = rot_exp(h * alpha) @ R_up
+        return out
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of(H)
+        return _reattach(H, F, self._target(F))
+
+    def distance(self, H: NDArray[np.float64]) -> float:
+        F = self.feature.of(H)
+        T = self._target(F)
+        return float(se3.ALPHA * np.linalg.norm(rot_log(T[:3, :3] @ F[:3, :3].T)))
+
+
+@dataclass
+class _CompiledState:
+    name: str
+    params: dict[str, Any]
+    mappings: list[_Mapping]
+    constraints: list[_Constraint]
+    transitions: tuple[Transition, ...]
+    k_trans: float
+    k_rot: float
+    itc: float
+    ee_config: str | None
+    ee_config_params: dict[str, Any]
+    max_force: dict[str, tuple[float, float]] | None
+    correction_mapping: NDArray[np.float64] | None = field(default=None)
+
+
+# --------------------------------------------------------------------------- the instance
+
+
+class SkillInstance:
+    """A skill bound to world instances and running (thesis §4.5).
+
+    Parameters
+    ----------
+    skill : Skill or str or Path
+        A loaded skill, or a path / bundled name passed to :func:`load_skill`.
+    world : WorldModel
+        The world model; bound instances are read from it on every step (poses may change).
+    bindings : dict
+        Entity name → instance id, e.g. ``{"target": "drawer_handle$0"}``.
+    ee_start : array_like (4, 4)
+        E_SCT when the skill starts (usually the current E_FRAME). Attached entities
+        (``grasped``) keep their pose relative to it.
+    t0 : float
+        Time of the start, s.
+
+    Raises
+    ------
+    WorldError
+        When a binding is missing, names an unknown instance, an instance of the wrong class, or
+        one whose class lacks a frame, configuration or attribute that the skill uses.
+    """
+
+    def __init__(
+        self,
+        skill: Skill | str,
+        world: WorldModel,
+        bindings: dict[str, str],
+        ee_start: npt.ArrayLike,
+        t0: float = 0.0,
+    ) -> None:
+        self.skill = skill if isinstance(skill, Skill) else load_skill(skill, world.odb)
+        self.world = world
+        self.bindings = dict(bindings)
+        H0 = se3.check_poses(ee_start, "ee_start")
+        if H0.shape != (4, 4):
+            raise DataError(f"ee_start: expected shape (4, 4), got {H0.shape}")
+        self._check_bindings()
+        attached = {}
+        frames = {}
+        attrs: dict[str, dict[str, Any]] = {}
+        for en, iid in self.bindings.items():
+            inst = world.get(iid)
+            frames[en] = inst.cls.frames
+            attrs[en] = inst.cls.attributes
+            es = self.skill.entities.get(en)
+            if es is not None and es.attached:
+                attached[en] = se3.inv(H0) @ inst.obj2world
+        self._attrs = attrs
+        self.ctx = FrameContext(world, self.bindings, attached, frames)
+        self.H = np.array(H0)
+        self.t = float(t0)
+        self.t_state = 0.0
+        self.state = self.skill.start
+        self.done = False
+        self.correcting = False
+        self._entry = 0
+        self._prev_trigger = False
+        self._latched = False
+        self._blocked = False
+        self._wrench_start = np.zeros(6)
+        self._last_valid = self.H[:3, 3].copy()
+        self._compiled: dict[str, _CompiledState] = {}
+        self._events: list[dict[str, Any]] = []
+        self.ctx.ee_start_of_state = self.H.copy()
+        self.ctx.ee_frame = self.H
+        self.ctx.ee_measured = self.H
+        self._cs = self._compile(self.state)
+        self._events.append({"type": "enter", "state": self.state, "t": self.t})
+
+    # ------------------------------------------------------------------ setup
+    def _check_bindings(self) -> None:
+        sk = self.skill
+        for en in self.bindings:
+            if en not in sk.entities:
+                raise WorldError(
+                    f"skill {sk.name!r} has no entity {en!r} (entities: "
+                    f"{', '.join(sk.entities) or 'none'})"
+                )
+        used = sk.frames_used()
+        for en, es in sk.entities.items():
+            if en not in self.bindings:
+                raise WorldError(
+                    f"entity {en!r} of skill {sk.name!r} is not bound (give "
+                    f"bindings={{{en!r}: 'instance$0'}})"
+                )
+            inst = self.world.get(self.bindings[en])
+            if es.cls is not None and not inst.cls.is_a(es.cls):
+                raise WorldError(
+                    f"entity {en!r} of skill {sk.name!r} needs class {es.cls}, but {inst.id!r} is "
+                    f"a {inst.cls.name} ({' <- '.join(inst.cls.ancestors)})"
+                )
+            missing = sorted(used.get(en, set()) - set(inst.cls.frames))
+            if missing:
+                raise WorldError(
+                    f"entity {en!r} bound to {inst.id!r} (class {inst.cls.name}) lacks frame "
+                    f"{missing[0]!r} used by skill {sk.name!r}"
+                )
+        for sn, st in sk.states.items():
+            cfg = st.parameters.get("EE_config")
+            if isinstance(cfg, dict) and cfg.get("entity") in self.bindings:
+                inst = self.world.get(self.bindings[cfg["entity"]])
+                if cfg.get("config_name") not in inst.cls.configs:
+                    raise WorldError(
+                        f"states.{sn}.parameters.EE_config: {inst.id!r} (class {inst.cls.name}) "
+                        f"has no config {cfg.get('config_name')!r}"
+                    )
+
+    def _version(self) -> tuple[int, int]:
+        return (self.world.version, self._entry)
+
+    def _compile(self, name: str) -> _CompiledState:
+        if name in self._compiled:
+            return self._compiled[name]
+        if name == "exit":
+            prev = self._cs
+            cs = _CompiledState(
+                "exit",
+                prev.params,
+                [],
+                [],
+                (),
+                prev.k_trans,
+                prev.k_rot,
+                prev.itc,
+                prev.ee_config,
+                prev.ee_config_params,
+                None,
+            )
+            return cs
+        st = self.skill.state(name)
+        params = self.skill.parameters_of(name)
+        maps = [_Mapping(m, self.ctx) for m in st.mappings]
+        cons: list[_Constraint] = []
+        for c in st.active_constraints:
+            if c.kind == "dof":
+                cons.append(_DofFix(c, self.ctx))
+            elif c.kind == "model":
+                cons.append(_Model(c, self.ctx, self.skill, self._attrs, self._version))
+            else:
+                cons.append(_TiltTowards(c, self.ctx))
+        cfg = params.get("EE_config")
+        cfg_name, cfg_params = None, {}
+        if isinstance(cfg, dict) and cfg.get("entity") in self.bindings:
+            cfg_name = cfg.get("config_name")
+            inst = self.world.get(self.bindings[cfg["entity"]])
+            cfg_params = dict(inst.cls.configs.get(cfg_name, {}))
+        itc = params.get("interpolator_transition_threshold")
+        itc = math.inf if itc is None else float(itc)
+        mf = params.get("max_force")
+        cs = _CompiledState(
+            name,
+            params,
+            maps,
+            cons,
+            st.transitions,
+            float(params["k_trans"]),
+            float(params["k_rot"]),
+            itc,
+            cfg_name,
+            cfg_params,
+            dict(mf) if mf else None,
+        )
+        self._compiled[name] = cs
+        return cs
+
+    # ------------------------------------------------------------------ pipeline
+    def _pipeline(
+        self,
+        H_prev: NDArray[np.float64],
+        u: NDArray[np.float64] | None,
+        dt: float,
+        limits: bool = True,
+    ) -> NDArray[np.float64]:
+        cs = self._cs
+        H = H_prev
+        if u is not None and cs.mappings:
+            for m in cs.mappings:
+                H = m.apply(H, u, cs.k_trans, cs.k_rot, dt)
+            if limits and H is not H_prev:
+                H = limit_velocity1(H, H_prev, cs.k_trans, cs.k_rot, dt)
+        if cs.constraints:
+            for c in cs.constraints:
+                H = c.apply(H)
+            if limits and H is not H_prev:
+                H = limit_velocity1(H, H_prev, cs.k_trans, cs.k_rot, dt)
+        return H
+
+    def project(self, H: npt.ArrayLike | None = None) -> NDArray[np.float64]:
+        """Apply the active state's constraints to ``H`` (default E_SCT) without velocity limits."""
+        H_arr = self.H if H is None else se3.check_poses(H, "H")
+        self.ctx.ee = H_arr
+        return self._pipeline(H_arr, None, 1.0, limits=False)
+
+    def constraint_distances(self, H: npt.ArrayLike | None = None) -> list[float]:
+        """Distance of ``H`` (default E_SCT) to each active constraint of the active state."""
+        H_arr = self.H if H is None else se3.check_poses(H, "H")
+        return [c.distance(H_arr) for c in self._cs.constraints]
+
+    # ------------------------------------------------------------------ predicates
+    def _value(self, p: Predicate, H: NDArray[np.float64], wrench: NDArray[np.float64]) -> float:
+        if p.kind == "wrench":
+            w = wrench - self._wrench_start if p.relative else wrench
+            if p.wrench_frame is not None:
+                self.ctx.ee = H
+                R = self.ctx.pose(p.wrench_frame)[:3, :3]
+                w = np.concatenate([R.T @ w[:3], R.T @ w[3:]])
+            return float(np.dot(p.weights, w))
+        self.ctx.ee = H
+        F = self.ctx.pose(p.frame)
+        Ref = self.ctx.pose(p.reference)
+        if p.function == "TiltAngle":
+            c = float(F[:3, 2] @ Ref[:3, 2])
+            return math.acos(min(1.0, max(-1.0, c)))
+        rel = se3.inv(Ref) @ F
+        d = np.concatenate([rel[:3, 3], rot_log(rel[:3, :3])])
+        wts = np.asarray(p.weights)
+        if p.function == "Displacement":
+            return float(wts @ d)
+        return math.sqrt(float(wts @ (d * d)))
+
+    def _holds(
+        self, t: Transition, H: NDArray[np.float64], edge: bool, wrench: NDArray[np.float64]
+    ) -> bool:
+        for p in t.predicates:
+            if p.kind == "trigger":
+                ok = edge if p.trigger else not edge
+            elif p.kind == "timeout":
+                ok = self.t_state >= p.timeout - 1e-12
+            else:
+                v = self._value(p, H, wrench)
+                lo, hi = p.range
+                ok = v < lo or v > hi
+            if not ok:
+                return False
+        return True
+
+    def _first(self, H: NDArray[np.float64], edge: bool, wrench: NDArray[np.float64]) -> int | None:
+        for i, t in enumerate(self._cs.transitions):
+            if self._holds(t, H, edge, wrench):
+                return i
+        return None
+
+    # ------------------------------------------------------------------ step
+    def step(
+        self,
+        u: npt.ArrayLike,
+        trigger: bool = False,
+        status: RobotStatus | None = None,
+        dt: float = 1.0 / 30.0,
+    ) -> StepResult:
+        """One SCT cycle (§4.5): command → E_SCT(t), then transitions (§4.4.4).
+
+        Parameters
+        ----------
+        u : array_like (3,)
+            User command ``[u1, u2, u3]`` in [-1, 1] (values are clipped), unit-less (eq. 3.6).
+        trigger : bool
+            The user trigger's level; ``trigger: true`` predicates fire on its rising edge.
+        status : RobotStatus, optional
+            E_FRAME, E_MEASURED, wrench, fingers.
+        dt : float
+            Cycle time, s.
+
+        Raises
+        ------
+        DataError
+            On a non-finite or wrongly shaped command, a bad ``dt`` or a bad status pose.
+        """
+        u_arr = np.asarray(u, dtype=np.float64)
+        if u_arr.shape != (3,):
+            raise DataError(f"step: command u must have shape (3,), got {u_arr.shape}")
+        if not np.all(np.isfinite(u_arr)):
+            raise DataError(f"step: command u must be finite, got {u_arr.tolist()}")
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise DataError(f"step: dt must be a finite positive number of seconds, got {dt!r}")
+        u_arr = np.clip(u_arr, -1.0, 1.0)
+        status = status or RobotStatus()
+        events = self._events
+        self._events = []
+        wrench = (
+            np.zeros(6) if status.wrench is None else np.asarray(status.wrench, dtype=np.float64)
+        )
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            raise DataError(f"step: status.wrench must be 6 finite numbers, got {wrench.tolist()}")
+        ee_frame = (
+            self.H
+            if status.ee_frame is None
+            else se3.check_poses(status.ee_frame, "status.ee_frame")
+        )
+        self.ctx.ee_frame = ee_frame
+        self.ctx.ee_measured = (
+            ee_frame
+            if status.ee_measured is None
+            else se3.check_poses(status.ee_measured, "status.ee_measured")
+        )
+        edge = bool(trigger) and not self._prev_trigger
+        self._prev_trigger = bool(trigger)
+        self.t += dt
+        if self.done:
+            return self._result(events)
+        self.t_state += dt
+        if self.correcting:
+            self._correct(u_arr, dt)
+            return self._result(events)
+
+        H_prev = self.H
+        H_cand = self._pipeline(H_prev, u_arr, dt)
+        H_cand = self._walls(H_cand, H_prev, wrench, events)
+        idx = self._first(H_cand, edge or self._latched, wrench)
+        if idx is None:
+            self.H = H_cand
+            self._latched = False
+            self._blocked = False
+        else:
+            tr = self._cs.transitions[idx]
+            H_free = self._pipeline(H_prev, None, dt, limits=False)
+            gap = float(se3.dist(H_free, ee_frame)) if math.isfinite(self._cs.itc) else 0.0
+            if gap <= self._cs.itc:
+                self.H = H_cand
+                self._latched = False
+                self._blocked = False
+                self._enter(tr.to, idx, wrench, events)
+            else:
+                # §4.4.4.2: the candidate keeps the predicate true → discard the command
+                self.H = self._pipeline(H_prev, None, dt)
+                if any(p.kind == "trigger" for p in tr.predicates):
+                    self._latched = True
+                if not self._blocked:
+                    events.append(
+                        {
+                            "type": "blocked",
+                            "state": self.state,
+                            "to": tr.to,
+                            "gap": gap,
+                            "t": self.t,
+                        }
+                    )
+                self._blocked = True
+        return self._result(events)
+
+    def _walls(
+        self,
+        H: NDArray[np.float64],
+        H_prev: NDArray[np.float64],
+        wrench: NDArray[np.float64],
+        events: list[dict[str, Any]],
+    ) -> NDArray[np.float64]:
+        """Maximum-force virtual walls (§4.4.1) in world x, y, z; force applied = −wrench."""
+        mf = self._cs.max_force
+        if not mf:
+            self._last_valid = H[:3, 3].copy()
+            return H
+        out = H
+        for i, ax in enumerate("xyz"):
+            if ax not in mf:
+                self._last_valid[i] = H[i, 3]
+                continue
+            lo, hi = mf[ax]
+            f = -wrench[i]
+            if f > hi and H[i, 3] > self._last_valid[i]:
+                out = out.copy() if out is H else out
+                out[i, 3] = self._last_valid[i]
+                events.append({"type": "force_wall", "axis": ax, "force": f, "t": self.t})
+            elif f < lo and H[i, 3] < self._last_valid[i]:
+                out = out.copy() if out is H else out
+                out[i, 3] = self._last_valid[i]
+                events.append({"type": "force_wall", "axis": ax, "force": f, "t": self.t})
+            elif lo <= f <= hi:
+                self._last_valid[i] = H_prev[i, 3]
+        return out
+
+    def _enter(
+        self, name: str, idx: int | None, wrench: NDArray[np.float64], events: list[dict[str, Any]]
+    ) -> None:
+        old = self.state
+        old_cfg = self._cs.ee_config
+        events.append(
+            {"type": "transition", "from": old, "to": name, "transition": idx, "t": self.t}
+        )
+        self.state = name
+        self.t_state = 0.0
+        self._entry += 1
+        self._wrench_start = np.array(wrench)
+        self.ctx.ee_start_of_state = self.H.copy()
+        self._last_valid = self.H[:3, 3].copy()
+        self._cs = self._compile(name)
+        if name == "exit":
+            self.done = True
+            events.append({"type": "exit", "t": self.t})
+            return
+        events.append({"type": "enter", "state": name, "t": self.t})
+        if self._cs.ee_config != old_cfg and self._cs.ee_config is not None:
+            events.append(
+                {
+                    "type": "ee_config",
+                    "config": self._cs.ee_config,
+                    "params": self._cs.ee_config_params,
+                    "t": self.t,
+                }
+            )
+        log.debug("skill %s: %s -> %s at t=%.3f", self.skill.name, old, name, self.t)
+
+    def _result(self, events: list[dict[str, Any]]) -> StepResult:
+        cs = self._cs
+        return StepResult(
+            ee_target=self.H.copy(),
+            state=self.state,
+            events=events,
+            ee_config=cs.ee_config,
+            ee_config_params=cs.ee_config_params,
+            torque_safety_level=str(cs.params.get("torque_safety_level", "default")),
+            max_force=cs.max_force,
+            velocity_limits=(cs.k_trans, cs.k_rot),
+            parameters=cs.params,
+            done=self.done,
+            blocked=self._blocked,
+            correcting=self.correcting,
+            t=self.t,
+        )
+
+    # ------------------------------------------------------------------ §4.6
+    def _correction_entity(self) -> str:
+        corr = self.skill.correction or {}
+        return str(corr.get("entity", "target"))
+
+    def start_correction(self) -> None:
+        """Enter target pose correction mode (§4.6): commands move E_SCT and the target instance."""
+        en = self._correction_entity()
+        if en not in self.bindings:
+            raise SkillError(f"skill {self.skill.name!r}: no entity {en!r} to correct")
+        if not self.correcting:
+            self.correcting = True
+            self._events.append(
+                {
+                    "type": "correction_start",
+                    "entity": en,
+                    "instance": self.bindings[en],
+                    "t": self.t,
+                }
+            )
+
+    def stop_correction(self) -> None:
+        """Leave correction mode; assistance resumes with the corrected target pose."""
+        if self.correcting:
+            self.correcting = False
+            en = self._correction_entity()
+            self._events.append(
+                {
+                    "type": "correction_end",
+                    "entity": en,
+                    "instance": self.bindings[en],
+                    "pose": self.world.pose(self.bindings[en]).copy(),
+                    "t": self.t,
+                }
+            )
+
+    def _correct(self, u: NDArray[np.float64], dt: float) -> None:
+        corr = self.skill.correction or {}
+        M = parse_mapping_row(corr.get("mapping", ["tx", "ty", "tz", 0, 0, 0]))
+        R_u = self.world.user2world[:3, :3]
+        v = M @ u
+        H_prev = self.H
+        H = H_prev.copy()
+        H[:3, 3] = H_prev[:3, 3] + R_u @ (v[:3] * self._cs.k_trans * dt)
+        if v[3:].any():
+            H[:3, :3] = (R_u @ euler_to_matrix(v[3:] * self._cs.k_rot * dt) @ R_u.T) @ H_prev[
+                :3, :3
+            ]
+        H = limit_velocity1(H, H_prev, self._cs.k_trans, self._cs.k_rot, dt)
+        if H is H_prev or np.array_equal(H, H_prev):
+            return
+        D = H @ se3.inv(H_prev)
+        iid = self.bindings[self._correction_entity()]
+        # move the target rigidly with the end-effector (rotation about the EE position)
+        self.world.update_pose(iid, D @ self.world.pose(iid))
+        self.H = H
