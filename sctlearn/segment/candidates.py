@@ -356,18 +356,56 @@ def contact_state(
 
 
 def contact_candidates(
-    demo: Demonstration, demo_index: int = 0, **kwargs: float | None
+    demo: Demonstration,
+    demo_index: int = 0,
+    *,
+    rise_level: float = 0.1,
+    fall_level: float = 0.25,
+    **kwargs: float | None,
 ) -> list[Candidate]:
     """Rising and falling edges of the contact state (§6.3.2 "contact forces at rising and
-    falling edges"); keyword arguments go to :func:`contact_state`."""
+    falling edges").
+
+    The contact intervals come from :func:`contact_state` (keyword arguments go there); each
+    edge is then placed where the force crosses a level between the baseline ``b`` and the
+    contact level ``c`` (5th / 99th percentiles of the smoothed ``‖f‖``): a rising edge where
+    the force last leaves ``b + rise_level (c - b)`` before the contact is detected (the
+    start of the ramp), a falling edge where it last drops below ``b + fall_level (c - b)``
+    (releases decay slowly, so the knee at the baseline would be late).
+
+    Parameters
+    ----------
+    demo : Demonstration
+    demo_index : int
+    rise_level, fall_level : float
+        Fractions of the force contrast locating the edges, defaults 0.1 and 0.25 (0.25 was
+        chosen on the Figueroa rim-wiping demos; see docs/segment.md).
+    """
     state, f, on, off = contact_state(demo, **kwargs)  # type: ignore[arg-type]
-    out = []
-    contrast = float(np.ptp(f)) if f.size else 0.0
-    for a, b in _runs(state):
+    out: list[Candidate] = []
+    runs = _runs(state)
+    if not runs.size:
+        return out
+    b, c = np.percentile(f, [5, 99])
+    contrast = float(c - b)
+    rise = b + rise_level * contrast
+    fall = b + fall_level * contrast
+    for k, (a, e) in enumerate(runs):
+        lo = runs[k - 1][1] if k > 0 else 0  # do not move past the previous contact
+        hi = runs[k + 1][0] if k + 1 < len(runs) else demo.n
         if a > 0:
-            out.append(Candidate(demo_index, int(a), float(demo.t[a]), "contact_on", contrast))
-        if b < demo.n:
-            out.append(Candidate(demo_index, int(b), float(demo.t[b]), "contact_off", contrast))
+            below = np.flatnonzero(f[lo:a] <= rise)
+            i = int(lo + below[-1] + 1) if below.size else int(a)
+            i = min(max(i, 1), a)
+            out.append(Candidate(demo_index, i, float(demo.t[i]), "contact_on", contrast))
+        if e < demo.n:
+            # up to where the force is back near the baseline (not into the next ramp)
+            back = np.flatnonzero(f[e:hi] <= rise)
+            stop = int(e + back[0]) if back.size else hi
+            above = np.flatnonzero(f[a:stop] >= fall)
+            j = int(a + above[-1] + 1) if above.size else int(e)
+            j = min(max(j, a + 1), demo.n - 1)
+            out.append(Candidate(demo_index, j, float(demo.t[j]), "contact_off", contrast))
     return out
 
 

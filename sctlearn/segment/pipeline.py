@@ -99,7 +99,7 @@ def segment_demonstrations(
     method: str = "auto",
     min_length: float = 0.5,
     window: float | None = None,
-    features: Sequence[str] = ("position",),
+    features: Sequence[str] | None = None,
     records: Sequence[dict[str, Any]] | None = None,
     curvature_options: dict[str, Any] | None = None,
     contact_options: dict[str, Any] | None = None,
@@ -122,8 +122,10 @@ def segment_demonstrations(
     window : float, optional
         Consensus window (s of the reference demo): corresponding candidates must lie within
         this after alignment. Default: 10 % of the reference duration.
-    features : sequence of str
-        DTW features (``position``, ``orientation``, ``wrench``).
+    features : sequence of str, optional
+        DTW features (``position``, ``orientation``, ``wrench``). Default: position, plus
+        wrench when contact candidates are used (contact phases then align on the force
+        too, which matters for repetitive motions such as wiping).
     records : sequence of dict, optional
         Per demo, the load options to store (see :func:`~sctlearn.segment.document.demo_record`).
     curvature_options, contact_options : dict, optional
@@ -171,6 +173,8 @@ def segment_demonstrations(
             )
     else:
         signals = [method]
+    if features is None:
+        features = ("position", "wrench") if "contact" in signals else ("position",)
     if h == 1:
         warnings.warn(
             "only one demonstration: consensus is off, every candidate becomes a boundary "
@@ -247,6 +251,7 @@ def segment_demonstrations(
         "n_candidates": [len(c) for c in cands],
         "curvature_options": dict(curvature_options or {}),
         "contact_options": dict(contact_options or {}),
+        "features": list(features),
         "max_samples": max_samples,
         "sakoe_chiba_radius": sakoe_chiba_radius,
     }

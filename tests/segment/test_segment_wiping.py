@@ -1,0 +1,51 @@
+"""Contact segmentation of the labelled rim-wiping demonstrations (N. Figueroa, ../shared).
+
+Issue 6: the wipe-phase boundaries (reach -> wipe, wipe -> retract) must be found within
++-3 % of each demo's duration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sctlearn.segment.datasets import figueroa_labels, load_figueroa_wiping
+from sctlearn.segment.pipeline import segment_demonstrations
+
+pytestmark = pytest.mark.shared
+
+
+@pytest.fixture(scope="module")
+def wiping(datasets_dir):
+    path = datasets_dir / "figueroa_wiping" / "circular_wiping_dataset.mat"
+    if not path.is_file():
+        pytest.skip("figueroa_wiping dataset not present")
+    return load_figueroa_wiping(path), figueroa_labels(path)
+
+
+def test_wipe_phase_boundaries_within_3_percent(wiping):
+    demos, labels = wiping
+    doc = segment_demonstrations(demos, method="contact")
+    assert [s.event for s in doc.segments] == ["start", "contact_on", "contact_off"]
+    errors = []
+    for i, (d, lab) in enumerate(zip(demos, labels, strict=True)):
+        true_on = int(np.flatnonzero(lab == 2)[0])
+        true_off = int(np.flatnonzero(lab == 3)[0])
+        for b, true in zip(doc.boundaries, (true_on, true_off), strict=True):
+            errors.append(abs(d.t[b.indices[i]] - d.t[true]) / d.duration)
+    # figure reported in docs/segment.md: max 2.5 %, mean about 1.5 %
+    assert max(errors) <= 0.03, np.round(np.array(errors) * 100, 2)
+
+
+def test_wiping_reload_from_document(wiping, tmp_path, datasets_dir):
+    from sctlearn.segment.document import read_segments, write_segments
+
+    demos, _ = wiping
+    path = datasets_dir / "figueroa_wiping" / "circular_wiping_dataset.mat"
+    recs = [{"loader": "figueroa_wiping", "item": i} for i in range(len(demos))]
+    doc = segment_demonstrations(demos, method="contact", records=recs)
+    write_segments(doc, tmp_path / "s.json")
+    back = read_segments(tmp_path / "s.json")
+    assert back.demos[2].source.path == str(path)
+    for a, b in zip(back.segment_poses(1), doc.segment_poses(1), strict=True):
+        np.testing.assert_array_equal(a, b)
