@@ -152,6 +152,7 @@ class _Loader:
         self.where = str(index.path)
         self.notes: list[str] = list(index.notes)
         self.topics: dict[str, str] = {}
+        self.ref = "world"
 
     # ------------------------------------------------------------------ reading
     def _read(self, topics: Iterable[str], required: set[str]) -> dict[str, list[tuple]]:
@@ -249,16 +250,18 @@ class _Loader:
             ("trigger", trigger),
             ("gripper", gripper),
         ):
-            if topic:
+            if topic and (role == "trigger" or rows[topic]):  # roles that yielded data
                 self.topics[role] = topic
         tree = self._tree(rows, tf_topics) if tf_topics else TfTree()
         self.notes.extend(tree.notes)
 
         if pose is not None:
             t, H, ref, offset = self._poses(pose, rows[pose])
+            self.ref = ref
         else:
             assert frame is not None
             t, H, ref = self._poses_from_tf(tree, frame)
+            self.ref = ref
             offset = 0.0
             self.topics["pose"] = f"/tf:{frame}"
         obj = self._objects(tree, ref, t, objects, frame)
@@ -354,6 +357,12 @@ class _Loader:
         cols = list(zip(*rows, strict=True))
         tw = self._times(np.asarray(cols[0], np.int64), np.asarray(cols[1], np.int64), topic)
         W = np.asarray(cols[3:9], dtype=np.float64).T
+        frames = sorted(set(cols[2]) - {self.ref})
+        if frames:
+            self.notes.append(
+                f"{where}: wrench frame_id {frames} differs from the pose frame {self.ref!r}; "
+                "taken as recorded (not rotated)"
+            )
         bad = ~np.isfinite(W).all(axis=1)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])

@@ -36,8 +36,17 @@ _COMPRESSION = {
 
 
 def _ns(t: npt.ArrayLike) -> np.ndarray:
-    """Seconds → integer nanoseconds (int64), rounded."""
-    return np.round(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
+    """Seconds → integer nanoseconds (int64), rounded.
+
+    MCAP log times are unsigned and ROS 2 stamps have 32-bit seconds, so times must lie in
+    ``[0, 2**31)`` s.
+    """
+    t_arr = np.asarray(t, dtype=np.float64)
+    if t_arr.size and (not np.all(np.isfinite(t_arr)) or t_arr.min() < 0 or t_arr.max() >= 2**31):
+        raise DataError(
+            f"MCAP times must be finite and within [0, 2**31) s, got [{t_arr.min()}, {t_arr.max()}]"
+        )
+    return np.round(t_arr * 1e9).astype(np.int64)
 
 
 def _stamp(ns: int, frame_id: str) -> dict[str, Any]:

@@ -5,12 +5,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as PlainRos2Writer
 
 from sctlearn import se3
-from sctlearn.io import Demonstration, load_demonstration, load_demonstrations, write_demonstration
+from sctlearn.io import (
+    Demonstration,
+    Ros2McapWriter,
+    load_demonstration,
+    load_demonstrations,
+    write_demonstration,
+)
 from sctlearn.io.ros2_msgs import SCHEMAS
 
 
@@ -149,3 +157,35 @@ def test_io_compressions(tmp_path, rng, compression):
     d = _random_demo(rng)
     e = load_demonstration(write_demonstration(d, tmp_path / "d.mcap", compression=compression))
     np.testing.assert_allclose(e.poses, d.poses, atol=1e-12)
+
+
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 30),
+    t0=st.floats(0, 2e9, allow_nan=False),
+    near_pi=st.booleans(),
+)
+@settings(max_examples=25, deadline=None)
+def test_io_roundtrip_property(tmp_path_factory, seed, n, t0, near_pi):
+    """Any poses (incl. rotations near pi, epoch-scale times) survive write → read."""
+    rng = np.random.default_rng(seed)
+    rv = rng.normal(size=(n, 3))
+    rv /= np.linalg.norm(rv, axis=1, keepdims=True)
+    angle = np.pi - rng.uniform(0, 1e-6, n) if near_pi else rng.uniform(0, np.pi, n)
+    H = se3.make_pose(se3.so3_exp(rv * angle[:, None]), rng.normal(scale=10, size=(n, 3)))
+    t = t0 + np.cumsum(rng.uniform(1e-3, 0.1, n))
+    d = Demonstration(t=t, poses=H)
+    path = tmp_path_factory.mktemp("prop") / "p.mcap"
+    e = load_demonstration(write_demonstration(d, path))
+    # stamps are integer ns: error <= 0.5 ns plus float64 rounding of |t| (<= 2.4e-7 at 2e9)
+    np.testing.assert_allclose(e.t, t, rtol=0, atol=1e-9 + 2.3e-16 * np.abs(t).max() * 2)
+    np.testing.assert_allclose(e.poses, H, atol=1e-9)
+
+
+def test_io_writer_rejects_negative_times(tmp_path):
+    from sctlearn.errors import DataError
+
+    with pytest.raises(DataError, match=r"MCAP times must be finite and within \[0, 2\*\*31\) s"):
+        with Ros2McapWriter(tmp_path / "neg.mcap") as w:
+            w.write_pose("/p", [-1.0, 0.0], se3.identity(2))
+    assert list(tmp_path.iterdir()) == []  # atomic: no file, no temporary left behind
