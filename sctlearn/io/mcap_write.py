@@ -49,6 +49,13 @@ def _ns(t: npt.ArrayLike) -> np.ndarray:
     return np.round(t_arr * 1e9).astype(np.int64)
 
 
+def _file_mode() -> int:
+    """``0o666`` minus the process umask (what ``open()`` would have created)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _stamp(ns: int, frame_id: str) -> dict[str, Any]:
     sec, nsec = divmod(int(ns), 1_000_000_000)
     return {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": frame_id}
@@ -110,6 +117,7 @@ class Ros2McapWriter:
     def __enter__(self) -> Ros2McapWriter:
         self._stack = ExitStack()
         tmp = self._stack.enter_context(atomic_path(self.path))
+        self._tmp = tmp
         fh = self._stack.enter_context(open(tmp, "wb"))
         self._w = Ros2Writer(fh, chunk_size=self._chunk_size, compression=self._compression)
         return self
@@ -124,6 +132,7 @@ class Ros2McapWriter:
         try:
             if exc_type is None:
                 self._w.finish()
+                os.chmod(self._tmp, _file_mode())  # mkstemp makes 0600; use the umask
         finally:
             self._stack.__exit__(exc_type, exc, tb)
             self._stack = None
