@@ -66,8 +66,10 @@ def axial_decompose(p: Array, origin: Array, d: Array) -> tuple[Array, Array, Ar
     rho = v - h[..., None] * d
     r = np.linalg.norm(rho, axis=-1)
     on_axis = r <= EPS
-    e1, _ = perp_basis(np.broadcast_to(d, rho.shape))
-    u = np.where(on_axis[..., None], e1, rho / np.where(on_axis, 1.0, r)[..., None])
+    u = rho / np.where(on_axis, 1.0, r)[..., None]
+    if np.any(on_axis):
+        e1, _ = perp_basis(np.broadcast_to(d, rho.shape))
+        u = np.where(on_axis[..., None], e1, u)
     return h, r, u
 
 

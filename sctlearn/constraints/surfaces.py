@@ -363,7 +363,7 @@ class AxialRotation(GeometricModel):
     ) -> tuple[Array, Array | None]:
         a = axis_direction
         _, r, u = K.axial_decompose(p, axis_point, a)
-        if R_local is not None:
+        if R_local is not None and np.any(r <= K.EPS):
             # a position on the axis has no angle: take it from the orientation instead
             guess = (R @ np.swapaxes(R_local, -1, -2))[..., :, 0]
             guess = guess - K.dot(guess, a)[..., None] * a

@@ -1,0 +1,358 @@
+"""Fit every model to every segment and rank them (what ``sctlearn fit`` runs).
+
+Work is split into one task per (segment, model, restart) and run with joblib processes when
+``jobs > 1``; seeds derive from ``(seed, segment, model, restart)`` so the result does not
+depend on scheduling or on ``jobs``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from sctlearn.constraints import FIT_SURFACES, FIT_VOLUMES, get_model_class
+from sctlearn.errors import ArgumentError, FitError, InputFileError
+from sctlearn.fit.fitting import (
+    ALPHA,
+    BETA,
+    RESTARTS,
+    ModelFit,
+    RestartResult,
+    best_of,
+    check_fittable,
+    check_options,
+    fit_restart,
+    restart_seed,
+)
+from sctlearn.fit.ranking import SURFACE_TOL, VOLUME_TOL, sort_rows, suggest
+from sctlearn.fit.specs import FitData
+from sctlearn.io.demonstration import Demonstration
+
+__all__ = [
+    "SegmentInput",
+    "FitReport",
+    "segments_from_demos",
+    "segments_from_document",
+    "load_segments",
+    "parse_models",
+    "fit_segments",
+]
+
+log = logging.getLogger(__name__)
+
+DEFAULT_MODELS = FIT_SURFACES + FIT_VOLUMES
+
+
+@dataclass(frozen=True)
+class SegmentInput:
+    """The poses of one segment, concatenated over demonstrations.
+
+    Attributes
+    ----------
+    index : int
+    poses : (N, 4, 4)
+    has_orientation : bool
+        False if any contributing demonstration is position-only.
+    event : str
+        Event that opened the segment (from segments.json), or ``""``.
+    source : str
+        Where the poses came from (file names).
+    """
+
+    index: int
+    poses: NDArray[np.float64]
+    has_orientation: bool = True
+    event: str = ""
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class FitReport:
+    """Result of :func:`fit_segments`: the JSON document plus the fitted models."""
+
+    document: dict[str, Any]
+    fits: dict[tuple[int, str], ModelFit]
+
+    @property
+    def segments(self) -> list[dict[str, Any]]:
+        return self.document["segments"]
+
+    def best(self, segment: int, kind: str) -> ModelFit | None:
+        """The suggested model fit of a segment's ``"surface"`` or ``"volume"`` class."""
+        seg = next(s for s in self.segments if s["index"] == segment)
+        name = seg["suggested"][kind]
+        return None if name is None else self.fits[(segment, name)]
+
+
+def segments_from_demos(demos: Sequence[Demonstration]) -> list[SegmentInput]:
+    """One segment per demonstration (input that has not been segmented)."""
+    return [
+        SegmentInput(i, d.poses, d.has_orientation, "", d.source.path) for i, d in enumerate(demos)
+    ]
+
+
+def segments_from_document(doc: Any) -> list[SegmentInput]:
+    """The segments of a :class:`sctlearn.segment.document.SegmentDocument`: segment k's poses
+    are ``demo.poses[start:end]`` concatenated over the demonstrations."""
+    out = []
+    demos = doc.demos
+    for seg in doc.segments:
+        parts = [d.poses[a:b] for d, (a, b) in zip(demos, seg.ranges, strict=True)]
+        parts = [p for p in parts if len(p)]
+        poses = np.concatenate(parts) if parts else np.zeros((0, 4, 4))
+        out.append(
+            SegmentInput(
+                seg.index,
+                poses,
+                all(d.has_orientation for d in demos),
+                seg.event,
+                ", ".join(Path(r.get("path", "")).name for r in doc.demo_records),
+            )
+        )
+    return out
+
+
+def _is_segments_json(path: Path) -> bool:
+    if path.suffix.lower() != ".json" or not path.is_file():
+        return False
+    return True
+
+
+def load_segments(path: str | Path, **load_options: Any) -> list[SegmentInput]:
+    """Segments from a ``segments.json``, a demonstration file (one segment) or a folder of
+    demonstrations (one segment per file).
+
+    Keyword arguments are passed to :func:`sctlearn.io.load_demonstration`.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError(f"{p}: no such file or directory")
+    if _is_segments_json(p):
+        from sctlearn.segment.document import read_segments
+
+        return segments_from_document(read_segments(p))
+    from sctlearn.io import load_demonstration, load_demonstrations  # type: ignore[attr-defined]
+
+    if p.is_dir() and not (p / "metadata.yaml").is_file():
+        return segments_from_demos(load_demonstrations(p, **load_options))
+    return segments_from_demos([load_demonstration(p, **load_options)])
+
+
+def parse_models(models: str | Sequence[str] | None) -> tuple[str, ...]:
+    """Canonical model names from ``"plane,prismatic"`` or a list; None → the nine of §6.2.
+
+    Raises :class:`sctlearn.errors.ModelError` (listing the valid names) for unknown names
+    and :class:`FitError` for models that cannot be fitted (``Sphere``, ``Box``).
+    """
+    if models is None:
+        return DEFAULT_MODELS
+    items = models.split(",") if isinstance(models, str) else list(models)
+    names: list[str] = []
+    for item in items:
+        item = item.strip()
+        if not item:
+            continue
+        cls = get_model_class(item)
+        if cls.name not in DEFAULT_MODELS:
+            raise FitError(f"{cls.name} cannot be fitted (fittable: {', '.join(DEFAULT_MODELS)})")
+        if cls.name not in names:
+            names.append(cls.name)
+    if not names:
+        raise ArgumentError("--models: no model named")
+    return tuple(names)
+
+
+def _task(
+    name: str, data: FitData, k: int, seed: np.random.SeedSequence, opts: dict[str, Any]
+) -> tuple[RestartResult, float]:
+    t0 = time.perf_counter()
+    res = fit_restart(name, data, k, seed, **opts)
+    return res, time.perf_counter() - t0
+
+
+def fit_segments(
+    segments: Sequence[SegmentInput],
+    *,
+    models: str | Sequence[str] | None = None,
+    restarts: int = RESTARTS,
+    alpha: float = ALPHA,
+    beta: float = BETA,
+    seed: int = 0,
+    jobs: int = 1,
+    projection: str = "inside",
+    max_poses: int = 500,
+    maxfevals: int | None = None,
+    surface_tol: tuple[float, float] = SURFACE_TOL,
+    volume_tol: tuple[float, float] = VOLUME_TOL,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> FitReport:
+    """Fit and rank the models on every segment (thesis §6.3.3, Table 6.1).
+
+    Parameters
+    ----------
+    segments
+        From :func:`load_segments` (or built in memory).
+    models
+        Model names (default: the nine of §6.2).
+    restarts, alpha, beta
+        M, α and β of §6.4.1 (defaults 20, 0.2, 0.4).
+    seed
+        Base seed; results are identical for any ``jobs``.
+    jobs
+        Worker processes (joblib); 1 runs in this process.
+    projection
+        Projection of volume models while fitting and in the output (default ``inside``).
+    max_poses, maxfevals
+        See :func:`sctlearn.fit.fitting.fit_model`.
+    surface_tol, volume_tol
+        ``(abs_tol, rel_tol)`` of the suggestion rule (:mod:`sctlearn.fit.ranking`).
+    on_progress
+        Called as ``on_progress(done, total)`` after each finished restart.
+
+    Returns
+    -------
+    FitReport
+        ``document`` is the JSON of ``docs/fit.md``: ``{"settings", "segments": [{"index",
+        "n_poses", "surfaces", "volumes", "suggested", "skipped", ...}]}``.
+    """
+    check_options(restarts, alpha, beta, projection)
+    if int(jobs) < 1:
+        raise ArgumentError(f"jobs must be >= 1, got {jobs}")
+    names = parse_models(models)
+    if not segments:
+        raise FitError("no segments to fit")
+    datas: dict[int, FitData] = {}
+    skipped: dict[int, list[dict[str, str]]] = {}
+    tasks: list[tuple[int, str, int]] = []
+    for seg in segments:
+        data = FitData.from_poses(seg.poses, seg.has_orientation, max_poses)
+        datas[seg.index] = data
+        skipped[seg.index] = []
+        for name in names:
+            try:
+                check_fittable(name, data)
+            except FitError as exc:
+                skipped[seg.index].append({"model": name, "reason": str(exc)})
+                continue
+            tasks.extend((seg.index, name, k) for k in range(int(restarts)))
+
+    opts = {
+        "alpha": alpha,
+        "beta": beta,
+        "projection": projection,
+        "maxfevals": maxfevals,
+    }
+    total = len(tasks)
+    results: dict[tuple[int, str], list[RestartResult]] = {}
+    seconds: dict[tuple[int, str], float] = {}
+    t_start = time.perf_counter()
+
+    def collect(i: int, item: tuple[RestartResult, float], task: tuple[int, str, int]) -> None:
+        res, dt = item
+        key = (task[0], task[1])
+        results.setdefault(key, []).append(res)
+        seconds[key] = seconds.get(key, 0.0) + dt
+        if on_progress is not None:
+            on_progress(i + 1, total)
+
+    def args(task: tuple[int, str, int]) -> tuple[Any, ...]:
+        s, name, k = task
+        return (name, datas[s], k, restart_seed(seed, s, name, k), opts)
+
+    if int(jobs) == 1 or total <= 1:
+        for i, task in enumerate(tasks):
+            collect(i, _task(*args(task)), task)
+    else:
+        from joblib import Parallel, delayed
+
+        par = Parallel(n_jobs=int(jobs), backend="loky", return_as="generator")
+        gen = par(delayed(_task)(*args(t)) for t in tasks)
+        for i, (task, item) in enumerate(zip(tasks, gen, strict=True)):
+            collect(i, item, task)
+    wall = time.perf_counter() - t_start
+
+    fits: dict[tuple[int, str], ModelFit] = {}
+    seg_docs = []
+    for seg in segments:
+        data = datas[seg.index]
+        surfaces, volumes = [], []
+        for name in names:
+            key = (seg.index, name)
+            if key not in results:
+                continue
+            fit = best_of(
+                name,
+                data,
+                results[key],
+                alpha=alpha,
+                beta=beta,
+                projection=projection,
+                seconds=seconds[key],
+            )
+            fits[key] = fit
+            cls = get_model_class(name)
+            row: dict[str, Any] = {
+                "model": name,
+                "cost": fit.cost,
+                "params": fit.model.get_params(),
+                "dofs": list(cls.dofs),
+                "n_params": cls.n_params,  # type: ignore[attr-defined]
+                "best_restart": fit.best_restart,
+                "fit_seconds": round(fit.seconds, 4),
+            }
+            if cls.kind == "volume":
+                row["projection"] = projection
+                row["volume"] = fit.model.volume()
+                volumes.append(row)
+            else:
+                surfaces.append(row)
+        surfaces, volumes = sort_rows(surfaces), sort_rows(volumes)
+        seg_docs.append(
+            {
+                "index": seg.index,
+                "event": seg.event,
+                "source": seg.source,
+                "n_poses": data.n,
+                "position_only": not data.has_orientation,
+                "surfaces": surfaces,
+                "volumes": volumes,
+                "suggested": {
+                    "surface": suggest(surfaces, *surface_tol),
+                    "volume": suggest(volumes, *volume_tol),
+                },
+                "skipped": skipped[seg.index],
+                "fit_seconds": round(sum(v for (s, _), v in seconds.items() if s == seg.index), 4),
+            }
+        )
+    document = {
+        "settings": {
+            "models": list(names),
+            "restarts": int(restarts),
+            "alpha": alpha,
+            "beta": beta,
+            "seed": seed,
+            "jobs": int(jobs),
+            "volume_projection": projection,
+            "max_poses": max_poses,
+            "surface_tolerance": {"abs": surface_tol[0], "rel": surface_tol[1]},
+            "volume_tolerance": {"abs": volume_tol[0], "rel": volume_tol[1]},
+            "wall_seconds": round(wall, 3),
+        },
+        "segments": seg_docs,
+    }
+    return FitReport(document=document, fits=fits)
+
+
+def segment_from_poses(
+    poses: npt.ArrayLike, index: int = 0, has_orientation: bool = True
+) -> SegmentInput:
+    """A :class:`SegmentInput` from raw poses (convenience for scripts and tests)."""
+    return SegmentInput(index, np.asarray(poses, dtype=np.float64), has_orientation)

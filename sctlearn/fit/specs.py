@@ -1,0 +1,558 @@
+"""Per-model search spaces for CMA-ES: closed-form / random-minimal-set starts, decoding of a
+population into kernel parameters, and the fitted model's constructor arguments.
+
+Coordinates are normalised by the data: positions as ``(x − c₀)/s`` with ``c₀`` the centroid
+and ``s`` the RMS spread of the segment's positions, lengths and radii in units of ``s``,
+directions as free 3-vectors (normalised when decoded), orientations as rotation vectors
+relative to a data-derived reference. Restart 0 starts from the closed-form estimate
+(SVD plane/line, algebraic circle fit, screw axis from orientations; §6.3.3 / [SZG18]);
+restarts k > 0 start from random minimal point sets (three points for a plane or a cone).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from sctlearn import se3
+from sctlearn.constraints import _kernels as K
+from sctlearn.errors import DataError, FitError
+
+Array = NDArray[np.float64]
+
+__all__ = ["FitData", "SPECS", "get_spec", "ModelSpec"]
+
+
+@dataclass(frozen=True)
+class FitData:
+    """The poses of one segment prepared for fitting.
+
+    Attributes
+    ----------
+    p : (N, 3)
+        Positions, metres.
+    R : (N, 3, 3)
+        Rotations (identity placeholders when ``has_orientation`` is False).
+    has_orientation : bool
+    c0 : (3,)
+        Centroid of the positions.
+    s : float
+        RMS distance of the positions from ``c0`` (≥ 1 mm), the unit of the search space.
+    sv : (3,)
+        Singular values of the centred positions / sqrt(N) (spread along principal axes).
+    axes : (3, 3)
+        Principal axes (rows), by decreasing spread.
+    idx : (M,)
+        Indices of the poses the optimiser evaluates (all, or an even subsample).
+    """
+
+    p: Array
+    R: Array
+    has_orientation: bool
+    c0: Array
+    s: float
+    sv: Array
+    axes: Array
+    idx: NDArray[np.intp] = field(repr=False)
+
+    @classmethod
+    def from_poses(
+        cls, poses: npt.ArrayLike, has_orientation: bool = True, max_poses: int = 500
+    ) -> FitData:
+        H = np.asarray(poses, dtype=np.float64)
+        if H.ndim != 3 or H.shape[1:] != (4, 4):
+            raise DataError(f"poses: expected shape (N, 4, 4), got {H.shape}")
+        if not np.all(np.isfinite(H)):
+            bad = int(np.sum(~np.all(np.isfinite(H.reshape(len(H), -1)), axis=1)))
+            raise DataError(f"poses: {bad} of {len(H)} poses contain NaN or inf")
+        p = H[:, :3, 3].copy()
+        R = H[:, :3, :3].copy()
+        c0 = p.mean(axis=0)
+        centred = p - c0
+        if len(p) >= 2:
+            _, sv, axes = np.linalg.svd(centred, full_matrices=False)
+            sv = np.pad(sv, (0, 3 - len(sv))) / np.sqrt(len(p))
+            if axes.shape[0] < 3:
+                axes = np.vstack([axes, np.eye(3)])[:3]
+        else:
+            sv, axes = np.zeros(3), np.eye(3)
+        s = float(max(np.sqrt(np.mean(np.sum(centred**2, axis=1))), 1e-3))
+        n = len(p)
+        idx = (
+            np.arange(n)
+            if n <= max_poses
+            else np.unique(np.linspace(0, n - 1, max_poses).round().astype(np.intp))
+        )
+        return cls(p, R, bool(has_orientation), c0, s, sv, axes, idx)
+
+    @property
+    def n(self) -> int:
+        return len(self.p)
+
+    @property
+    def p_fit(self) -> Array:
+        return self.p[self.idx]
+
+    @property
+    def R_fit(self) -> Array:
+        return self.R[self.idx]
+
+    def travel(self) -> Array:
+        """Sum of consecutive position steps (the direction the segment is travelled)."""
+        return np.sum(np.diff(self.p, axis=0), axis=0) if self.n > 1 else np.zeros(3)
+
+    def mean_rotation(self) -> Array:
+        """Chordal mean of the rotations (SVD projection of their sum)."""
+        return se3.orthonormalize(self.R.sum(axis=0))
+
+
+# ------------------------------------------------------------------------- helpers
+def _pos_enc(x: Array, d: FitData) -> Array:
+    return (np.asarray(x) - d.c0) / d.s
+
+
+def _pos_dec(X: Array, d: FitData) -> Array:
+    return d.c0 + d.s * X
+
+
+def _dir(X: Array) -> Array:
+    return K.normalize(X)
+
+
+def _sample(d: FitData, rng: np.random.Generator, k: int) -> Array:
+    return d.p[rng.choice(d.n, size=k, replace=d.n < k)]
+
+
+def plane_from_points(P: Array) -> tuple[Array, Array]:
+    """Least-squares plane (centroid, unit normal) of points ``(N, 3)`` via SVD."""
+    c = P.mean(axis=0)
+    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
+    n = vt[-1] if vt.shape[0] == 3 else np.cross(vt[0], K.perp_basis(vt[0])[0])
+    return c, n / np.linalg.norm(n)
+
+
+def circle_in_plane(P: Array, c: Array, n: Array) -> tuple[Array, float]:
+    """Algebraic (Kåsa) circle fit of points projected on the plane (c, n): centre, radius."""
+    e1, e2 = K.perp_basis(n)
+    v = P - c
+    x, y = v @ e1, v @ e2
+    A = np.column_stack([2 * x, 2 * y, np.ones_like(x)])
+    b = x * x + y * y
+    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    a0, b0, c_ = sol
+    r2 = c_ + a0 * a0 + b0 * b0
+    r = float(np.sqrt(max(r2, 0.0)))
+    return c + a0 * e1 + b0 * e2, r
+
+
+def screw_axis(R: Array) -> tuple[Array, float] | None:
+    """Common rotation axis of a set of rotations (principal direction of their rotation
+    vectors relative to the mean) and the spread of angle along it (rad); None if no spread."""
+    Rm = se3.orthonormalize(R.sum(axis=0))
+    w = se3.so3_log(R @ Rm.T)
+    if w.shape[0] < 2:
+        return None
+    _, sv, vt = np.linalg.svd(w - w.mean(axis=0), full_matrices=False)
+    if sv[0] / np.sqrt(len(w)) < np.deg2rad(3.0):
+        return None
+    return vt[0], float(sv[0] / np.sqrt(len(w)))
+
+
+def check_spread(d: FitData, model: str, planar: bool) -> None:
+    """Raise :class:`FitError` for data a model cannot be fitted to."""
+    if d.sv[0] < 1e-9:
+        raise FitError(
+            f"{model}: all {d.n} poses are at the same position; nothing to fit a model to"
+        )
+    if planar and d.sv[1] < 1e-9 * max(1.0, d.sv[0]):
+        raise FitError(
+            f"{model}: the {d.n} positions are collinear; a {model} through them is not unique"
+        )
+
+
+# --------------------------------------------------------------------------- specs
+class ModelSpec:
+    """Search space of one model class (see module docstring)."""
+
+    name: ClassVar[str]
+    dim: ClassVar[int]
+    planar: ClassVar[bool] = True  # needs non-collinear positions
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        """Start point ``x0`` ``(D,)`` and per-coordinate step ``stds`` of restart ``k``."""
+        raise NotImplementedError
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        """Kernel arrays for a population ``X`` ``(P, D)`` (leading dims ``(P, 1)``)."""
+        raise NotImplementedError
+
+    def kwargs(self, x: Array, d: FitData) -> dict[str, Any]:
+        """Constructor keyword arguments of the model at ``x`` ``(D,)``."""
+        a = self.decode(x[None], d)
+        return {k: (None if v is None else np.asarray(v)[0, 0]) for k, v in a.items()}
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        """Turn kernel arrays into public constructor arguments (override to rename)."""
+        return kw
+
+
+def _rot_dec(W: Array, R0: Array) -> Array:
+    return (se3.so3_exp(W) @ R0)[:, None]
+
+
+class PlaneSpec(ModelSpec):
+    name = "Plane"
+    dim = 6
+
+    def _plane_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        if k == 0:
+            c, n = d.c0, d.axes[2]
+        else:
+            P = _sample(d, rng, 3)
+            n = np.cross(P[1] - P[0], P[2] - P[0])
+            c = P.mean(axis=0)
+            if np.linalg.norm(n) < 1e-9:
+                n = d.axes[2] + 0.3 * rng.standard_normal(3)
+            n = n / np.linalg.norm(n)
+        return np.concatenate([_pos_enc(c, d), n]), np.array([0.1] * 3 + [0.1] * 3)
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        return self._plane_start(d, rng, k)
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        return {"point": _pos_dec(X[:, None, 0:3], d), "normal": _dir(X[:, None, 3:6])}
+
+
+class PlanarSpec(PlaneSpec):
+    name = "Planar"
+    dim = 9
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        x, s = self._plane_start(d, rng, k)
+        if k == 0 and (ax := screw_axis(d.R)) is not None:
+            x[3:6] = ax[0]
+        w = np.zeros(3) if k == 0 else 0.2 * rng.standard_normal(3)
+        return np.concatenate([x, w]), np.concatenate([s, [0.05] * 3])
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        out = super().decode(X, d)
+        out["R_ref"] = _rot_dec(X[:, 6:9], d.mean_rotation())
+        return out
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        R = kw.pop("R_ref")
+        kw["orientation"] = se3.quaternions_from_matrices(R)
+        return kw
+
+
+class LineSpec(ModelSpec):
+    name = "Line"
+    dim = 6
+    planar = False
+
+    def _line_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        if k == 0:
+            c, u = d.c0, d.axes[0]
+        else:
+            P = _sample(d, rng, 2)
+            u = P[1] - P[0]
+            c = P.mean(axis=0)
+            if np.linalg.norm(u) < 1e-9:
+                u = d.axes[0] + 0.3 * rng.standard_normal(3)
+            u = u / np.linalg.norm(u)
+        return np.concatenate([_pos_enc(c, d), u]), np.array([0.1] * 3 + [0.1] * 3)
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        return self._line_start(d, rng, k)
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        return {
+            "point": _pos_dec(X[:, None, 0:3], d),
+            "direction": _dir(X[:, None, 3:6]),
+            "lo": -np.inf,
+            "hi": np.inf,
+        }
+
+    def kwargs(self, x: Array, d: FitData) -> dict[str, Any]:
+        a = self.decode(x[None], d)
+        return {k: (v if np.ndim(v) == 0 else np.asarray(v)[0, 0]) for k, v in a.items()}
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        # travel direction, origin at the start of the demonstrated range
+        u = kw["direction"]
+        if float(u @ d.travel()) < 0:
+            u = -u
+        t = (d.p - kw["point"]) @ u
+        kw["point"] = kw["point"] + t.min() * u
+        kw["direction"] = u
+        kw["range"] = [0.0, float(t.max() - t.min())]
+        kw.pop("lo")
+        kw.pop("hi")
+        return kw
+
+
+class PrismaticSpec(LineSpec):
+    name = "Prismatic"
+    dim = 9
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        x, s = self._line_start(d, rng, k)
+        w = np.zeros(3) if k == 0 else 0.2 * rng.standard_normal(3)
+        return np.concatenate([x, w]), np.concatenate([s, [0.05] * 3])
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        out = super().decode(X, d)
+        out["R_ref"] = _rot_dec(X[:, 6:9], d.mean_rotation())
+        return out
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        R = kw.pop("R_ref")
+        kw = super().finalize(kw, d)
+        kw["orientation"] = se3.quaternions_from_matrices(R)
+        return kw
+
+
+class ArcCircleSpec(ModelSpec):
+    name = "ArcCircle"
+    dim = 7
+
+    def _circle_start(
+        self, d: FitData, rng: np.random.Generator, k: int, normal: Array | None = None
+    ) -> tuple[Array, Array, float]:
+        if k == 0:
+            n = d.axes[2] if normal is None else normal
+            c, r = circle_in_plane(d.p, d.c0, n)
+        else:
+            P = _sample(d, rng, 3)
+            n = np.cross(P[1] - P[0], P[2] - P[0])
+            if np.linalg.norm(n) < 1e-12:
+                n = d.axes[2]
+            n = n / np.linalg.norm(n)
+            c, r = circle_in_plane(P, P.mean(axis=0), n)
+        r = min(max(r, 1e-3), 100 * d.s)
+        if not np.all(np.isfinite(c)) or np.linalg.norm(c - d.c0) > 100 * d.s:
+            c, r = d.c0, d.s
+        return c, n, r
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        c, n, r = self._circle_start(d, rng, k)
+        x = np.concatenate([_pos_enc(c, d), n, [r / d.s]])
+        return x, np.array([0.1] * 3 + [0.1] * 3 + [0.1 * max(1.0, r / d.s)])
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        return {
+            "center": _pos_dec(X[:, None, 0:3], d),
+            "normal": _dir(X[:, None, 3:6]),
+            "radius": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-6),
+        }
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        kw["radius"] = float(kw["radius"])
+        return kw
+
+
+class AxialRotationSpec(ArcCircleSpec):
+    name = "AxialRotation"
+    dim = 10
+
+    def _local(self, d: FitData, c: Array, a: Array) -> Array:
+        _, _, u = K.axial_decompose(d.p, c, a)
+        F = K.radial_frame(u, a)
+        return se3.orthonormalize(np.sum(np.swapaxes(F, -1, -2) @ d.R, axis=0))
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        normal = None
+        if k == 0 and (ax := screw_axis(d.R)) is not None:
+            normal = ax[0]
+        c, a, r = self._circle_start(d, rng, k, normal)
+        x = np.concatenate([_pos_enc(c, d), a, [r / d.s], np.zeros(3)])
+        stds = np.array([0.1] * 3 + [0.1] * 3 + [0.1 * max(1.0, r / d.s)] + [0.05] * 3)
+        # the orientation reference is relative to the start's radial frames
+        self._R0 = self._local(d, c, a)
+        return x, stds
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        R0 = getattr(self, "_R0", None)
+        if R0 is None:
+            raise RuntimeError("AxialRotationSpec.decode before start")
+        return {
+            "axis_point": _pos_dec(X[:, None, 0:3], d),
+            "axis_direction": _dir(X[:, None, 3:6]),
+            "radius": d.s * np.abs(X[:, None, 6]),
+            "R_local": _rot_dec(X[:, 7:10], R0),
+        }
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        kw["radius"] = float(kw["radius"])
+        kw["orientation"] = se3.quaternions_from_matrices(kw.pop("R_local"))
+        return kw
+
+
+class _RevolutionSpec(ModelSpec):
+    """Shared starts of the solids of revolution: axis, narrow end, extent."""
+
+    planar = False
+
+    def _axis_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        if k == 0:
+            u = d.axes[0]
+            t = (d.p - d.c0) @ u
+            lo, hi = np.quantile(t, [0.2, 0.8])
+            _, r, _ = K.axial_decompose(d.p, d.c0, u)
+            r_lo = np.mean(r[t <= lo]) if np.any(t <= lo) else 0.0
+            r_hi = np.mean(r[t >= hi]) if np.any(t >= hi) else 0.0
+            if r_hi < r_lo:  # the narrow end is at high t: point the axis the other way
+                u = -u
+            t = (d.p - d.c0) @ u
+            origin = d.c0 + t.min() * u
+            return origin, u
+        P = _sample(d, rng, 3)
+        u = 0.5 * (P[1] + P[2]) - P[0]
+        if np.linalg.norm(u) < 1e-9:
+            u = d.axes[0]
+        return P[0], u / np.linalg.norm(u)
+
+    @staticmethod
+    def _extent(d: FitData, origin: Array, u: Array) -> tuple[Array, Array]:
+        h, r, _ = K.axial_decompose(d.p, origin, u)
+        return h, r
+
+
+class ConeSpec(_RevolutionSpec):
+    name = "Cone"
+    dim = 8
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        apex, u = self._axis_start(d, rng, k)
+        h, r = self._extent(d, apex, u)
+        ok = h > 1e-6
+        theta = float(np.quantile(np.arctan2(r[ok], h[ok]), 0.9)) if np.any(ok) else 0.3
+        theta = float(np.clip(theta, 0.02, 1.4))
+        L = max(float(h.max()), 1e-3)
+        x = np.concatenate([_pos_enc(apex, d), u, [theta, L / d.s]])
+        return x, np.array([0.1] * 3 + [0.1] * 3 + [0.05, 0.1 * L / d.s])
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        return {
+            "apex": _pos_dec(X[:, None, 0:3], d),
+            "direction": _dir(X[:, None, 3:6]),
+            "aperture_angle": np.clip(np.abs(X[:, None, 6]), 1e-3, 1.5),
+            "length": d.s * np.maximum(np.abs(X[:, None, 7]), 1e-3),
+        }
+
+    def volume(self, a: dict[str, Any]) -> Array:
+        from sctlearn.constraints import Cone
+
+        return Cone._volume(a["aperture_angle"], a["length"])[:, 0]
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        kw["aperture_angle"] = float(kw["aperture_angle"])
+        kw["length"] = float(kw["length"])
+        return kw
+
+
+class CylinderSpec(_RevolutionSpec):
+    name = "Cylinder"
+    dim = 8
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        if k == 0:
+            origin, u = d.c0, d.axes[0]
+            h, r = self._extent(d, origin, u)
+            origin = origin + h.min() * u
+        else:
+            P = _sample(d, rng, 3)
+            u = P[1] - P[0]
+            u = d.axes[0] if np.linalg.norm(u) < 1e-9 else u / np.linalg.norm(u)
+            origin = P[0]
+        h, r = self._extent(d, origin, u)
+        origin = origin + h.min() * u
+        L = max(float(h.max() - h.min()), 1e-3)
+        rad = max(float(np.quantile(r, 0.9)), 1e-3)
+        x = np.concatenate([_pos_enc(origin, d), u, [rad / d.s, L / d.s]])
+        return x, np.array([0.1] * 3 + [0.1] * 3 + [0.1 * rad / d.s, 0.1 * L / d.s])
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        return {
+            "point": _pos_dec(X[:, None, 0:3], d),
+            "direction": _dir(X[:, None, 3:6]),
+            "radius": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-4),
+            "length": d.s * np.maximum(np.abs(X[:, None, 7]), 1e-3),
+        }
+
+    def volume(self, a: dict[str, Any]) -> Array:
+        from sctlearn.constraints import Cylinder
+
+        return Cylinder._volume(a["radius"], a["length"])[:, 0]
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        kw["radius"] = float(kw["radius"])
+        kw["length"] = float(kw["length"])
+        return kw
+
+
+class CurvedFunnelSpec(ConeSpec):
+    name = "CurvedFunnel"
+    dim = 10
+
+    def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
+        x, s = super().start(d, rng, k)
+        theta, L = x[6], x[7]
+        mouth = L * np.tan(theta)
+        expo = 0.0 if k == 0 else float(rng.uniform(-0.7, 0.7))
+        x = np.concatenate([x[:6], [L, mouth, -4.0, expo]])
+        return x, np.concatenate([s[:6], [s[7], 0.1 * max(mouth, 1e-3), 1.0, 0.2]])
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        mouth = d.s * np.maximum(np.abs(X[:, None, 7]), 1e-4)
+        return {
+            "apex": _pos_dec(X[:, None, 0:3], d),
+            "direction": _dir(X[:, None, 3:6]),
+            "length": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-3),
+            "mouth_radius": mouth,
+            "neck_radius": mouth / (1.0 + np.exp(-np.clip(X[:, None, 8], -30, 30))),
+            "exponent": np.exp(np.clip(X[:, None, 9], -2.0, 2.0)),
+        }
+
+    def volume(self, a: dict[str, Any]) -> Array:
+        from sctlearn.constraints import CurvedFunnel
+
+        return CurvedFunnel._volume(
+            a["length"], a["mouth_radius"], a["neck_radius"], a["exponent"]
+        )[:, 0]
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        for key in ("length", "mouth_radius", "neck_radius", "exponent"):
+            kw[key] = float(kw[key])
+        kw["neck_radius"] = min(kw["neck_radius"], kw["mouth_radius"])
+        return kw
+
+
+SPECS: dict[str, type[ModelSpec]] = {
+    s.name: s
+    for s in (
+        PlaneSpec,
+        PlanarSpec,
+        LineSpec,
+        PrismaticSpec,
+        ArcCircleSpec,
+        AxialRotationSpec,
+        ConeSpec,
+        CurvedFunnelSpec,
+        CylinderSpec,
+    )
+}
+
+
+def get_spec(name: str) -> ModelSpec:
+    """A fresh search-space object for model ``name`` (a fittable model)."""
+    from sctlearn.constraints import get_model_class
+
+    cls = get_model_class(name)
+    if cls.name not in SPECS:
+        raise FitError(f"{cls.name} cannot be fitted (fittable: {', '.join(SPECS)})")
+    return SPECS[cls.name]()

@@ -1,0 +1,177 @@
+"""CMA-ES adapter, costs, reproducibility and bad input of the fitter."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from sctlearn import se3
+from sctlearn.constraints import Line, Plane, Prismatic
+from sctlearn.errors import ArgumentError, DataError, FitError, ModelError
+from sctlearn.fit.cmaes import CMAResult, minimize
+from sctlearn.fit.fitting import fit_model, model_cost, population_cost
+from sctlearn.fit.pipeline import SegmentInput, fit_segments, parse_models
+from sctlearn.fit.specs import FitData, get_spec
+from sctlearn.fit.synthetic import make_segment
+
+
+def test_cmaes_is_quiet_seeded_and_leaves_global_rng(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    state = np.random.get_state()[1].copy()  # noqa: NPY002 - checking it is untouched
+    target = np.array([0.3, -1.0, 2.0])
+
+    def f(X):
+        assert X.ndim == 2  # the whole population in one call
+        return np.sum((X - target) ** 2, axis=1)
+
+    a = minimize(f, np.zeros(3), 0.5, random_state=7)
+    b = minimize(f, np.zeros(3), 0.5, random_state=7)
+    c = minimize(f, np.zeros(3), 0.5, random_state=8)
+    assert isinstance(a, CMAResult)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert not np.array_equal(a.x, c.x)
+    np.testing.assert_allclose(a.x, target, atol=1e-3)
+    with pytest.raises(AttributeError):
+        a.fun = 0.0  # frozen
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == ""
+    assert os.listdir(tmp_path) == []  # no outcmaes/ files
+    np.testing.assert_array_equal(np.random.get_state()[1], state)  # noqa: NPY002
+
+
+def test_cmaes_treats_non_finite_values_as_failures():
+    def f(X):
+        v = np.sum(X**2, axis=1)
+        return np.where(X[:, 0] > 0.5, np.nan, v)
+
+    r = minimize(f, np.full(2, -1.0), 0.3, random_state=0)
+    assert np.isfinite(r.fun) and r.fun < 1e-4
+
+
+def test_population_cost_equals_model_cost_and_looped(rng):
+    seg = make_segment("Prismatic", random_state=3)
+    data = FitData.from_poses(seg.poses)
+    spec = get_spec("Prismatic")
+    x0, stds = spec.start(data, rng, 0)
+    X = x0 + 0.05 * rng.standard_normal((6, len(x0))) * stds
+    batch = population_cost(spec, X, data, alpha=0.2)
+    looped = []
+    for x in X:
+        kw = spec.kwargs(x, data)
+        m = Prismatic(kw["point"], kw["direction"], se3.quaternions_from_matrices(kw["R_ref"]))
+        looped.append(model_cost(m, seg.poses, alpha=0.2))
+    np.testing.assert_allclose(batch, looped, rtol=1e-10)
+    # eq. 6.2 by hand for one candidate: mean Dist(H, project(H))
+    m = Line([0, 0, 0], [1, 0, 0])
+    P = seg.poses
+    manual = np.mean(np.linalg.norm(P[:, 1:3, 3], axis=1))
+    assert model_cost(m, P) == pytest.approx(manual)
+
+
+def test_volume_cost_adds_beta_volume():
+    seg = make_segment("Cone", random_state=1)
+    f = fit_model("Cone", seg.poses, restarts=1, random_state=0)
+    d = np.mean(f.model.distance(seg.poses))
+    assert f.cost == pytest.approx(d + 0.4 * f.model.volume())
+    assert model_cost(f.model, seg.poses, beta=0.0) == pytest.approx(d)
+
+
+def test_fit_is_reproducible_and_jobs_independent():
+    seg = make_segment("Line", random_state=2)
+    a = fit_model("Line", seg.poses, restarts=2, random_state=5)
+    b = fit_model("Line", seg.poses, restarts=2, random_state=5)
+    assert a.model.get_params() == b.model.get_params()
+    segs = [SegmentInput(0, seg.poses)]
+    r1 = fit_segments(segs, models="Line,Cone", restarts=2, seed=3, jobs=1)
+    r2 = fit_segments(segs, models="Line,Cone", restarts=2, seed=3, jobs=2)
+    for k in ("surfaces", "volumes"):
+        assert [r["params"] for r in r1.segments[0][k]] == [r["params"] for r in r2.segments[0][k]]
+
+
+def test_estimator_contract_fit_returns_self():
+    seg = make_segment("Plane", random_state=4)
+    m = Plane()
+    assert m.fit(seg.poses, restarts=2, random_state=0) is m
+    assert m.cost_ < 0.003
+    assert abs(abs(m.normal @ seg.truth.normal) - 1) < 1e-3
+
+
+# ----------------------------------------------------------------------------- bad input
+def _line_poses(n=20):
+    p = np.outer(np.linspace(0, 0.3, n), [1.0, 0.5, 0.0])
+    return se3.make_pose(None, p)
+
+
+def test_too_few_points_skips_model_with_reason():
+    H = _line_poses(2)
+    rep = fit_segments([SegmentInput(0, H)], models="Line,Plane,Cone", restarts=1)
+    seg = rep.segments[0]
+    assert [r["model"] for r in seg["surfaces"]] == ["Line"]
+    reasons = {s["model"]: s["reason"] for s in seg["skipped"]}
+    assert reasons["Plane"] == "Plane: needs at least 3 poses, the segment has 2"
+    assert "Cone: needs at least 3 poses" in reasons["Cone"]
+    with pytest.raises(FitError, match="Plane: needs at least 3 poses, the segment has 2"):
+        fit_model("Plane", H, restarts=1)
+
+
+def test_identical_points_give_fit_error():
+    H = se3.make_pose(None, np.tile([0.1, 0.2, 0.3], (30, 1)))
+    for name in ("Line", "Plane", "Cone", "AxialRotation"):
+        with pytest.raises(FitError, match=f"{name}: all 30 poses are at the same position"):
+            fit_model(name, H, restarts=1)
+
+
+def test_collinear_points_give_fit_error_for_a_plane():
+    H = _line_poses()
+    for name in ("Plane", "Planar", "ArcCircle"):
+        with pytest.raises(FitError, match=f"{name}: the 20 positions are collinear"):
+            fit_model(name, H, restarts=1)
+    # a line through collinear points is fine
+    assert fit_model("Line", H, restarts=1).cost < 1e-6
+
+
+def test_nan_gives_data_error():
+    H = _line_poses()
+    H[3, 0, 3] = np.nan
+    with pytest.raises(DataError, match="poses: 1 of 20 poses contain NaN or inf"):
+        fit_model("Line", H, restarts=1)
+    with pytest.raises(DataError, match="NaN"):
+        fit_segments([SegmentInput(0, H)], models="Line", restarts=1)
+
+
+def test_unknown_model_lists_valid_names():
+    with pytest.raises(ModelError, match=r"unknown constraint model 'Cube' \(valid: ArcCircle,"):
+        parse_models("Plane,Cube")
+    with pytest.raises(ModelError, match="unknown constraint model 'Torus'"):
+        fit_model("Torus", _line_poses())
+    with pytest.raises(FitError, match=r"Sphere cannot be fitted \(fittable: Plane,"):
+        parse_models("sphere")
+    assert parse_models("prismatic, axial_rotation") == ("Prismatic", "AxialRotation")
+
+
+def test_position_only_data_skips_orientation_models():
+    seg = make_segment("Line", random_state=1)
+    H = se3.make_pose(None, seg.poses[:, :3, 3])
+    rep = fit_segments([SegmentInput(0, H, has_orientation=False)], restarts=1)
+    s = rep.segments[0]
+    assert s["position_only"] is True
+    skipped = {x["model"] for x in s["skipped"]}
+    assert skipped == {"Planar", "Prismatic", "AxialRotation"}
+    assert all("position-only" in x["reason"] for x in s["skipped"])
+    assert s["suggested"]["surface"] == "Line"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"restarts": 0}, "restarts must be >= 1"),
+        ({"alpha": -1.0}, "alpha must be finite and >= 0"),
+        ({"beta": float("nan")}, "beta must be finite and >= 0"),
+        ({"projection": "around"}, "fit: projection must be one of"),
+    ],
+)
+def test_bad_options(kwargs, message):
+    with pytest.raises((ArgumentError, ModelError), match=message):
+        fit_model("Line", _line_poses(), **kwargs)
