@@ -13,6 +13,7 @@ from sctlearn.cli import _io_options as io_opt
 from sctlearn.cli._common import console, emit_json, handle_errors
 from sctlearn.errors import DataWarning
 from sctlearn.io.inspect import inspect_recording
+from sctlearn.io.load import expand_paths
 
 __all__ = ["register", "info"]
 
@@ -29,7 +30,8 @@ def info(
     files: Annotated[
         list[Path],
         typer.Argument(
-            help="MCAP files, rosbag2 directories or table files (CSV, text, NPZ, MAT).",
+            help="MCAP files, rosbag2 directories, table files (CSV, text, NPZ, MAT), or folders "
+            "of these.",
             show_default=False,
         ),
     ],
@@ -57,7 +59,7 @@ def info(
             columns=columns,
             rate=rate,
         )
-        for f in files
+        for f in expand_paths(files)
     ]
     for r in reports:
         for note in r["warnings"]:

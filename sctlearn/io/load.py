@@ -33,7 +33,7 @@ from sctlearn.io.demonstration import Demonstration, Provenance, clean_samples
 from sctlearn.io.mcap_read import (
     ChannelDecoders,
     RecordingIndex,
-    is_recording,
+    is_rosbag2_dir,
     iter_messages,
     scan_recording,
 )
@@ -116,8 +116,6 @@ def load_demonstration(
         from sctlearn.io.tabular import load_table
 
         return load_table(p, columns=columns, rate=rate, format=format)
-    if not is_recording(p) and p.is_dir():
-        raise InputFileError(f"{p}: directory holds no .mcap files (not a rosbag2 recording)")
     if time_base not in TIME_BASES:
         raise ArgumentError(f"time base must be 'header' or 'log', got {time_base!r}")
     if pose_topic is not None and frame is not None:
@@ -410,14 +408,15 @@ class _Loader:
 
 def expand_paths(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
     """Folders → their recordings (``.mcap`` files, rosbag2 sub-directories, tables), sorted;
-    a rosbag2 directory (with ``metadata.yaml``) counts as one recording. Documentation files
+    a rosbag2 directory (``metadata.yaml``, or only ``<dirname>_<N>.mcap`` splits) counts as
+    one recording. Documentation files
     (``README*``, ``SOURCE*``, ``LICENSE*``…) are skipped."""
     out: list[Path] = []
     for raw in paths:
         p = Path(raw)
         if not p.exists():
             raise InputFileError(f"{p}: no such file or directory")
-        if p.is_file() or (p / "metadata.yaml").is_file():
+        if p.is_file() or is_rosbag2_dir(p):
             out.append(p)
             continue
         found = sorted(
@@ -428,7 +427,7 @@ def expand_paths(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
                 and c.suffix.lower() in (".mcap", *TABLE_SUFFIXES)
                 and not c.name.upper().startswith(_DOC_NAMES)
             )
-            or (c.is_dir() and (c / "metadata.yaml").is_file())
+            or is_rosbag2_dir(c)
         )
         if not found:
             raise InputFileError(f"{p}: folder holds no recordings (.mcap, rosbag2, tables)")

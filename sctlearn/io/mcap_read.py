@@ -34,6 +34,7 @@ __all__ = [
     "RecordingIndex",
     "recording_files",
     "is_recording",
+    "is_rosbag2_dir",
     "scan_recording",
     "iter_messages",
     "ChannelDecoders",
@@ -96,10 +97,22 @@ def _split_key(p: Path) -> tuple[int, str]:
     return (int(m.group(1)) if m else -1, p.name)
 
 
+def is_rosbag2_dir(path: Path) -> bool:
+    """True for a rosbag2 directory: it has ``metadata.yaml``, or (a recorder that crashed
+    before writing it) every ``.mcap`` inside is a split named ``<dirname>_<N>.mcap``."""
+    if not path.is_dir():
+        return False
+    if (path / "metadata.yaml").is_file():
+        return True
+    mcaps = list(path.glob("*.mcap"))
+    pat = re.compile(rf"^{re.escape(path.name)}_\d+\.mcap$")
+    return bool(mcaps) and all(pat.match(m.name) for m in mcaps)
+
+
 def is_recording(path: Path) -> bool:
-    """True for an ``.mcap`` file or a rosbag2 directory holding ``.mcap`` splits."""
+    """True for an ``.mcap`` file or a rosbag2 directory."""
     if path.is_dir():
-        return (path / "metadata.yaml").is_file() or any(path.glob("*.mcap"))
+        return is_rosbag2_dir(path)
     return path.suffix.lower() == ".mcap"
 
 
@@ -125,9 +138,15 @@ def recording_files(path: str | Path) -> list[Path]:
             files = [p / r for r in rel if (p / r).is_file()]
         except (yaml.YAMLError, AttributeError, OSError) as exc:
             log.info("%s: unreadable metadata.yaml (%s); using the .mcap files", meta, exc)
-    if not files:
+    if not files and is_rosbag2_dir(p):
         files = sorted(p.glob("*.mcap"), key=_split_key)
     if not files:
+        n = len(list(p.glob("*.mcap")))
+        if n:
+            raise InputFileError(
+                f"{p}: a folder of {n} recordings, not one rosbag2 recording (no metadata.yaml, "
+                "splits not named <folder>_<N>.mcap); load it with load_demonstrations"
+            )
         raise InputFileError(f"{p}: directory holds no .mcap files (not a rosbag2 recording)")
     return files
 

@@ -276,3 +276,35 @@ def test_io_header_stamps_differ_from_log_time(raw_mcap, rng, unit_quats, msgs):
     th = load_demonstration(path).t
     tl = load_demonstration(path, time_base="log").t
     np.testing.assert_allclose(tl - th, 3e-3, atol=1e-6)
+
+
+def test_io_rosbag2_without_metadata_and_folder_of_recordings(tmp_path):
+    """A crashed recorder leaves splits without metadata.yaml: still one recording. A plain
+    folder of demos is not one recording: load_demonstration says so, info expands it."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from sctlearn.cli import app
+    from sctlearn.errors import InputFileError
+    from sctlearn.io import load_demonstrations
+
+    bag = tmp_path / "bag_x"
+    bag.mkdir()
+    for k in range(2):
+        with Ros2McapWriter(bag / f"bag_x_{k}.mcap") as w:
+            w.write_pose("/p", [k + 0.0, k + 0.5], se3.identity(2))
+    assert load_demonstration(bag).n == 4
+    demos = tmp_path / "demos"
+    demos.mkdir()
+    for name in ("demo_1.mcap", "demo_2.mcap"):
+        with Ros2McapWriter(demos / name) as w:
+            w.write_pose("/p", [0.0, 1.0], se3.identity(2))
+    with pytest.raises(InputFileError, match=r"a folder of 2 recordings, not one rosbag2"):
+        load_demonstration(demos)
+    assert len(load_demonstrations([demos, bag])) == 3
+    res = CliRunner().invoke(app, ["info", "--json", str(demos)])
+    assert [f["path"].rsplit("/", 1)[-1] for f in json.loads(res.stdout)["files"]] == [
+        "demo_1.mcap",
+        "demo_2.mcap",
+    ]
