@@ -42,11 +42,11 @@ def info(
     columns: io_opt.Columns = None,
     rate: io_opt.Rate = None,
 ) -> None:
-    """Show duration, topics (schema, encoding, message count) and the detected pose, wrench,
-    trigger and gripper topics of each recording.
+    """Show duration, topics (schema, encoding, count) and detected topics of each recording.
 
-    Detection goes by schema: a role is filled when exactly one topic fits (several
-    candidates are listed as a warning; choose with --pose-topic in other commands).
+    A role (pose, wrench, trigger, gripper) is filled by schema when exactly one topic fits.
+
+    Several candidates are listed in a warning; other commands choose with --pose-topic.
 
     Example: sctlearn info demos/samples/drawer_demo.mcap
     """
@@ -72,6 +72,18 @@ def info(
         roles = {r[k]: name for k, name in _ROLES if r[k]}
         for t in r["tf_topics"]:
             roles.setdefault(t, "tf")
+        if "n_demos" in r:  # a table file
+            con.print(
+                f"[bold]{r['path']}[/bold] — {r['duration_s']:.3f} s, table with "
+                f"{r['n_demos']} demonstration(s)"
+            )
+            for note in r.get("notes", []):
+                con.print(f"  {note}")
+            con.print(
+                f"  samples: {r['n_poses']}  orientation: {r['has_orientation']}  "
+                f"wrench: {r['has_wrench']}"
+            )
+            continue
         extra = ", truncated" if r["truncated"] else ""
         split = f", {r['n_files']} splits" if r["n_files"] > 1 else ""
         con.print(
@@ -94,8 +106,6 @@ def info(
                     tp["name"], tp["schema"], tp["encoding"], count, roles.get(tp["name"], "")
                 )
             con.print(table)
-        else:
-            con.print(f"  table: {r.get('n_demos', 1)} demonstration(s)")
         detected = "  ".join(f"{name}: {r[k] or '—'}" for k, name in _ROLES)
         n = "—" if r["n_poses"] is None else r["n_poses"]
         con.print(f"  {detected}  poses: {n}")

@@ -32,7 +32,9 @@ def inspect_recording(
         ``{"path", "duration_s", "topics": [{"name", "schema", "encoding",
         "schema_encoding", "count"}], "pose_topic", "wrench_topic", "trigger_topic",
         "gripper_topic", "tf_topics", "n_poses", "truncated", "n_files", "warnings"}``.
-        ``count`` is None only when unknown; ambiguous roles are None with a warning.
+        ``count`` is None only when unknown; ambiguous roles are None with a warning. For a
+        table file ``topics`` is empty and ``n_demos``, ``has_orientation``, ``has_wrench``
+        and ``notes`` describe its demonstrations.
     """
     p = Path(path)
     if p.is_file() and p.suffix.lower() in TABLE_SUFFIXES:
@@ -89,9 +91,6 @@ def _inspect_table(p: Path, **kw: Any) -> dict[str, Any]:
         "has_wrench": all(d.has_wrench for d in demos),
         "truncated": False,
         "n_files": 1,
-        "warnings": list(
-            dict.fromkeys(
-                [*(n for d in demos for n in d.source.notes), *(str(w.message) for w in caught)]
-            )
-        ),
+        "notes": list(dict.fromkeys(n for d in demos for n in d.source.notes)),
+        "warnings": list(dict.fromkeys(str(w.message) for w in caught)),
     }
