@@ -49,11 +49,14 @@ SCHEMA_VERSION = 1
 LOAD_OPTION_KEYS = (
     "pose_topic",
     "wrench_topic",
+    "trigger_topic",
+    "gripper_topic",
     "frame",
-    "object",
+    "objects",
     "time_base",
     "rate",
     "columns",
+    "format",
     "allow_truncated",
 )
 
@@ -159,17 +162,21 @@ def demo_record(demo: Demonstration, **load_options: Any) -> dict[str, Any]:
     demo : Demonstration
     **load_options
         Options it was loaded with (see :data:`LOAD_OPTION_KEYS`), plus optionally
-        ``loader`` (default ``"sctlearn.io"`` for a file, ``"memory"`` without a path) and
-        ``item`` (index inside a multi-demonstration file).
+        ``object`` (the object frame it was expressed in after loading), ``path`` (the file,
+        when the demo's own path names an item inside it), ``loader`` (default
+        ``"sctlearn.io"`` for a file, ``"memory"`` without a path) and ``item`` (index
+        inside a multi-demonstration file).
     """
     rec: dict[str, Any] = {
         "path": demo.source.path,
         "n_poses": demo.n,
         "duration_s": demo.duration,
-        "frame": demo.frame,
+        "pose_frame": demo.frame,
         "has_wrench": demo.has_wrench,
     }
-    loader = load_options.pop("loader", None) or ("sctlearn.io" if demo.source.path else "memory")
+    if load_options.get("path"):
+        rec["path"] = str(load_options.pop("path"))
+    loader = load_options.pop("loader", None) or ("sctlearn.io" if rec["path"] else "memory")
     rec["loader"] = loader
     if "time_base" not in load_options:
         load_options["time_base"] = demo.source.time_base
@@ -190,7 +197,8 @@ class SegmentDocument:
     Attributes
     ----------
     demo_records : list of dict
-        One per demonstration: ``path``, ``n_poses``, ``loader`` and load options.
+        One per demonstration: ``path``, ``n_poses``, ``duration_s``, ``pose_frame`` (frame
+        the poses are expressed in), ``has_wrench``, ``loader`` and the load options.
     segments : list of Segment
     boundaries : list of Boundary
         The ``len(segments) - 1`` boundaries between consecutive segments.
@@ -289,20 +297,33 @@ class SegmentDocument:
             )
         path = _resolve(rec["path"], self.base_dir)
         opts = {k: rec[k] for k in LOAD_OPTION_KEYS if k in rec}
+        obj = rec.get("object")
         if loader == "sctlearn.io":
-            from sctlearn.io import load_demonstration  # type: ignore[attr-defined]
+            from sctlearn.io import load_demonstration, load_demonstrations
 
-            demo = load_demonstration(path, **opts)
+            if obj:
+                opts["object"] = obj
+            if "item" in rec:  # one of several demonstrations in a table file
+                opts.pop("object", None)
+                demos = load_demonstrations([path], **opts)
+                item = int(rec["item"])
+                if not 0 <= item < len(demos):
+                    raise SegmentationError(
+                        f"demo {i}: {path} holds {len(demos)} demonstrations, no item {item}"
+                    )
+                demo = demos[item]
+            else:
+                demo = load_demonstration(path, **opts)
         elif loader == "figueroa_wiping":
             from sctlearn.segment.datasets import load_figueroa_wiping
 
             demo = load_figueroa_wiping(path, items=[int(rec.get("item", 0))])[0]
-            if opts.get("object"):
-                demo = demo.to_object_frame(opts["object"])
         else:
             raise SegmentationError(
                 f"demo {i}: unknown loader {loader!r} (known: {', '.join(LOADERS)})"
             )
+        if obj and demo.frame != obj:
+            demo = demo.to_object_frame(obj)
         _check_count(i, rec, demo)
         return demo
 

@@ -1,0 +1,222 @@
+"""``sctlearn segment``: split demonstrations of one task into the phases that become SCT
+states (thesis §6.3.2) and write ``segments.json``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+from rich.table import Table
+
+from sctlearn.cli import _io_options as io_opt
+from sctlearn.cli._common import console, emit_json, handle_errors, progress
+from sctlearn.errors import ArgumentError
+from sctlearn.io.demonstration import Demonstration
+
+__all__ = ["register", "segment"]
+
+
+def _load(
+    files: list[Path], kw: dict[str, Any], obj: str | None, bar: Any
+) -> tuple[list[Demonstration], list[dict[str, Any]]]:
+    """Load every demo with its reload record (file, item inside multi-demo tables)."""
+    from sctlearn.io.load import expand_paths, load_demonstrations
+
+    paths = expand_paths(files)
+    task = bar.add_task("loading", total=len(paths))
+    demos: list[Demonstration] = []
+    records: list[dict[str, Any]] = []
+    opts = {k: v for k, v in kw.items() if v not in (None, False)}
+    opts["time_base"] = kw["time_base"]
+    for p in paths:
+        loaded = load_demonstrations([p], **({**opts, "object": obj} if obj else opts))
+        for j, d in enumerate(loaded):
+            rec: dict[str, Any] = {k: v for k, v in opts.items() if k != "object"}
+            rec["path"] = str(p)
+            if len(loaded) > 1:
+                rec["item"] = j
+            if obj:
+                d = d.to_object_frame(obj)
+                rec["object"] = obj
+            demos.append(d)
+            records.append(rec)
+        bar.advance(task)
+    return demos, records
+
+
+@handle_errors
+def segment(
+    demos: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Demonstrations of ONE task: MCAP files, rosbag2 directories, folders of "
+            "them, or table files (5-10 demos recommended).",
+            show_default=False,
+        ),
+    ],
+    method: Annotated[
+        str,
+        typer.Option(
+            "--method",
+            help="Boundary signals: 'curvature' (sharp turns of the path), 'contact' "
+            "(rising/falling edges of the force; needs a wrench), 'events' (gripper and "
+            "trigger), or 'auto' (all that are available).",
+        ),
+    ] = "auto",
+    obj: Annotated[
+        Optional[str],  # noqa: UP045 - typer needs Optional at runtime on 3.10
+        typer.Option(
+            "--object",
+            metavar="NAME",
+            help="Express every demo in this object's frame (a /tf frame) before segmenting "
+            "(object-centric SCT); all demos must end up in one frame.",
+        ),
+    ] = None,
+    min_length: Annotated[
+        float,
+        typer.Option("--min-length", metavar="S", help="Minimum segment duration (s)."),
+    ] = 0.5,
+    window: Annotated[
+        Optional[float],  # noqa: UP045
+        typer.Option(
+            "--window",
+            metavar="W",
+            help="Consensus window (s of the reference demo): a boundary is kept only if "
+            "every demo has a matching candidate within W after DTW alignment. Default: 10 %% "
+            "of the reference demo's duration.",
+        ),
+    ] = None,
+    out: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--out", "-o", help="Write the segments document here (JSON)."),
+    ] = None,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="Print the segments document as JSON on stdout.")
+    ] = False,
+    plot: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option(
+            "--plot",
+            help="Save a figure: 3-D paths coloured by segment, speed / curvature / force "
+            "over the aligned phase with the boundaries (.png, .pdf, .svg).",
+        ),
+    ] = None,
+    min_turn: Annotated[
+        float,
+        typer.Option(
+            "--min-turn",
+            metavar="DEG",
+            help="Smallest turn of the path (degrees) counted as a curvature candidate.",
+        ),
+    ] = 20.0,
+    force_on: Annotated[
+        Optional[float],  # noqa: UP045
+        typer.Option(
+            "--force-on",
+            metavar="N",
+            help="Contact threshold on |force| (N). "
+            "Default: 30 % between the baseline and the contact level.",
+        ),
+    ] = None,
+    force_off: Annotated[
+        Optional[float],  # noqa: UP045
+        typer.Option(
+            "--force-off",
+            metavar="N",
+            help="Release threshold on |force| (N), "
+            "<= --force-on. Default: 20 % between baseline and contact level.",
+        ),
+    ] = None,
+    pose_topic: io_opt.PoseTopic = None,
+    wrench_topic: io_opt.WrenchTopic = None,
+    trigger_topic: io_opt.TriggerTopic = None,
+    gripper_topic: io_opt.GripperTopic = None,
+    frame: io_opt.Frame = None,
+    time_base: io_opt.TimeBase = "header",
+    rate: io_opt.Rate = None,
+    columns: io_opt.Columns = None,
+    format: io_opt.Format = None,  # noqa: A002
+    allow_truncated: io_opt.AllowTruncated = False,
+) -> None:
+    """Split demonstrations of one task into phases (future SCT states) and write
+    segments.json.
+
+    The demos are aligned with dynamic time warping onto the medoid demo; candidate
+    boundaries are found in each demo (sharp turns of the path in arc length, contact
+    edges, gripper/trigger events); a boundary is kept only when every demo has one of the
+    same kind within --window after alignment, and segments are at least --min-length long.
+
+    Example: sctlearn segment demos/*.mcap --object drawer --out segments.json --plot seg.png
+    """
+    from sctlearn.segment.document import write_segments
+    from sctlearn.segment.pipeline import METHODS, segment_demonstrations
+
+    if method not in METHODS:
+        raise ArgumentError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+    kw = io_opt.load_kwargs(
+        pose_topic=pose_topic,
+        wrench_topic=wrench_topic,
+        trigger_topic=trigger_topic,
+        gripper_topic=gripper_topic,
+        frame=frame,
+        time_base=time_base,
+        rate=rate,
+        columns=columns,
+        format=format,
+        allow_truncated=allow_truncated,
+    )
+    contact_opts = {k: v for k, v in (("on", force_on), ("off", force_off)) if v is not None}
+    with progress(enabled=not json_out) as bar:
+        loaded, records = _load(demos, kw, obj, bar)
+        tasks: dict[str, Any] = {}
+
+        def on_progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(stage, total=total)
+            bar.update(tasks[stage], completed=done)
+
+        doc = segment_demonstrations(
+            loaded,
+            method=method,
+            min_length=min_length,
+            window=window,
+            records=records,
+            curvature_options={"min_turn_deg": min_turn},
+            contact_options=contact_opts,
+            progress=on_progress,
+        )
+    if out is not None:
+        write_segments(doc, out)
+    if plot is not None:
+        from sctlearn.viz.segment import plot_segments
+
+        plot_segments(doc, plot)
+    if json_out:
+        emit_json(doc.to_dict())
+        return
+    con = console()
+    ref = doc.alignment.get("reference", 0)
+    con.print(
+        f"[bold]{doc.n_demos} demos → {doc.n_segments} segments[/bold] "
+        f"(method {doc.method}, reference demo {ref}, window {doc.params['window_s']:.3g} s)"
+    )
+    table = Table(show_edge=False, pad_edge=False)
+    table.add_column("segment", justify="right")
+    table.add_column("opened by")
+    table.add_column("from demo", justify="right")
+    table.add_column("duration (s) min–max", justify="right")
+    for k, seg in enumerate(doc.segments):
+        dur = [t1 - t0 for t0, t1 in seg.times]
+        src = "" if k == 0 else str(doc.boundaries[k - 1].demo)
+        table.add_row(str(k), seg.event, src, f"{min(dur):.2f}–{max(dur):.2f}")
+    con.print(table)
+    if out is not None:
+        con.print(f"wrote {out}")
+    if plot is not None:
+        con.print(f"wrote {plot}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``segment`` to the CLI."""
+    app.command("segment")(segment)
