@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -44,8 +43,6 @@ log = logging.getLogger(__name__)
 
 #: The 8 bytes every MCAP file starts and ends with.
 MAGIC = b"\x89MCAP0\r\n"
-
-_READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OSError, MemoryError)
 
 
 @dataclass
@@ -178,24 +175,32 @@ def _truncated_error(path: Path) -> TruncatedFileError:
     )
 
 
+def _corrupt(path: Path, exc: BaseException) -> InputFileError:
+    return InputFileError(f"{path}: corrupt MCAP file ({type(exc).__name__}: {exc})")
+
+
 def _stream(
     path: Path,
     topics: set[str] | None,
     seen: dict[str, tuple[Channel, Schema | None]] | None = None,
+    tolerate_cut: bool = True,
 ) -> Iterator[tuple[Schema | None, Channel, Message]]:
-    """Messages in file order, tolerating a cut at the end (stops there).
+    """Messages in file order. With ``tolerate_cut`` a read error (the cut of a truncated
+    file) ends the stream; otherwise it raises :class:`InputFileError` (corrupt file).
 
     ``seen`` (optional) collects every channel met, by topic, with its schema."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     with open(path, "rb") as fh:
-        records = StreamReader(fh, skip_magic=False).records
+        records = StreamReader(fh, skip_magic=False, validate_crcs=True).records
         while True:
             try:
                 rec = next(records)
             except StopIteration:
                 return
-            except _READ_ERRORS as exc:
+            except Exception as exc:  # noqa: BLE001 - zstd/lz4/struct errors at a cut or damage
+                if not tolerate_cut:
+                    raise _corrupt(path, exc) from exc
                 log.info("%s: stream stops at the cut (%s)", path, exc)
                 return
             if isinstance(rec, Message):
@@ -257,7 +262,7 @@ def scan_recording(path: str | Path, allow_truncated: bool = False) -> Recording
             try:
                 with open(f, "rb") as fh:
                     summary = make_reader(fh).get_summary()
-            except _READ_ERRORS as exc:
+            except Exception as exc:  # noqa: BLE001 - any failure to parse the summary
                 raise InputFileError(f"{f}: corrupt MCAP summary ({exc})") from exc
         if summary is not None and summary.statistics is not None:
             st = summary.statistics
@@ -278,7 +283,7 @@ def scan_recording(path: str | Path, allow_truncated: bool = False) -> Recording
         counts: dict[str, int] = {}
         seen: dict[str, tuple[Channel, Schema | None]] = {}
         start = end = None
-        for _schema, ch, msg in _stream(f, None, seen):
+        for _schema, ch, msg in _stream(f, None, seen, tolerate_cut=truncated):
             counts[ch.topic] = counts.get(ch.topic, 0) + 1
             start = msg.log_time if start is None else min(start, msg.log_time)
             end = msg.log_time if end is None else max(end, msg.log_time)
@@ -317,7 +322,16 @@ def iter_messages(
             yield from _stream(f, wanted)
             continue
         with open(f, "rb") as fh:
-            yield from make_reader(fh).iter_messages(topics=list(wanted), log_time_order=False)
+            reader = make_reader(fh, validate_crcs=True)  # damaged chunks fail, not garble
+            it = reader.iter_messages(topics=list(wanted), log_time_order=False)
+            while True:
+                try:
+                    item = next(it)
+                except StopIteration:
+                    break
+                except Exception as exc:  # noqa: BLE001 - damaged chunk, bad index, CRC
+                    raise _corrupt(f, exc) from exc
+                yield item
 
 
 class ChannelDecoders:

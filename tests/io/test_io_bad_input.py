@@ -298,3 +298,18 @@ def test_io_bad_table_inputs(tmp_path):
     h.write_text("0,0,0\n1,2\n")
     with pytest.raises(DataError, match=r"ragged table \(row 2 has 2 values"):
         load_table(h, rate=1)
+
+
+def test_io_bad_corrupt_chunk(tmp_path):
+    """Damage inside a compressed chunk of an intact-looking file: one error line, no crash."""
+    full = tmp_path / "ok.mcap"
+    _chunked_file(full, 300)
+    data = bytearray(full.read_bytes())
+    with open(full, "rb") as fh:
+        chunk = make_reader(fh).get_summary().chunk_indexes[1]
+    mid = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[mid : mid + 16] = b"\xff" * 16
+    bad = tmp_path / "damaged.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(InputFileError, match=r"damaged\.mcap: corrupt MCAP file"):
+        load_demonstration(bad)
