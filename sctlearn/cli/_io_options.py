@@ -72,8 +72,8 @@ Frame = Annotated[
     Optional[str],  # noqa: UP045
     typer.Option(
         "--frame",
-        help="Take the end-effector pose from /tf: this frame, in the "
-        "root of its tf tree (instead of a pose topic).",
+        help="Take the end-effector pose from /tf instead of a pose topic: 'tool0' (in the "
+        "root of its tf tree) or 'base:tool0' (in base).",
         rich_help_panel=_PANEL,
     ),
 ]

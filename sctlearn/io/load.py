@@ -83,8 +83,9 @@ def load_demonstration(
         None, disabled with ``""``. The gripper opening is the sum of the positions of joints
         named like ``finger``/``gripper`` (all joints if none is).
     frame
-        Take the end-effector pose from ``/tf`` instead: the pose of this frame in the root
-        of its tf tree (exclusive with ``pose_topic``).
+        Take the end-effector pose from ``/tf`` instead (exclusive with ``pose_topic``):
+        ``"tool0"`` is the pose of ``tool0`` in the root of its tf tree, ``"base:tool0"`` its
+        pose in ``base``. Sampled at the stamps of the dynamic edges between the two.
     object, objects
         ``/tf`` frames whose poses to attach as objects (expressed in the demonstration
         frame). Default: every frame directly under the demonstration frame that is not on
@@ -261,7 +262,7 @@ class _Loader:
             t, H, ref = self._poses_from_tf(tree, frame)
             self.ref = ref
             offset = 0.0
-            self.topics["pose"] = f"/tf:{frame}"
+            self.topics["pose"] = f"/tf:{frame}"  # e.g. "/tf:tool0" or "/tf:base:tool0"
         obj = self._objects(tree, ref, t, objects, frame)
         demo = Demonstration(
             t=t,
@@ -318,24 +319,27 @@ class _Loader:
         return TfTree.from_rows(cols[0], cols[1], t, H, static)
 
     def _poses_from_tf(self, tree: TfTree, frame: str):
+        """``frame`` is ``child`` (pose in the root of its tree) or ``parent:child``."""
+        parent, _, child = frame.rpartition(":")
         try:
-            chain = tree.ancestors(frame) if frame in tree.frames else None
-            if chain is None or len(chain) < 2:
-                tree._require(frame, "the tf root")
-                raise FrameError(f"/tf: frame {frame!r} is a root (it has no parent)")
+            if child not in tree.frames:
+                tree._require(child, parent or "the tf root")
+            chain = tree.ancestors(child)
+            if len(chain) < 2:
+                raise FrameError(f"/tf: frame {child!r} is a root (it has no parent)")
+            ref = parent or chain[-1]
+            path = [f for f in tree.chain(child, ref) if not tree.edges[f].static]
+            t_dyn = [tree.edges[f].t for f in path]
+            t = np.unique(np.concatenate(t_dyn)) if t_dyn else tree.edges[chain[0]].t[-1:]
+            require_samples(t.shape[0], f"{self.where}: /tf frame {child!r}")
+            return t, tree.lookup(child, ref, t), ref
         except FrameError as exc:
             raise FrameError(f"{self.where}: {exc}") from None
-        ref = chain[-1]
-        edges = [tree.edges[f] for f in chain[:-1]]
-        times = [e.t for e in edges if not e.static]
-        t = np.unique(np.concatenate(times)) if times else edges[0].t[-1:]
-        require_samples(t.shape[0], f"{self.where}: /tf frame {frame!r}")
-        return t, tree.lookup(frame, ref, t), ref
 
     def _objects(self, tree: TfTree, ref: str, t, names: list[str] | None, ee: str | None):
         out: dict[str, NDArray[np.float64]] = {}
         if names is None:  # default: frames directly under the demonstration frame
-            chain = set(tree.ancestors(ee)) if ee else set()
+            chain = set(tree.ancestors(ee.rpartition(":")[2])) if ee else set()
             names = sorted(c for c, e in tree.edges.items() if e.parent == ref and c not in chain)
             for name in names:
                 out[name] = tree.lookup(name, ref, t)

@@ -131,6 +131,19 @@ class TfTree:
                 f"reach it (missing link to {frame!r}; frames: {known})"
             )
 
+    def chain(self, source: str, target: str) -> list[str]:
+        """Child frames of the edges on the path ``source → target`` (FrameError if none)."""
+        self._require(source, target)
+        self._require(target, source)
+        up, down = self.ancestors(source), self.ancestors(target)
+        common = next((f for f in up if f in set(down)), None)
+        if common is None:
+            raise FrameError(
+                f"/tf: no path from {source!r} to {target!r}: missing link between "
+                f"{up[-1]!r} (root of {source!r}) and {down[-1]!r} (root of {target!r})"
+            )
+        return up[: up.index(common)] + down[: down.index(common)]
+
     # ------------------------------------------------------------------ lookup
     def lookup(self, source: str, target: str, t: npt.ArrayLike) -> NDArray[np.float64]:
         """``source2target`` at times ``t`` ``(N,)`` → ``(N, 4, 4)``.

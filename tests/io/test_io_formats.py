@@ -308,3 +308,17 @@ def test_io_rosbag2_without_metadata_and_folder_of_recordings(tmp_path):
         "demo_1.mcap",
         "demo_2.mcap",
     ]
+
+
+def test_io_tf_frame_with_parent(raw_mcap, msgs):
+    n = 7
+    raw = raw_mcap()
+    yaw = _tf_file(raw, msgs, n)
+    path = raw.close()
+    d = load_demonstration(path, frame="base:tool0", objects=[])
+    assert d.frame == "base" and d.objects == {}
+    expect = np.c_[0.4 * np.cos(yaw), 0.4 * np.sin(yaw), np.full(n, 0.3)]
+    np.testing.assert_allclose(d.positions, expect, atol=1e-12)
+    assert d.source.topics["pose"] == "/tf:base:tool0"
+    with pytest.raises(FrameError, match=r"no path from 'tool0' to 'map': missing link"):
+        load_demonstration(path, frame="map:tool0")
