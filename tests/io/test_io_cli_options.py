@@ -1,0 +1,86 @@
+"""The shared input options of sctlearn/cli/_io_options.py work in any typer command."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from typer.testing import CliRunner
+
+from sctlearn.cli import _io_options as io_opt
+from sctlearn.io import load_demonstrations
+
+
+def _app() -> typer.Typer:
+    app = typer.Typer()
+
+    @app.command()
+    def show(
+        files: Annotated[list[Path], typer.Argument()],
+        pose_topic: io_opt.PoseTopic = None,
+        wrench_topic: io_opt.WrenchTopic = None,
+        trigger_topic: io_opt.TriggerTopic = None,
+        gripper_topic: io_opt.GripperTopic = None,
+        frame: io_opt.Frame = None,
+        objects: io_opt.Objects = None,
+        time_base: io_opt.TimeBase = "header",
+        rate: io_opt.Rate = None,
+        columns: io_opt.Columns = None,
+        format: io_opt.Format = None,  # noqa: A002
+        allow_truncated: io_opt.AllowTruncated = False,
+    ) -> None:
+        kw = io_opt.load_kwargs(
+            pose_topic=pose_topic,
+            wrench_topic=wrench_topic,
+            trigger_topic=trigger_topic,
+            gripper_topic=gripper_topic,
+            frame=frame,
+            objects=objects,
+            time_base=time_base,
+            rate=rate,
+            columns=columns,
+            format=format,
+            allow_truncated=allow_truncated,
+        )
+        demos = load_demonstrations(files, **kw)
+        typer.echo(
+            json.dumps(
+                {"kw": kw, "n": [d.n for d in demos], "objects": [sorted(d.objects) for d in demos]}
+            )
+        )
+
+    @app.command()
+    def other() -> None:  # a second command so typer keeps sub-command names
+        pass
+
+    return app
+
+
+def test_io_options_reusable(repo_dir, tmp_path):
+    sample = repo_dir / "demos" / "samples" / "drawer_demo.mcap"
+    res = CliRunner().invoke(
+        _app(),
+        [
+            "show",
+            str(sample),
+            "--pose-topic",
+            "/ee_pose",
+            "--object",
+            "drawer_handle",
+            "--time-base",
+            "log",
+            "--rate",
+            "25",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["kw"]["objects"] == ["drawer_handle"] and out["kw"]["time_base"] == "log"
+    assert out["n"] == [213] and out["objects"] == [["drawer_handle"]]  # 0..8.48 s at 25 Hz
+    table = tmp_path / "t.txt"
+    table.write_text("0 0 0\n1 0 0\n2 0 0\n")
+    res = CliRunner().invoke(_app(), ["show", str(table), "--columns", "x y z", "--rate", "2"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["n"] == [3]
