@@ -50,10 +50,10 @@ states:
         predicates:
           - aux_fct: {wrench: EE, frame: target.grasp_frame, relative: start_of_state,
                       mapping: [0, 0, -1, 0, 0, 0], range: [-.inf, 5.0]}
-      - to: approach                         # backtracking: the user pulls away again
+      - to: approach                         # backtracking: the user pulls 3 cm back out
         predicates:
-          - aux_fct: {frame: EE, reference: target.pre_grasp_frame, function: EuclideanDistance,
-                      mapping: [1, 1, 1, 0, 0, 0], range: [-.inf, 0.03]}
+          - aux_fct: {frame: EE, reference: target.pre_grasp_frame, function: Displacement,
+                      mapping: [0, 0, 1, 0, 0, 0], range: [-0.03, .inf]}
   push_down:
     parameters:
       EE_config: {entity: target, config_name: grasp}

@@ -30,6 +30,7 @@ app = typer.Typer(
 COMMAND_MODULES: tuple[str, ...] = (
     # one line per command module, e.g. "info",
     "info",
+    "skill",
     "segment",
 )
 

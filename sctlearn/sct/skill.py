@@ -23,7 +23,8 @@ Flattening rules (§4.4.3):
   them, or those whose ``from:`` names ``s``) are appended to every ``A.s``. A transition of S to
   ``exit`` goes to a state ``A.exit`` made of A's own definition and transitions. Transitions to
   ``A`` (and ``start: A``) go to ``A.<start of S>``. S's skill-level parameters travel with its
-  states as their lowest-priority defaults.
+  states as their lowest-priority defaults, unless the importing skill sets them skill-wide.
+  A transition of A with ``from: exit`` applies only to ``A.exit``.
 """
 
 from __future__ import annotations
@@ -913,10 +914,11 @@ class _Loader:
         try:
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
-            self.issues.error(prefix.rstrip(": "), _yaml_error(path.name, exc))
+            msg = _yaml_error(path.name, exc)
+            self.issues.error(prefix.rstrip(": "), msg if prefix else msg.split(": ", 1)[1])
             return None
         if not isinstance(data, dict):
-            self.issues.error(prefix.rstrip(": "), f"{path.name}: expected a mapping with 'states'")
+            self.issues.error(prefix.rstrip(": "), "expected a mapping with 'states'")
             return None
         return data
 
@@ -1078,7 +1080,7 @@ class _Loader:
                 base = sub.states[sn]
                 for en, es in sub.entities.items():
                     skill.entities.setdefault(en, es)
-                base = replace(base, parameters={**sub.parameters, **base.parameters})
+                base = replace(base, parameters={**_sub_defaults(sub, skill), **base.parameters})
             if base is None:
                 return None
             merged = self.merge(base, st, name)
@@ -1090,15 +1092,29 @@ class _Loader:
             resolve(n, (n,))
         # 2. skill imports
         out: dict[str, State] = {}
-        origin: dict[
-            str, str
-        ] = {}  # flattened name -> owning outer state (for sub-name resolution)
+        origin: dict[str, str] = {}  # flattened name -> owning outer state
+
+        def _add(name: str, state: State, owner: str) -> None:
+            if name in out:
+                a, b = sorted((origin[name], owner))
+                iss.error(
+                    f"states.{b}",
+                    f"flattening creates state {name!r} twice (from {a!r} and {b!r}): name clash",
+                )
+                return
+            if name != owner and name in raw:
+                iss.error(
+                    f"states.{owner}.import_skill",
+                    f"flattening creates state {name!r}, which clashes with an existing state",
+                )
+            out[name] = state
+            origin[name] = owner
+
         sub_start: dict[str, str] = {}
         sub_names: dict[str, set[str]] = {}
         for n, st in resolved.items():
             if st.import_skill is None:
-                out[n] = st
-                origin[n] = n
+                _add(n, st, n)
                 continue
             ref, emap = st.import_skill
             sub = self.sub_skill(ref, emap, f"{st.path}.import_skill", stack, base_dir, prefix)
@@ -1117,7 +1133,7 @@ class _Loader:
                         )
             needs_exit = any(t.to == "exit" for s in sub.states.values() for t in s.transitions)
             for sn, sst in sub.states.items():
-                new = self.merge(sst, st, f"{n}.{sn}", sub.parameters)
+                new = self.merge(sst, st, f"{n}.{sn}", _sub_defaults(sub, skill))
                 own = tuple(
                     replace(
                         t,
@@ -1133,8 +1149,7 @@ class _Loader:
                     if t.from_ is None or sn in t.from_ or f"{n}.{sn}" in t.from_
                 )
                 new = replace(new, transitions=own + parent)
-                out[new.name] = new
-                origin[new.name] = n
+                _add(new.name, new, n)
             if needs_exit:
                 ex_tr = tuple(
                     t
@@ -1143,30 +1158,13 @@ class _Loader:
                 )
                 ex = State(
                     f"{n}.exit",
-                    {**sub.parameters, **st.parameters},
+                    {**_sub_defaults(sub, skill), **st.parameters},
                     st.input_mapping,
                     st.active_constraints,
                     ex_tr,
                     path=st.path,
                 )
-                out[ex.name] = ex
-                origin[ex.name] = n
-        # name clashes
-        seen: dict[str, str] = {}
-        for n in out:
-            o = origin[n]
-            if n in seen and seen[n] != o:
-                iss.error(
-                    f"states.{o}",
-                    f"flattening creates state {n!r}, which clashes with state {seen[n]!r}",
-                )
-            seen[n] = o
-        for n, o in origin.items():
-            if n != o and n in raw:
-                iss.error(
-                    f"states.{o}.import_skill",
-                    f"flattening creates state {n!r}, which clashes with an existing state",
-                )
+                _add(ex.name, ex, n)
 
         # 3. resolve transition targets
         def target(to: str, owner: str, tpath: str) -> str | None:
@@ -1198,6 +1196,11 @@ class _Loader:
         skill.states = final
         if skill.start in sub_start:
             skill.start = sub_start[skill.start]
+
+
+def _sub_defaults(sub: Skill, parent: Skill) -> dict[str, Any]:
+    """Skill-level parameters of an imported skill that the importing skill does not set."""
+    return {k: v for k, v in sub.parameters.items() if k not in parent.parameters}
 
 
 class _Prefixed:
@@ -1441,6 +1444,33 @@ def _pred_key(p: Predicate) -> tuple:
     return (p.kind, p.frame, p.reference, p.function, p.weights, p.wrench_frame, p.relative)
 
 
+def _exclusive(pa: Predicate, pb: Predicate) -> bool:
+    """True when two distance predicates on the same frames can never hold together."""
+    if pa.kind != pb.kind or pa.kind not in ("distance", "wrench"):
+        return False
+    (l1, h1), (l2, h2) = pa.range, pb.range
+    if _pred_key(pa) == _pred_key(pb):
+        # outside [l1,h1] and outside [l2,h2] is empty iff the union covers the line
+        return (
+            (l1 <= l2 <= h1 or l2 <= l1 <= h2)
+            and min(l1, l2) == -math.inf
+            and max(h1, h2) == math.inf
+        )
+    for e, d in ((pa, pb), (pb, pa)):
+        # Euclidean distance below a (range [a, inf]) bounds |d_i| by a for unit weights
+        if e.function != "EuclideanDistance" or d.function != "Displacement":
+            continue
+        if e.range[1] != math.inf:
+            continue
+        a = e.range[0]
+        nz = [i for i, w in enumerate(d.weights) if w != 0]
+        if len(nz) == 1 and abs(d.weights[nz[0]]) == 1 and e.weights[nz[0]] >= 1:
+            lo, hi = d.range
+            if lo <= -a and hi >= a:
+                return True
+    return False
+
+
 def _can_hold_together(a: tuple[Predicate, ...], b: tuple[Predicate, ...]) -> bool:
     kinds_a = {p.kind for p in a}
     kinds_b = {p.kind for p in b}
@@ -1450,15 +1480,8 @@ def _can_hold_together(a: tuple[Predicate, ...], b: tuple[Predicate, ...]) -> bo
         return False  # timers restart on entry
     for pa in a:
         for pb in b:
-            if pa.kind in ("distance", "wrench") and _pred_key(pa) == _pred_key(pb):
-                (l1, h1), (l2, h2) = pa.range, pb.range
-                # outside [l1,h1] and outside [l2,h2] is empty iff the union covers the line
-                if (
-                    (l1 <= l2 <= h1 or l2 <= l1 <= h2)
-                    and min(l1, l2) == -math.inf
-                    and max(h1, h2) == math.inf
-                ):
-                    return False
+            if _exclusive(pa, pb):
+                return False
     return True
 
 

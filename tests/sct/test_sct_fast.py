@@ -1,0 +1,52 @@
+"""Parity of the single-pose fast paths with the batched reference maths of sctlearn.se3."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sctlearn import se3
+from sctlearn.sct._fast import euler_to_matrix, limit_velocity1, matrix_to_euler, rot_exp, rot_log
+
+finite = st.floats(-3.0, 3.0, allow_nan=False)
+vec3 = st.tuples(finite, finite, finite).map(np.array)
+
+
+def _pose(p, w):
+    return se3.make_pose(se3.so3_exp(w), p)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3)
+def test_rot_exp_log_match_se3(w: np.ndarray) -> None:
+    np.testing.assert_allclose(rot_exp(w), se3.so3_exp(w), atol=1e-12)
+    R = se3.so3_exp(w)
+    np.testing.assert_allclose(rot_exp(rot_log(R)), R, atol=1e-9)
+
+
+def test_rot_log_near_pi_and_zero() -> None:
+    for ang in (np.pi - 1e-7, np.pi, 1e-10, 0.0):
+        w = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5]) * ang
+        R = se3.so3_exp(w)
+        np.testing.assert_allclose(rot_exp(rot_log(R)), R, atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3)
+def test_euler_matches_se3(rpy: np.ndarray) -> None:
+    np.testing.assert_allclose(euler_to_matrix(rpy), se3.matrices_from_euler_xyz(rpy), atol=1e-12)
+    R = se3.matrices_from_euler_xyz(rpy)
+    np.testing.assert_allclose(matrix_to_euler(R), se3.euler_xyz_from_matrices(R), atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3, vec3, vec3, vec3, st.floats(0.0, 0.5), st.floats(0.0, 2.0))
+def test_limit_velocity_matches_se3(p1, w1, p2, w2, v_max, w_max) -> None:
+    A, B = _pose(p1, w1), _pose(p2, w2)
+    dt = 1 / 30
+    np.testing.assert_allclose(
+        limit_velocity1(A, B, v_max, w_max, dt),
+        se3.limit_velocity(A, B, v_max, w_max, dt),
+        atol=1e-9,
+    )

@@ -1,0 +1,240 @@
+"""Hierarchical FSM flattening (thesis §4.4.3): state import precedence and skill import."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from sctlearn.errors import SkillError
+from sctlearn.sct import ObjectDatabase, check_skill, load_skill
+
+EMPTY_ODB = ObjectDatabase.from_dict({})
+
+SUB = {
+    "schema_version": 1,
+    "name": "sub",
+    "entities": {"target": {}},
+    "states": {
+        "orient": {
+            "parameters": {
+                "k_trans": 0.05,
+                "EE_config": {"entity": "target", "config_name": "pre"},
+            },
+            "input_mapping": [{"mapping": ["tx", "ty", "tz", 0, 0, 0]}],
+            "active_constraints": [{"mapping": ["x", "x", "x", 0, 0, 0]}],
+            "transitions": [{"to": "approach", "predicates": [{"timeout": 1.0}]}],
+        },
+        "approach": {
+            "input_mapping": [{"mapping": [".5tx", 0, 0, 0, 0, 0]}],
+            "transitions": [{"to": "proceed", "predicates": [{"timeout": 2.0}]}],
+        },
+        "proceed": {"transitions": [{"to": "exit", "predicates": [{"trigger": True}]}]},
+    },
+}
+
+
+def _write(d: Path, name: str, data: dict) -> Path:
+    p = d / f"{name}.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def test_skill_import_reproduces_section_4_4_3_example(tmp_path: Path) -> None:
+    """A imports sub: A.orient, A.approach, A.proceed replace A; A's transitions to B are copied
+    onto each new state (after the sub-skill's own), transitions to A go to A.orient."""
+    _write(tmp_path, "sub", SUB)
+    main = {
+        "schema_version": 1,
+        "name": "main",
+        "entities": {"target": {}},
+        "start": "A",
+        "states": {
+            "A": {
+                "import_skill": "sub",
+                "parameters": {"k_rot": 0.2},
+                "active_constraints": [{"mapping": ["x", "x", 0.5, "x", "x", "x"]}],
+                "transitions": [
+                    {"to": "B", "predicates": [{"trigger": True}]},
+                    {"to": "orient", "from": "proceed", "predicates": [{"timeout": 9.0}]},
+                ],
+            },
+            "B": {
+                "transitions": [
+                    {"to": "A", "predicates": [{"timeout": 3.0}]},
+                    {"to": "exit", "predicates": [{"timeout": 4.0}]},
+                ]
+            },
+        },
+    }
+    p = _write(tmp_path, "main", main)
+    sk = load_skill(p, EMPTY_ODB)
+    assert list(sk.states) == ["A.orient", "A.approach", "A.proceed", "A.exit", "B"]
+    assert sk.start == "A.orient"
+    # own transitions first (renamed), then A's
+    assert [t.to for t in sk.states["A.orient"].transitions] == ["A.approach", "B"]
+    assert [t.to for t in sk.states["A.approach"].transitions] == ["A.proceed", "B"]
+    assert [t.to for t in sk.states["A.proceed"].transitions] == ["A.exit", "B", "A.orient"]
+    assert [t.to for t in sk.states["A.exit"].transitions] == ["B"]
+    assert [t.to for t in sk.states["B"].transitions] == ["A.orient", "exit"]
+    # state-import precedence: A's parameters override, its constraints are layered after
+    o = sk.states["A.orient"]
+    assert o.parameters["k_trans"] == 0.05 and o.parameters["k_rot"] == 0.2
+    kinds = [c.fixed for c in o.active_constraints]
+    assert kinds[0][3:] == (0.0, 0.0, 0.0) and kinds[1][2] == 0.5
+    # A gives no input mapping: the sub-state's mapping is kept
+    np.testing.assert_array_equal(sk.states["A.approach"].mappings[0].matrix[0], [0.5, 0, 0])
+
+
+def test_state_import_precedence(tmp_path: Path) -> None:
+    """§4.4.3.1: parameters override key by key, an input mapping replaces, constraints layer."""
+    _write(tmp_path, "sub", SUB)
+    main = {
+        "name": "m",
+        "entities": {"target": {}},
+        "states": {
+            "b": {
+                "import_state": {"skill": "sub", "state": "orient"},
+                "parameters": {"k_trans": 0.02},
+                "input_mapping": [{"mapping": [0, 0, "tz", 0, 0, 0]}],
+                "active_constraints": [{"mapping": [0.1, "x", "x", "x", "x", "x"]}],
+                "transitions": [{"to": "c", "predicates": [{"trigger": True}]}],
+            },
+            "c": {
+                "import_state": "b",
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            },
+        },
+    }
+    sk = load_skill(_write(tmp_path, "m", main), EMPTY_ODB)
+    b = sk.states["b"]
+    assert b.parameters["k_trans"] == 0.02
+    assert b.parameters["EE_config"] == {"entity": "target", "config_name": "pre"}
+    assert len(b.mappings) == 1
+    np.testing.assert_array_equal(b.mappings[0].matrix[2], [0, 0, 1])
+    assert [c.fixed[0] for c in b.active_constraints] == [None, 0.1]
+    # transitions are not imported; c adopts b (same skill) with its own transitions
+    assert [t.to for t in b.transitions] == ["c"]
+    c = sk.states["c"]
+    assert [t.to for t in c.transitions] == ["exit"]
+    assert len(c.active_constraints) == 2
+
+
+def test_import_cycle_is_reported(tmp_path: Path) -> None:
+    a = {
+        "name": "a",
+        "states": {
+            "s": {
+                "import_skill": "b",
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            }
+        },
+    }
+    b = {
+        "name": "b",
+        "states": {
+            "t": {
+                "import_skill": "a",
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            }
+        },
+    }
+    _write(tmp_path, "a", a)
+    _write(tmp_path, "b", b)
+    _, issues = check_skill(tmp_path / "a.yaml", EMPTY_ODB)
+    assert any("import cycle: a -> b -> a" in e.message for e in issues.errors), issues.errors
+    with pytest.raises(SkillError, match="import cycle"):
+        load_skill(tmp_path / "a.yaml", EMPTY_ODB)
+
+
+def test_state_import_cycle_within_a_skill(tmp_path: Path) -> None:
+    d = {
+        "name": "c",
+        "states": {
+            "a": {
+                "import_state": "b",
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            },
+            "b": {
+                "import_state": "a",
+                "transitions": [{"to": "a", "predicates": [{"trigger": True}]}],
+            },
+        },
+    }
+    _, issues = check_skill(_write(tmp_path, "c", d), EMPTY_ODB)
+    assert any("import cycle" in e.message for e in issues.errors)
+
+
+def test_name_clash_after_flattening(tmp_path: Path) -> None:
+    _write(tmp_path, "sub", SUB)
+    d = {
+        "name": "m",
+        "entities": {"target": {}},
+        "states": {
+            "A": {
+                "import_skill": "sub",
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            },
+            "A.orient": {"transitions": [{"to": "exit", "predicates": [{"trigger": True}]}]},
+        },
+    }
+    _, issues = check_skill(_write(tmp_path, "m", d), EMPTY_ODB)
+    msgs = [str(e) for e in issues.errors]
+    assert any("clashes" in m and "A.orient" in m for m in msgs), msgs
+
+
+def test_import_with_entity_renaming(tmp_path: Path) -> None:
+    sub = {
+        "name": "s",
+        "entities": {"target": {}},
+        "states": {
+            "x": {
+                "active_constraints": [
+                    {"mapping": ["x", "x", "x", 0, 0, 0], "reference": "target.grasp_frame"}
+                ],
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            }
+        },
+    }
+    _write(tmp_path, "s", sub)
+    d = {
+        "name": "m",
+        "entities": {"handle": {}},
+        "states": {
+            "A": {
+                "import_skill": {"skill": "s", "entities": {"target": "handle"}},
+                "transitions": [{"to": "exit", "from": "exit", "predicates": [{"timeout": 0}]}],
+            }
+        },
+    }
+    sk = load_skill(_write(tmp_path, "m", d), EMPTY_ODB)
+    assert sk.states["A.x"].active_constraints[0].reference.origin == "handle.grasp_frame"
+    assert "target" not in sk.frames_used()
+
+
+def test_unknown_transition_target_inside_import_parent(tmp_path: Path) -> None:
+    _write(tmp_path, "sub", SUB)
+    d = {
+        "name": "m",
+        "entities": {"target": {}},
+        "states": {
+            "A": {
+                "import_skill": "sub",
+                "transitions": [{"to": "nowhere", "predicates": [{"trigger": True}]}],
+            },
+        },
+    }
+    _, issues = check_skill(_write(tmp_path, "m", d), EMPTY_ODB)
+    assert "states.A.transitions[0].to: unknown state 'nowhere'" in [str(e) for e in issues.errors]
+
+
+def test_library_skills_flatten_with_approach() -> None:
+    sk = load_skill("open_cabinet")
+    assert sk.start == "reach.orient"
+    assert list(sk.states)[:3] == ["reach.orient", "reach.go_closer", "reach.exit"]
+    # the importing skill's skill-wide velocity limits win over the sub-skill's
+    assert sk.parameters_of("reach.orient")["k_trans"] == 0.08
+    assert [t.to for t in sk.states["reach.exit"].transitions] == ["hook"]
+    assert [t.to for t in sk.states["reach.orient"].transitions] == ["reach.go_closer"]
