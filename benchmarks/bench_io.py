@@ -55,16 +55,18 @@ def ours(path: Path) -> int:
     return d.n
 
 
-def best_of(fns, path: Path, repeat: int) -> list[float]:
-    """Best wall time of each function; runs are interleaved so that load from other
-    processes on a shared machine hits all of them alike."""
-    times: list[list[float]] = [[] for _ in fns]
+def best_of(fns, path: Path, repeat: int) -> tuple[list[float], list[float]]:
+    """Best wall time and best CPU time (``time.process_time``) of each function; runs are
+    interleaved so that load from other processes on a shared machine hits all alike."""
+    wall: list[list[float]] = [[] for _ in fns]
+    cpu: list[list[float]] = [[] for _ in fns]
     for _ in range(repeat):
         for k, fn in enumerate(fns):
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             fn(path)
-            times[k].append(time.perf_counter() - t0)
-    return [min(ts) for ts in times]
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return [min(ts) for ts in wall], [min(ts) for ts in cpu]
 
 
 def main() -> None:
@@ -77,7 +79,7 @@ def main() -> None:
         n = make_file(path)
         t_write = time.perf_counter() - t0
         assert bare_decode(path) == 2 * n and ours(path) == n  # warm-up + sanity
-        t_bare, t_bare_fo, t_ours = best_of(
+        (t_bare, t_bare_fo, t_ours), (c_bare, c_bare_fo, c_ours) = best_of(
             (bare_decode, bare_decode_file_order, ours), path, args.repeat
         )
         size = path.stat().st_size
@@ -85,12 +87,15 @@ def main() -> None:
         f"file: {n} PoseStamped + {n} WrenchStamped, {size / 1e6:.2f} MB (zstd), "
         f"written in {t_write:.3f} s"
     )
-    print(f"bare decode (mcap-ros2-support): {t_bare * 1e3:.1f} ms (best of {args.repeat})")
-    print(f"bare decode, file order:         {t_bare_fo * 1e3:.1f} ms (best of {args.repeat})")
-    print(f"load_demonstration:              {t_ours * 1e3:.1f} ms (best of {args.repeat})")
-    print(
-        f"ratio ours / bare: {t_ours / t_bare:.3f}  (overhead {100 * (t_ours / t_bare - 1):+.1f} %)"
-    )
+    print(f"best of {args.repeat} (wall / CPU):")
+    for name, tw, tc in (
+        ("bare decode (mcap-ros2-support)", t_bare, c_bare),
+        ("bare decode, file order", t_bare_fo, c_bare_fo),
+        ("load_demonstration", t_ours, c_ours),
+    ):
+        print(f"  {name:32s} {tw * 1e3:7.1f} ms / {tc * 1e3:7.1f} ms")
+    for name, tw, tc in (("bare", t_bare, c_bare), ("bare file order", t_bare_fo, c_bare_fo)):
+        print(f"ratio ours / {name}: wall {t_ours / tw:.3f}, CPU {c_ours / tc:.3f}")
 
 
 if __name__ == "__main__":
