@@ -15,7 +15,17 @@ from numpy.typing import NDArray
 
 from sctlearn import se3
 
-__all__ = ["rot_log", "rot_exp", "limit_velocity1", "euler_to_matrix", "matrix_to_euler"]
+__all__ = ["inv1", "rot_log", "rot_exp", "limit_velocity1", "euler_to_matrix", "matrix_to_euler"]
+
+
+def inv1(H: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Inverse of one rigid transform ``(4, 4)`` (as :func:`sctlearn.se3.inv`)."""
+    out = np.empty((4, 4))
+    Rt = H[:3, :3].T
+    out[:3, :3] = Rt
+    out[:3, 3] = -(Rt @ H[:3, 3])
+    out[3] = (0.0, 0.0, 0.0, 1.0)
+    return out
 
 
 def rot_log(R: NDArray[np.float64]) -> NDArray[np.float64]:

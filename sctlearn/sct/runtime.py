@@ -32,7 +32,14 @@ from numpy.typing import NDArray
 
 from sctlearn import se3
 from sctlearn.errors import DataError, ModelError, SkillError, WorldError
-from sctlearn.sct._fast import euler_to_matrix, limit_velocity1, matrix_to_euler, rot_exp, rot_log
+from sctlearn.sct._fast import (
+    euler_to_matrix,
+    inv1,
+    limit_velocity1,
+    matrix_to_euler,
+    rot_exp,
+    rot_log,
+)
 from sctlearn.sct.expr import parse_mapping_row
 from sctlearn.sct.frames import EE_VARIANTS, FrameContext, FrameSpec, split_name
 from sctlearn.sct.odb import WorldModel
@@ -165,7 +172,7 @@ def _reattach(
     """E after moving its feature frame from F to F_new: ``F_new · (F⁻¹ · E)``."""
     if F is H:
         return F_new
-    return F_new @ (se3.inv(F) @ H)
+    return F_new @ (inv1(F) @ H)
 
 
 class _Mapping:
@@ -348,13 +355,13 @@ class _DofFix(_Constraint):
         if ref is None:
             F_new = self._target(F)
         else:
-            F_new = ref @ self._target(se3.inv(ref) @ F)
+            F_new = ref @ self._target(inv1(ref) @ F)
         return _reattach(H, F, F_new)
 
     def distance(self, H: NDArray[np.float64]) -> float:
         F = self.feature.of(H)
         ref = self._ref()
-        F_ref = F if ref is None else se3.inv(ref) @ F
+        F_ref = F if ref is None else inv1(ref) @ F
         T = self._target(F_ref)
         return float(
             np.linalg.norm(T[:3, 3] - F_ref[:3, 3])
@@ -523,7 +530,7 @@ class SkillInstance:
             attrs[en] = inst.cls.attributes
             es = self.skill.entities.get(en)
             if es is not None and es.attached:
-                attached[en] = se3.inv(H0) @ inst.obj2world
+                attached[en] = inv1(H0) @ inst.obj2world
         self._attrs = attrs
         self.ctx = FrameContext(world, self.bindings, attached, frames)
         self.H = np.array(H0)
@@ -690,7 +697,7 @@ class SkillInstance:
         if p.function == "TiltAngle":
             c = float(F[:3, 2] @ Ref[:3, 2])
             return math.acos(min(1.0, max(-1.0, c)))
-        rel = se3.inv(Ref) @ F
+        rel = inv1(Ref) @ F
         d = np.concatenate([rel[:3, 3], rot_log(rel[:3, :3])])
         wts = np.asarray(p.weights)
         if p.function == "Displacement":
@@ -948,7 +955,7 @@ class SkillInstance:
         H = limit_velocity1(H, H_prev, self._cs.k_trans, self._cs.k_rot, dt)
         if H is H_prev or np.array_equal(H, H_prev):
             return
-        D = H @ se3.inv(H_prev)
+        D = H @ inv1(H_prev)
         iid = self.bindings[self._correction_entity()]
         # move the target rigidly with the end-effector (rotation about the EE position)
         self.world.update_pose(iid, D @ self.world.pose(iid))

@@ -7,7 +7,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sctlearn import se3
-from sctlearn.sct._fast import euler_to_matrix, limit_velocity1, matrix_to_euler, rot_exp, rot_log
+from sctlearn.sct._fast import (
+    euler_to_matrix,
+    inv1,
+    limit_velocity1,
+    matrix_to_euler,
+    rot_exp,
+    rot_log,
+)
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
 vec3 = st.tuples(finite, finite, finite).map(np.array)
@@ -50,3 +57,10 @@ def test_limit_velocity_matches_se3(p1, w1, p2, w2, v_max, w_max) -> None:
         se3.limit_velocity(A, B, v_max, w_max, dt),
         atol=1e-9,
     )
+
+
+@settings(max_examples=100, deadline=None)
+@given(vec3, vec3)
+def test_inv1_matches_se3(p, w) -> None:
+    H = _pose(p, w)
+    np.testing.assert_allclose(inv1(H), se3.inv(H), atol=1e-15)

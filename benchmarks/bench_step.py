@@ -1,0 +1,92 @@
+"""Latency of ``SkillInstance.step`` (thesis §4.5) for one input mapping + cone + DoF fix.
+
+Usage: ``python benchmarks/bench_step.py [--steps 10000] [--seed 0]``
+
+Two variants: (a) the open_drawer 'approach' state with its transition replaced by a trigger
+(one mapping, DoF fix, cone: the issue's case); (b) the real 'approach' state, which also
+evaluates its distance predicate every step. Commands are random in [-1, 1]³ (seeded); the
+interpolator frame E_FRAME is set to E_SCT. Prints median, p99 and max in milliseconds and the
+ratio to the 30 Hz budget (33.3 ms).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import platform
+import time
+
+import numpy as np
+
+from sctlearn import se3
+from sctlearn.sct import ObjectDatabase, RobotStatus, SkillInstance, WorldModel, load_skill
+
+WORLD = {
+    "objects": [
+        {
+            "id": "drawer_handle$0",
+            "class": "kitchen_drawer",
+            "xyz": [0.7, -0.3, 0.55],
+            "yaw": 3.14159265,
+        }
+    ]
+}
+
+
+def run(skill, world, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    H0 = se3.make_pose(se3.matrices_from_euler_xyz(rng.uniform(-1, 1, 3)), [0.35, -0.3, 0.7])
+    inst = SkillInstance(skill, world, {"target": "drawer_handle$0"}, H0)
+    us = rng.uniform(-1, 1, (n, 3))
+    times = np.empty(n)
+    for _ in range(200):  # warm-up (caches, constraint pull-in)
+        inst.step(rng.uniform(-1, 1, 3), status=RobotStatus(ee_frame=inst.H))
+    for i in range(n):
+        status = RobotStatus(ee_frame=inst.H)
+        t0 = time.perf_counter()
+        inst.step(us[i], status=status)
+        times[i] = time.perf_counter() - t0
+        if inst.state != "approach":  # keep measuring the same state
+            inst = SkillInstance(skill, world, {"target": "drawer_handle$0"}, H0)
+    return times * 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=10_000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    odb = ObjectDatabase.load()
+    world = WorldModel.from_dict(WORLD, odb)
+    full = load_skill("open_drawer", odb)
+    raw = {
+        "schema_version": 1,
+        "name": "approach_only",
+        "entities": {"target": {"class": "_drawer_handle"}},
+        "parameters": dict(full.parameters),
+        "states": {
+            "approach": {
+                "input_mapping": [{"mapping": ["tx", "ty", "tz", 0, 0, 0]}],
+                "active_constraints": [
+                    copy.deepcopy(c.raw) for c in full.states["approach"].active_constraints
+                ],
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            }
+        },
+    }
+    only = load_skill(raw, odb)
+    print(f"python {platform.python_version()}, numpy {np.__version__}, {args.steps} steps")
+    for label, sk in (
+        ("mapping + DoF fix + cone", only),
+        ("open_drawer approach (+ predicate)", full),
+    ):
+        ms = run(sk, world, args.steps, args.seed)
+        med, p99 = np.median(ms), np.percentile(ms, 99)
+        print(
+            f"{label:38s} median {med:.4f} ms  p99 {p99:.4f} ms  max {ms.max():.3f} ms  "
+            f"budget ratio {33.333 / med:.0f}x (median)"
+        )
+
+
+if __name__ == "__main__":
+    main()
