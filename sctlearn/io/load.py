@@ -94,7 +94,8 @@ def load_demonstration(
     time_base
         ``"header"`` (message header stamps, default) or ``"log"`` (MCAP log time).
         ``std_msgs/Bool`` has no header: in header mode its log times are shifted by the
-        median (header − log) offset of the pose topic.
+        median (header − log) offset of the pose topic (of the dynamic ``/tf`` stamps when
+        the pose comes from ``frame``).
     rate
         If given (Hz), resample the result uniformly (slerp for rotations). For tables
         without a timestamp column it is the file's sample rate.
@@ -152,6 +153,7 @@ class _Loader:
         self.notes: list[str] = list(index.notes)
         self.topics: dict[str, str] = {}
         self.ref = "world"
+        self.tf_offset = 0.0  # median (header - log) of dynamic /tf stamps, s
 
     # ------------------------------------------------------------------ reading
     def _read(self, topics: Iterable[str], required: set[str]) -> dict[str, list[tuple]]:
@@ -261,7 +263,7 @@ class _Loader:
             assert frame is not None
             t, H, ref = self._poses_from_tf(tree, frame)
             self.ref = ref
-            offset = 0.0
+            offset = self.tf_offset
             self.topics["pose"] = f"/tf:{frame}"  # e.g. "/tf:tool0" or "/tf:base:tool0"
         obj = self._objects(tree, ref, t, objects, frame)
         demo = Demonstration(
@@ -313,7 +315,11 @@ class _Loader:
         if not all_rows:
             return TfTree()
         cols = list(zip(*all_rows, strict=True))
-        t = self._times(np.asarray(cols[2], np.int64), np.asarray(cols[3], np.int64), "/tf")
+        stamp, log_ns = np.asarray(cols[2], np.int64), np.asarray(cols[3], np.int64)
+        dyn = ~np.asarray(static, dtype=bool)
+        if self.time_base == "header" and dyn.any() and np.any(stamp[dyn]):
+            self.tf_offset = float(np.median(stamp[dyn] - log_ns[dyn])) * 1e-9
+        t = self._times(stamp, log_ns, "/tf")
         num = np.asarray(cols[4:11], dtype=np.float64).T
         H = poses_from_arrays(t, num[:, :3], num[:, 3:], f"{self.where}: /tf")
         return TfTree.from_rows(cols[0], cols[1], t, H, static)

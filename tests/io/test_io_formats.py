@@ -322,3 +322,20 @@ def test_io_tf_frame_with_parent(raw_mcap, msgs):
     assert d.source.topics["pose"] == "/tf:base:tool0"
     with pytest.raises(FrameError, match=r"no path from 'tool0' to 'map': missing link"):
         load_demonstration(path, frame="map:tool0")
+
+
+def test_io_trigger_shift_with_tf_pose(raw_mcap, msgs):
+    """Header time base, end-effector from /tf with 4 ms recorder lag: the Bool trigger
+    (log time only) is moved onto the header time base by the same lag."""
+    raw = raw_mcap()
+    raw.ros2_channel("/tf", "tf2_msgs/msg/TFMessage")
+    raw.ros2_channel("/trigger", "std_msgs/msg/Bool")
+    enc = msgs.cdr_encoder("tf2_msgs/msg/TFMessage")
+    lag = 4_000_000
+    for i in range(10):
+        ns = T0 + i * DT
+        raw.add("/tf", ns + lag, enc(msgs.tf_msg(ns, "world", "tool0", [i, 0, 0], [0, 0, 0, 1])))
+    raw.add("/trigger", T0 + 5 * DT + lag, msgs.cdr_encoder("std_msgs/msg/Bool")({"data": True}))
+    d = load_demonstration(raw.close(), frame="tool0")
+    np.testing.assert_allclose(d.triggers, [(T0 + 5 * DT) * 1e-9], atol=1e-6)
+    np.testing.assert_allclose(d.positions[:, 0], np.arange(10))
