@@ -6,8 +6,10 @@ Public API: :func:`load_demonstration`, :func:`load_demonstrations`, :func:`load
 """
 
 from sctlearn.io.demonstration import Demonstration, Provenance, clean_samples
-from sctlearn.io.load import load_demonstration, load_demonstrations
+from sctlearn.io.inspect import inspect_recording
+from sctlearn.io.load import expand_paths, load_demonstration, load_demonstrations
 from sctlearn.io.mcap_write import Ros2McapWriter, write_demonstration
+from sctlearn.io.tabular import load_table, load_tables
 
 __all__ = [
     "Demonstration",
@@ -17,4 +19,8 @@ __all__ = [
     "write_demonstration",
     "load_demonstration",
     "load_demonstrations",
+    "expand_paths",
+    "load_table",
+    "load_tables",
+    "inspect_recording",
 ]
