@@ -209,9 +209,13 @@ class Ros2McapWriter:
         ns = _ns(t_arr)
         self._write(topic, "std_msgs/msg/Bool", [{"data": bool(x)} for x in v.tolist()], ns)
 
-    def write_string(self, topic: str, t: float, text: str) -> None:
-        """One ``std_msgs/msg/String`` message."""
-        self._write(topic, "std_msgs/msg/String", [{"data": str(text)}], _ns([t]))
+    def write_string(self, topic: str, t: npt.ArrayLike, text: str | list[str]) -> None:
+        """``std_msgs/msg/String``; ``t`` and ``text`` scalars or equal-length sequences."""
+        t_arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        texts = [text] * t_arr.shape[0] if isinstance(text, str) else list(text)
+        if len(texts) != t_arr.shape[0]:
+            raise DataError(f"write_string {topic}: {len(texts)} texts for {t_arr.shape[0]} times")
+        self._write(topic, "std_msgs/msg/String", [{"data": str(x)} for x in texts], _ns(t_arr))
 
     def write_joint_state(
         self,
@@ -286,7 +290,10 @@ class Ros2McapWriter:
                 message_encoding="protobuf",
                 schema_id=self._proto_schemas[type_name],
             )
-        n = int(_ns([t])[0])
+        t_arr = np.asarray(t, dtype=np.float64)
+        if t_arr.size != 1:
+            raise DataError(f"write_protobuf {topic}: one message per call, t must be a scalar")
+        n = int(_ns(t_arr.reshape(1))[0])
         raw.add_message(
             channel_id=self._proto_channels[topic],
             log_time=n,
