@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from sctlearn.errors import InputFileError, ModelError, ObjectDatabaseError, SkillError
 from sctlearn.sct._issues import Issue, Issues
 from sctlearn.sct.expr import ExpressionError, parse_mapping_row
-from sctlearn.sct.frames import EE_VARIANTS, WORLD_NAMES, FrameSpec, parse_frame, split_name
+from sctlearn.sct.frames import AXES, EE_VARIANTS, WORLD_NAMES, FrameSpec, parse_frame, split_name
 from sctlearn.sct.odb import ObjectDatabase, library_dir
 
 __all__ = [
@@ -1390,6 +1390,11 @@ def _check_model(
             and k not in kw
         ):
             issues.error(f"{p}.kwargs", f"{cls.name} needs parameter {k!r}")
+    for k in getattr(cls, "param_names", ()):
+        dflt = params[k].default if k in params else None
+        if dflt is not None and k not in ("orientation", "range") and k not in kw:
+            issues.error(f"{p}.kwargs", f"{cls.name} needs parameter {k!r}")
+    _try_model(cls, kw, p, issues)
     for k, v in c.kwargs.items():
         if isinstance(v, tuple) and v and v[0] == "attribute":
             ent, attr = split_name(v[1])
@@ -1403,6 +1408,45 @@ def _check_model(
                 and attr not in odb.get(es.cls).attributes
             ):
                 issues.error(f"{p}.kwargs.{k}", f"class {es.cls} has no attribute {attr!r}")
+
+
+def _dummy(v: Any) -> Any:
+    """Stand-in for a frame-valued keyword so numeric parameters can be checked statically."""
+    if isinstance(v, FrameSpec):
+        if v.axis == "position":
+            return np.zeros(3)
+        if v.axis is not None:
+            i, s = AXES[v.axis]
+            return s * np.eye(3)[i]
+        return np.eye(4)
+    if isinstance(v, tuple) and v and isinstance(v[0], str):
+        tag = v[0]
+        if tag == "origin_position":
+            return np.zeros(3)
+        if tag == "origin_axis":
+            return np.array([1.0, 0.0, 0.0])
+        if tag == "origin_quaternion":
+            return np.array([0.0, 0.0, 0.0, 1.0])
+        if tag == "attribute":
+            return 1.0
+    if isinstance(v, tuple):
+        return np.asarray(v, dtype=np.float64)
+    return v
+
+
+def _try_model(cls: type, kw: dict[str, Any], p: str, issues: Issues) -> None:
+    """Instantiate the model with frame keywords replaced by stand-ins; report bad numbers."""
+    args = {k: _dummy(v) for k, v in kw.items()}
+    if isinstance(args.get("orientation"), np.ndarray) and args["orientation"].shape == (4, 4):
+        args["orientation"] = (
+            None if hasattr(cls, "orientation_from_pose") else np.array([0.0, 0, 0, 1])
+        )
+    try:
+        cls(**args)
+    except ModelError as exc:
+        issues.error(f"{p}.kwargs", str(exc))
+    except (TypeError, ValueError) as exc:
+        issues.error(f"{p}.kwargs", f"{cls.__name__}: bad parameters ({exc})")
 
 
 def _check_graph(skill: Skill, issues: Issues) -> None:
