@@ -1,0 +1,197 @@
+"""``sctlearn fit``: fit every constraint model to every segment and rank them per class
+(thesis §6.3.3, Table 6.1), with a suggested model per class."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+from rich.table import Table
+
+from sctlearn.cli import _io_options as io_opt
+from sctlearn.cli._common import console, emit_json, handle_errors, progress
+from sctlearn.errors import ArgumentError
+from sctlearn.io.atomic import write_json
+
+__all__ = ["register", "fit"]
+
+
+def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume: bool) -> Table:
+    t = Table(title=title, title_justify="left", show_edge=False, pad_edge=False)
+    t.add_column("model")
+    t.add_column("cost", justify="right")
+    t.add_column("DoF (t,r)", justify="center")
+    if volume:
+        t.add_column("volume (l)", justify="right")
+    t.add_column("")
+    for r in rows:
+        cells = [r["model"], f"{r['cost']:.4f}", f"({r['dofs'][0]},{r['dofs'][1]})"]
+        if volume:
+            cells.append(f"{1000 * r['volume']:.2f}")
+        cells.append("← suggested" if r["model"] == suggested else "")
+        style = "bold" if r["model"] == suggested else None
+        t.add_row(*cells, style=style)
+    return t
+
+
+def _print(doc: dict[str, Any], out: Path) -> None:
+    con = console()
+    for seg in doc["segments"]:
+        head = f"segment {seg['index']}"
+        if seg["event"]:
+            head += f" (opened by {seg['event']})"
+        head += f": {seg['n_poses']} poses"
+        if seg["position_only"]:
+            head += ", position-only (orientation models skipped)"
+        con.print(f"[bold]{head}[/bold]")
+        if seg["surfaces"]:
+            con.print(
+                _table(
+                    "parameterised surfaces (eq. 6.2)",
+                    seg["surfaces"],
+                    seg["suggested"]["surface"],
+                    False,
+                )
+            )
+        if seg["volumes"]:
+            con.print(
+                _table(
+                    "parameterised volumes (eq. 6.3)",
+                    seg["volumes"],
+                    seg["suggested"]["volume"],
+                    True,
+                )
+            )
+        for s in seg["skipped"]:
+            con.print(f"  skipped {s['reason']}")
+        con.print("")
+    st = doc["settings"]
+    con.print(
+        f"M={st['restarts']} α={st['alpha']} β={st['beta']} seed={st['seed']}, "
+        f"{st['wall_seconds']:.1f} s; wrote {out}"
+    )
+
+
+@handle_errors
+def fit(
+    source: Annotated[
+        Path,
+        typer.Argument(
+            help="segments.json from 'sctlearn segment', or a demonstration file, or a folder "
+            "of demonstrations (then each file is one segment).",
+            show_default=False,
+        ),
+    ],
+    out: Annotated[
+        Path,
+        typer.Option("--out", "-o", help="Write the ranked fits here (JSON).", show_default=False),
+    ],
+    models: Annotated[
+        Optional[str],  # noqa: UP045 - typer needs Optional at runtime on 3.10
+        typer.Option(
+            "--models",
+            metavar="LIST",
+            help="Comma-separated models to fit (default: all nine of §6.2: Plane, Planar, "
+            "Line, Prismatic, ArcCircle, AxialRotation, Cone, CurvedFunnel, Cylinder).",
+        ),
+    ] = None,
+    restarts: Annotated[
+        int, typer.Option("--restarts", "-M", help="CMA-ES runs per model; the best is kept.")
+    ] = 20,
+    alpha: Annotated[
+        float, typer.Option("--alpha", help="Metres per radian in the pose distance (eq. 6.1).")
+    ] = 0.2,
+    beta: Annotated[
+        float, typer.Option("--beta", help="Weight of the volume in the volume cost (eq. 6.3).")
+    ] = 0.4,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed (same seed, same fits).")] = 0,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Worker processes.")] = 1,
+    volume_projection: Annotated[
+        str,
+        typer.Option(
+            "--volume-projection",
+            help="Projection of volumes while fitting and in the output: 'inside' (the "
+            "demonstrations fill the volume; default) or 'surface' (they follow its wall).",
+        ),
+    ] = "inside",
+    plot: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--plot", metavar="PNG", help="Draw the poses and the suggested models."),
+    ] = None,
+    mesh: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--mesh", metavar="GLB", help="Export the suggested shapes as a mesh scene."),
+    ] = None,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="Print the result as JSON on stdout.")
+    ] = False,
+    rate: io_opt.Rate = None,
+    columns: io_opt.Columns = None,
+    fmt: io_opt.Format = None,
+    pose_topic: io_opt.PoseTopic = None,
+) -> None:
+    """Fit constraint models to each segment and rank them (Table 6.1).
+
+    For every segment, the nine models of §6.2 are fitted with CMA-ES (best of --restarts
+    runs; surfaces start from a closed-form estimate) and ranked by cost within each class:
+    surfaces by eq. 6.2, volumes by eq. 6.3. The suggested model of a class is the most
+    constrained one whose cost is within a tolerance of the best (see docs/fit.md), so a
+    drawer pull is suggested as Prismatic even though a Plane fits it slightly better.
+
+    Position-only recordings skip the orientation models (Planar, Prismatic,
+    AxialRotation), said in the output.
+
+    Example: sctlearn fit segments.json --out fits.json --plot fits.png
+    """
+    from sctlearn.fit.fitting import check_options
+    from sctlearn.fit.pipeline import fit_segments, load_segments, parse_models
+
+    check_options(restarts, alpha, beta, volume_projection)
+    names = parse_models(models)
+    if jobs < 1:
+        raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
+    kw = {
+        k: v
+        for k, v in io_opt.load_kwargs(
+            rate=rate, columns=columns, format=fmt, pose_topic=pose_topic
+        ).items()
+        if v not in (None, False, "header")
+    }
+    segments = load_segments(source, **kw)
+    with progress(not json_out and sys.stderr.isatty()) as bar:
+        task = bar.add_task("fitting", total=None)
+
+        def on_progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        report = fit_segments(
+            segments,
+            models=names,
+            restarts=restarts,
+            alpha=alpha,
+            beta=beta,
+            seed=seed,
+            jobs=jobs,
+            projection=volume_projection,
+            on_progress=on_progress,
+        )
+    doc = report.document
+    write_json(out, doc)
+    if plot is not None:
+        from sctlearn.viz.fit import plot_fits
+
+        plot_fits(report, segments, plot)
+    if mesh is not None:
+        from sctlearn.viz.fit import export_meshes
+
+        export_meshes(report, segments, mesh)
+    if json_out:
+        emit_json(doc)
+    else:
+        _print(doc, out)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("fit")(fit)

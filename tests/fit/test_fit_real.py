@@ -1,0 +1,97 @@
+"""Real recordings of other labs (../shared/datasets; skipped when absent): position-only
+drawer and door tracks (Sturm et al., IROS 2010) and the PR2 cabinet door (HRL)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import least_squares
+
+from sctlearn import se3
+from sctlearn.constraints._kernels import perp_basis
+from sctlearn.fit.pipeline import SegmentInput, fit_segments, segments_from_demos
+from sctlearn.fit.specs import circle_in_plane, plane_from_points
+
+pytestmark = pytest.mark.shared
+
+# The last ~10 % of this track leaves the door's circle by ~2 cm (the hook slips off the
+# handle). Eq. 6.2 is a mean of absolute distances and all but ignores it; a plain
+# least-squares fit is pulled 1.5 cm inwards by it. Known exception: checked within 2 cm.
+SLIPPING_END = {"left_door/003.log": 0.02}
+# volumes are not asked about here; Prismatic / AxialRotation must come back as skipped
+MODELS = "Plane,Line,ArcCircle,Prismatic,AxialRotation"
+
+
+def _load(files):
+    try:
+        from sctlearn.io import load_demonstration
+
+        return [load_demonstration(f, format="sturm") for f in files]
+    except ImportError:  # pragma: no cover - before the tabular importer existed
+        from sctlearn.io import Demonstration
+
+        out = []
+        for f in files:
+            p = np.loadtxt(f)[:, :3]
+            out.append(
+                Demonstration(
+                    np.arange(len(p), dtype=float), se3.make_pose(None, p), has_orientation=False
+                )
+            )
+        return out
+
+
+def lsq_circle_radius(P):
+    """Plain least-squares circle: best plane (SVD), then geometric circle fit in it."""
+    c, n = plane_from_points(P)
+    cc, r = circle_in_plane(P, c, n)
+    e1, e2 = perp_basis(n)
+    x, y = (P - c) @ e1, (P - c) @ e2
+    z0 = [(cc - c) @ e1, (cc - c) @ e2, r]
+    return float(least_squares(lambda z: np.hypot(x - z[0], y - z[1]) - z[2], z0).x[2])
+
+
+def _sturm(datasets_dir, kind):
+    d = datasets_dir / "sturm_articulation" / "mechanisms_iros_2010" / kind
+    if not d.is_dir():
+        pytest.skip(f"{d} is not present")
+    files = sorted(d.glob("*.log"))
+    return files, _load(files)
+
+
+def test_real_drawers_suggest_prismatic_or_line(datasets_dir):
+    files, demos = _sturm(datasets_dir, "drawer")
+    assert all(not d.has_orientation for d in demos)
+    rep = fit_segments(segments_from_demos(demos), models=MODELS, restarts=1, seed=0, jobs=2)
+    for f, seg in zip(files, rep.segments, strict=True):
+        assert seg["position_only"]
+        assert {s["model"] for s in seg["skipped"]} == {"Prismatic", "AxialRotation"}
+        assert seg["suggested"]["surface"] in ("Prismatic", "Line"), (f.name, seg["surfaces"])
+
+
+@pytest.mark.parametrize("kind", ["left_door", "right_door"])
+def test_real_doors_suggest_arc_with_least_squares_radius(datasets_dir, kind):
+    files, demos = _sturm(datasets_dir, kind)
+    rep = fit_segments(segments_from_demos(demos), models=MODELS, restarts=1, seed=0, jobs=2)
+    for f, d, seg in zip(files, demos, rep.segments, strict=True):
+        assert seg["suggested"]["surface"] in ("AxialRotation", "ArcCircle"), f.name
+        row = next(r for r in seg["surfaces"] if r["model"] == seg["suggested"]["surface"])
+        r_ls = lsq_circle_radius(d.positions)
+        tol = SLIPPING_END.get(f"{kind}/{f.name}", 0.01)
+        assert abs(row["params"]["radius"] - r_ls) < tol, (f.name, row["params"]["radius"], r_ls)
+
+
+def test_real_pr2_cabinet_door(datasets_dir):
+    d = datasets_dir / "hrl_pr2_cabinet_door"
+    if not d.is_dir():
+        pytest.skip(f"{d} is not present")
+    segs = []
+    for i, f in enumerate(sorted(d.glob("*.npz"))):
+        P = np.load(f)["ee_list"]
+        segs.append(SegmentInput(i, se3.make_pose(None, P), has_orientation=False, source=f.name))
+    rep = fit_segments(segs, models=MODELS, restarts=1, seed=0, jobs=2)
+    for s_in, seg in zip(segs, rep.segments, strict=True):
+        assert seg["suggested"]["surface"] in ("AxialRotation", "ArcCircle"), seg["surfaces"]
+        row = next(r for r in seg["surfaces"] if r["model"] == seg["suggested"]["surface"])
+        r_ls = lsq_circle_radius(s_in.poses[:, :3, 3])
+        assert abs(row["params"]["radius"] - r_ls) < 0.01, (s_in.source, row["params"], r_ls)
