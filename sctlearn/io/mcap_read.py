@@ -164,7 +164,14 @@ def _check_file(path: Path) -> bool:
     except OSError as exc:
         raise InputFileError(f"{path}: cannot read ({exc.strerror})") from exc
     if head != MAGIC:
-        raise InputFileError(f"{path}: not an MCAP file (missing MCAP magic bytes)")
+        hint = ""
+        if head.startswith(b"#ROSBAG"):
+            hint = "; it is a ROS 1 bag: convert it to MCAP first (mcap convert)"
+        elif head.startswith(b"SQLite f"):
+            hint = "; it is a SQLite rosbag2 (.db3): re-record with -s mcap or convert it"
+        elif not head:
+            hint = "; the file is empty"
+        raise InputFileError(f"{path}: not an MCAP file (missing MCAP magic bytes){hint}")
     return tail != MAGIC
 
 

@@ -313,3 +313,16 @@ def test_io_bad_corrupt_chunk(tmp_path):
     bad.write_bytes(bytes(data))
     with pytest.raises(InputFileError, match=r"damaged\.mcap: corrupt MCAP file"):
         load_demonstration(bad)
+
+
+def test_io_bad_not_mcap_hints(tmp_path):
+    cases = {
+        "old.bag": b"#ROSBAG V2.0\n" + b"\0" * 40,
+        "x.db3": b"SQLite format 3\0" + b"\0" * 40,
+        "empty.mcap": b"",
+    }
+    hints = {"old.bag": "ROS 1 bag", "x.db3": "SQLite rosbag2", "empty.mcap": "file is empty"}
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(InputFileError, match=f"not an MCAP file .*{hints[name]}"):
+            load_demonstration(tmp_path / name)
