@@ -49,13 +49,6 @@ def _ns(t: npt.ArrayLike) -> np.ndarray:
     return np.round(t_arr * 1e9).astype(np.int64)
 
 
-def _file_mode() -> int:
-    """``0o666`` minus the process umask (what ``open()`` would have created)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
 def _stamp(ns: int, frame_id: str) -> dict[str, Any]:
     sec, nsec = divmod(int(ns), 1_000_000_000)
     return {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": frame_id}
@@ -132,7 +125,6 @@ class Ros2McapWriter:
         try:
             if exc_type is None:
                 self._w.finish()
-                os.chmod(self._tmp, _file_mode())  # mkstemp makes 0600; use the umask
         finally:
             self._stack.__exit__(exc_type, exc, tb)
             self._stack = None
