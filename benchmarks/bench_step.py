@@ -5,8 +5,9 @@ Usage: ``python benchmarks/bench_step.py [--steps 10000] [--seed 0]``
 Two variants: (a) the open_drawer 'approach' state with its transition replaced by a trigger
 (one mapping, DoF fix, cone: the issue's case); (b) the real 'approach' state, which also
 evaluates its distance predicate every step. Commands are random in [-1, 1]³ (seeded); the
-interpolator frame E_FRAME is set to E_SCT. Prints median, p99 and max in milliseconds and the
-ratio to the 30 Hz budget (33.3 ms).
+interpolator frame E_FRAME is set to E_SCT. Prints median, p95, p99 and max wall time in
+milliseconds, the ratio to the 30 Hz budget (33.3 ms), and the thread CPU time
+(``time.thread_time``), which excludes time the process spent descheduled on a loaded machine.
 """
 
 from __future__ import annotations
@@ -39,16 +40,19 @@ def run(skill, world, n: int, seed: int) -> np.ndarray:
     inst = SkillInstance(skill, world, {"target": "drawer_handle$0"}, H0)
     us = rng.uniform(-1, 1, (n, 3))
     times = np.empty(n)
+    cpu = np.empty(n)
     for _ in range(200):  # warm-up (caches, constraint pull-in)
         inst.step(rng.uniform(-1, 1, 3), status=RobotStatus(ee_frame=inst.H))
     for i in range(n):
         status = RobotStatus(ee_frame=inst.H)
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         inst.step(us[i], status=status)
         times[i] = time.perf_counter() - t0
+        cpu[i] = time.thread_time() - c0
         if inst.state != "approach":  # keep measuring the same state
             inst = SkillInstance(skill, world, {"target": "drawer_handle$0"}, H0)
-    return times * 1e3
+    return times * 1e3, cpu * 1e3
 
 
 def main() -> None:
@@ -80,12 +84,15 @@ def main() -> None:
         ("mapping + DoF fix + cone", only),
         ("open_drawer approach (+ predicate)", full),
     ):
-        ms = run(sk, world, args.steps, args.seed)
-        med, p99 = np.median(ms), np.percentile(ms, 99)
+        ms, cpu = run(sk, world, args.steps, args.seed)
+        med, p95, p99 = np.percentile(ms, [50, 95, 99])
         print(
-            f"{label:38s} median {med:.4f} ms  p99 {p99:.4f} ms  max {ms.max():.3f} ms  "
-            f"budget ratio {33.333 / med:.0f}x (median)"
+            f"{label:38s} wall: median {med:.4f} ms  p95 {p95:.4f}  p99 {p99:.4f}  "
+            f"max {ms.max():.3f} ms  (> 1 ms: {np.mean(ms > 1) * 100:.2f} %)  "
+            f"budget ratio {33.333 / med:.0f}x (median), {33.333 / p99:.0f}x (p99)"
         )
+        cmed, cp99 = np.percentile(cpu, [50, 99])
+        print(f"{'':38s} thread CPU time: median {cmed:.4f} ms  p99 {cp99:.4f} ms")
 
 
 if __name__ == "__main__":

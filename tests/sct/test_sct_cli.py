@@ -120,3 +120,16 @@ def test_schema_accepts_library_skills_and_rejects_typos() -> None:
     d["states"]["sip"]["transitoins"] = []
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(d, sch)
+
+
+def test_docs_example_runs() -> None:
+    """The Python example of docs/skills.md is executed as written."""
+    import re
+
+    from sctlearn.sct import library_dir
+
+    if not (library_dir() / "worlds" / "kitchen.yaml").is_file():
+        pytest.skip("library/worlds/kitchen.yaml is not present")
+    text = (Path(__file__).parents[2] / "docs" / "skills.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    exec(compile(code, "docs/skills.md", "exec"), {})
