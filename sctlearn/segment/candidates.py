@@ -232,8 +232,8 @@ def curvature_candidates(
     -------
     list of Candidate
         The sample of each candidate is the middle of the slowest stretch (speed within 15 %
-        of the local range above its minimum) between the chord ends around the turn, so a
-        pause at a corner puts the boundary in the middle of the pause.
+        of the local range above its minimum) between the two nodes around the turn
+        (± ``step``), so a pause at a corner puts the boundary in the middle of the pause.
     """
     pc = path_curvature(demo, step=step, chord=chord, time_smooth=time_smooth)
     if pc.turn.size < 3:
@@ -246,12 +246,12 @@ def curvature_candidates(
     speed = _speed(demo, speed_smooth)
     out = []
     m = pc.node_index.shape[0]
-    w = max(1, int(round(chord / step)))
     for k, prom in zip(peaks, props["prominences"], strict=True):
-        # the turn happens where the motion is slowest between the chord ends (humans slow
-        # down in corners; a pause there puts the boundary in its middle)
-        a = int(pc.node_index[max(k - w, 0)])
-        b = int(pc.node_index[min(k + w, m - 1)])
+        # the turn happens where the motion is slowest between the neighbouring nodes
+        # (humans slow down in corners; a pause there puts the boundary in its middle; a
+        # pause further along the stroke, beyond one node, does not pull it)
+        a = int(pc.node_index[max(k - 1, 0)])
+        b = int(pc.node_index[min(k + 1, m - 1)])
         v = speed[a : b + 1]
         low = v <= v.min() + 0.15 * (v.max() - v.min())
         j = int(np.argmin(v))
