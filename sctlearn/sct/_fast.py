@@ -15,7 +15,37 @@ from numpy.typing import NDArray
 
 from sctlearn import se3
 
-__all__ = ["inv1", "rot_log", "rot_exp", "limit_velocity1", "euler_to_matrix", "matrix_to_euler"]
+__all__ = [
+    "renormalize1",
+    "inv1",
+    "rot_log",
+    "rot_exp",
+    "limit_velocity1",
+    "euler_to_matrix",
+    "matrix_to_euler",
+]
+
+
+def renormalize1(H: NDArray[np.float64], tol: float = 1e-13) -> NDArray[np.float64]:
+    """Remove floating-point drift from the rotation of one pose (in place when needed).
+
+    Chained rigid products (F_new · F⁻¹ · E, Algorithms 1 and 2, with F⁻¹ = Fᵀ) amplify a
+    rotation's deviation from SO(3) step after step; when ``‖RRᵀ − I‖_max > tol`` two
+    Newton–Schulz iterations ``R ← R (3I − RᵀR) / 2`` pull it back onto SO(3) (the same result
+    as :func:`sctlearn.se3.orthonormalize` for small drift).
+    """
+    R = H[:3, :3]
+    E = R @ R.T
+    E[0, 0] -= 1.0
+    E[1, 1] -= 1.0
+    E[2, 2] -= 1.0
+    if abs(E).max() <= tol:
+        return H
+    for _ in range(2):
+        R = R @ (3.0 * np.eye(3) - R.T @ R) * 0.5
+    out = H.copy()
+    out[:3, :3] = R
+    return out
 
 
 def inv1(H: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -37,6 +37,7 @@ from sctlearn.sct._fast import (
     inv1,
     limit_velocity1,
     matrix_to_euler,
+    renormalize1,
     rot_exp,
     rot_log,
 )
@@ -669,7 +670,7 @@ class SkillInstance:
                 H = c.apply(H)
             if limits and H is not H_prev:
                 H = limit_velocity1(H, H_prev, cs.k_trans, cs.k_rot, dt)
-        return H
+        return H if H is H_prev else renormalize1(H)
 
     def project(self, H: npt.ArrayLike | None = None) -> NDArray[np.float64]:
         """Apply the active state's constraints to ``H`` (default E_SCT) without velocity limits."""

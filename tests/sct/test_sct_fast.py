@@ -12,6 +12,7 @@ from sctlearn.sct._fast import (
     inv1,
     limit_velocity1,
     matrix_to_euler,
+    renormalize1,
     rot_exp,
     rot_log,
 )
@@ -64,3 +65,16 @@ def test_limit_velocity_matches_se3(p1, w1, p2, w2, v_max, w_max) -> None:
 def test_inv1_matches_se3(p, w) -> None:
     H = _pose(p, w)
     np.testing.assert_allclose(inv1(H), se3.inv(H), atol=1e-15)
+
+
+@settings(max_examples=100, deadline=None)
+@given(vec3, vec3, st.floats(1e-12, 1e-6))
+def test_renormalize_removes_drift(p, w, eps) -> None:
+    H = _pose(p, w)
+    drifted = H.copy()
+    drifted[:3, :3] *= 1.0 + eps
+    drifted[0, 1] += eps
+    out = renormalize1(drifted)
+    np.testing.assert_allclose(out[:3, :3] @ out[:3, :3].T, np.eye(3), atol=1e-14)
+    np.testing.assert_allclose(out[:3, :3], se3.orthonormalize(drifted[:3, :3]), atol=1e-10)
+    assert renormalize1(H) is H  # exact rotations are returned untouched

@@ -493,3 +493,51 @@ def test_binding_errors(mworld) -> None:
         SkillInstance(sk, mworld, {"target": "drawer_handle$0", "grasped": "red_mug$0"}, np.eye(4))
     with pytest.raises(DataError, match="ee_start"):
         SkillInstance(sk, mworld, {"target": "drawer_handle$0"}, np.full((4, 4), np.nan))
+
+
+def test_pour_end_to_end(world) -> None:
+    """Translational → tilt (< 0.3 m) → pour (tilt > 0.45 rad) → upright → exit, with the tip held
+    above the mug while pouring and E_SCT a rigid transform throughout (no numeric drift)."""
+    f = world.odb.get("thermos").frames
+    th = world.pose("thermos$0").copy()
+    th[:3, 3] += [-0.1, 0.1, 0.1]
+    world.update_pose("thermos$0", th)
+    inst = SkillInstance(
+        load_skill("pour"),
+        world,
+        {"grasped": "thermos$0", "target": "red_mug$0"},
+        th @ f["grasp_frame"],
+    )
+    mug_tip = (world.pose("red_mug$0") @ world.odb.get("red_mug").frames["tip_frame"])[:3, 3]
+
+    def tip():
+        return inst.H @ inst.ctx.attached["grasped"] @ f["tip_frame"]
+
+    seen, max_tilt = [inst.state], 0.0
+    seen_pour_d = np.inf
+    for i in range(1500):
+        T = tip()
+        d = (mug_tip - T[:3, 3])[:2]
+        if inst.state == "pour":
+            lean = T[:2, 2] / max(np.linalg.norm(T[:2, 2]), 1e-9)
+            u = np.r_[lean, 0.0] if i < 400 else np.r_[-lean, 0.0]
+            assert np.linalg.norm(d) <= seen_pour_d + 1e-9  # pulled in, never away
+            seen_pour_d = np.linalg.norm(d)
+            max_tilt = max(max_tilt, math.acos(min(1.0, T[2, 2])))
+        else:
+            u = (
+                np.r_[d / max(np.linalg.norm(d), 0.05), 0.0]
+                if inst.state != "upright"
+                else np.zeros(3)
+            )
+            seen_pour_d = np.inf
+        r = inst.step(np.clip(u, -1, 1), trigger=inst.state == "upright" and i % 2 == 0)
+        R = r.ee_target[:3, :3]
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+        if r.state != seen[-1]:
+            seen.append(r.state)
+        if r.done:
+            break
+    assert seen == ["translational", "tilt_towards_target", "pour", "upright", "exit"]
+    assert max_tilt > 1.0
+    assert np.linalg.norm((mug_tip - tip()[:3, 3])[:2]) < 0.01
