@@ -123,3 +123,17 @@ def test_bad_worlds(tmp_path: Path) -> None:
         WorldModel(odb).get("x")
     with pytest.raises(WorldError, match="expected a finite number"):
         WorldModel.from_dict({"objects": [{"id": "t", "class": "table", "yaw": "a lot"}]}, odb)
+
+
+def test_attached_skills_exist_and_accept_the_class() -> None:
+    from sctlearn.sct import load_skill
+
+    odb = ObjectDatabase.load()
+    for cname in odb:
+        for sk_name in odb.get(cname).skills:
+            sk = load_skill(sk_name, odb)
+            # some entity of the skill accepts this class
+            assert any(e.cls is None or odb.get(cname).is_a(e.cls) for e in sk.entities.values()), (
+                cname,
+                sk_name,
+            )

@@ -541,3 +541,33 @@ def test_pour_end_to_end(world) -> None:
     assert seen == ["translational", "tilt_towards_target", "pour", "upright", "exit"]
     assert max_tilt > 1.0
     assert np.linalg.norm((mug_tip - tip()[:3, 3])[:2]) < 0.01
+
+
+BINDINGS = {
+    "approach": {"target": "red_mug$0"},
+    "pick": {"target": "red_mug$0"},
+    "release": {"grasped": "red_mug$0"},
+    "open_drawer": {"target": "drawer_handle$0"},
+    "open_cabinet": {"target": "cabinet_door$0"},
+    "open_door": {"target": "room_door$0"},
+    "pour": {"grasped": "thermos$0", "target": "red_mug$0"},
+    "drink": {"grasped": "red_mug$0", "mouth": "mouth$0"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(BINDINGS))
+def test_library_skills_bind_and_step_in_the_bundled_kitchen(name: str) -> None:
+    from sctlearn.sct import library_dir
+
+    path = library_dir() / "worlds" / "kitchen.yaml"
+    if not path.is_file():
+        pytest.skip("library/worlds/kitchen.yaml is not present")
+    w = WorldModel.from_yaml(path)
+    b = BINDINGS[name]
+    if any(i not in w for i in b.values()):
+        pytest.skip(f"kitchen world lacks {sorted(b.values())}")
+    ent = next(iter(b.values()))
+    ee = w.pose(ent) @ w.get(ent).cls.frames["pre_grasp_frame"]
+    inst = SkillInstance(load_skill(name), w, b, ee)
+    r = inst.step([0.2, -0.1, 0.3])
+    assert r.ee_target.shape == (4, 4) and np.all(np.isfinite(r.ee_target))
