@@ -4,7 +4,7 @@ schema_version: 1
 name: kitchen
 wheelchair: {pose: {xyz: [0, 0, 0], yaw: 0}}
 user:
-  mouth: {xyz: [0.22, 0.0, 1.15], rpy: [0, 0, 3.1416]}   # faces the arm (-x)
+  mouth: {xyz: [0.22, 0.0, 1.15]}   # X points away from the face (+x)
 boundaries:                  # restricted zones around the user (§3.4.2)
   - {type: cylinder, center: [0.0, 0.0], radius: 0.32, z: [0, 1.0]}   # body
   - {type: sphere, center: [0.08, 0, 1.22], radius: 0.12}            # head
@@ -13,11 +13,11 @@ objects:
   # drawer handle (closed); the drawer opens along its +x axis (towards the user)
   - {id: "drawer_handle$0", class: kitchen_drawer, xyz: [0.7, -0.3, 0.55], yaw: 3.1416,
      joint: {travel: 0.35, friction: 8.0}}
-  # cabinet door handle (closed); hinge 0.35 m to the door's +y side, opens towards the user
-  - {id: "cabinet_door$0", class: cabinet_door, xyz: [0.7, -0.65, 0.95], yaw: 3.1416,
-     joint: {width: 0.35, max_angle: 1.75, friction: 1.0}}
+  # cabinet door handle (closed); hinge (object database hinge_frame) 0.35 m to its side
+  - {id: "cabinet_door$0", class: cabinet_door, xyz: [0.8, -0.85, 0.95], yaw: 3.1416,
+     joint: {max_angle: 1.75, friction: 1.0}}
   - {id: "room_door$0", class: room_door, xyz: [2.2, 0.6, 1.0], yaw: 3.1416,
-     joint: {width: 0.8, max_angle: 1.6, friction: 4.0}}
-  - {id: "red_mug$0", class: red_mug, xyz: [0.6, 0.1, 0.75], yaw: 0, fill_ml: 0}
-  - {id: "bottle$0", class: bottle, xyz: [0.62, -0.12, 0.75], yaw: 0, fill_ml: 400}
+     joint: {max_angle: 1.6, friction: 4.0}}
+  - {id: "red_mug$0", class: red_mug, xyz: [0.6, 0.1, 0.75], yaw: 1.5708, fill_ml: 0}   # grasped from the arm side
+  - {id: "bottle$0", class: bottle, xyz: [0.62, -0.12, 0.75], yaw: 1.5708, fill_ml: 400}
   - {id: "thermos$0", class: thermos, xyz: [0.75, 0.35, 0.75], yaw: 0, fill_ml: 400}

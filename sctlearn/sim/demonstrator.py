@@ -2,8 +2,9 @@
 
 A human-like demonstrator guides the hand through jittered via-points with minimum-jerk
 segments (per-demo speed factor within ±30 %, random pauses), through the same quasi-static
-contact physics the simulator uses, so contacts produce the impedance wrench
-``K·(x_desired − x_measured)`` (:data:`~sctlearn.sim.engine.WRENCH_SIGN`) plus ±3 N noise.
+contact physics the simulator uses, so contacts produce the impedance wrench estimate
+(the wrench the environment exerts on the hand, ``K·(x_measured − x_desired)`` minus the
+carried weight, :data:`~sctlearn.sim.engine.WRENCH_SIGN`) plus uniform ±3 N noise.
 Recorded poses carry 1 mm / 0.5° Gaussian sensor noise. Each demonstration is written as a
 ROS 2 MCAP (``/ee_pose``, ``/ee_wrench``, ``/gripper/joint_states``, ``/trigger``, and the
 target object's static pose on ``/tf``); ``truth.json`` holds the true phase boundaries and
@@ -153,10 +154,11 @@ def _at(H_obj: NDArray, p_obj: NDArray, R_obj: NDArray) -> NDArray[np.float64]:
 def _task_open_drawer(sc: _Script, obj_id: str) -> dict[str, Any]:
     o = sc.world.get(obj_id)
     H = o.base
-    R = _rot(np.array([-1.0, 0, 0]), np.array([0, 0, 1.0]))  # hand z into the drawer front
+    R = _grasp_rotation(o)  # hand z into the drawer front
+    g_obj = o.grasp2obj()[:3, 3]
     rng = sc.rng
     sc.phase("approach")
-    pre_obj = np.array([0.12, 0, 0.03]) + _jitter(rng, 0.008)
+    pre_obj = g_obj + np.array([0.10, 0, 0]) + _jitter(rng, 0.008)
     pre = _at(H, pre_obj, R)
     mid = se3.interpolate(sc.current, pre, 0.5)
     mid[:3, 3] += _jitter(rng, 0.03)
@@ -165,10 +167,11 @@ def _task_open_drawer(sc: _Script, obj_id: str) -> dict[str, Any]:
     sc.move(pre)
     sc.maybe_pause()
     sc.phase("push_forward")
-    sc.move(_at(H, np.array([-0.032, 0, 0.0]), R), v=0.05)
+    # palm onto the handle (drawer front at x = 0.02): 1.2 cm past it is about 12 N
+    sc.move(_at(H, g_obj + np.array([-0.022, 0, 0.0]), R), v=0.05)
     sc.hold(rng.uniform(0.2, 0.5))
     sc.phase("push_down")
-    sc.move(_at(H, np.array([-0.03, 0, -0.016]), R), v=0.03)
+    sc.move(_at(H, g_obj + np.array([-0.02, 0, -0.02]), R), v=0.03)
     sc.fingers(True)
     sc.phase("pull_open")
     opening = rng.uniform(0.26, 0.32)
@@ -214,22 +217,24 @@ def _task_open_cabinet(sc: _Script, obj_id: str) -> dict[str, Any]:
     o = sc.world.get(obj_id)
     H = o.base
     rng = sc.rng
-    R = _rot(np.array([-1.0, 0, 0]), np.array([0, 0, 1.0]))
-    w = float(o.params["width"])
+    R = _grasp_rotation(o)
+    g_obj = o.grasp2obj()[:3, 3]
+    hinge_obj, sign = o.hinge()
+    w = float(np.hypot(*(g_obj - hinge_obj[:3, 3])[:2]))
     sc.phase("approach")
-    pre = _at(H, np.array([0.11, 0, 0.0]) + _jitter(rng, 0.008), R)
+    pre = _at(H, g_obj + np.array([0.10, 0, 0.0]) + _jitter(rng, 0.008), R)
     sc.move(pre)
     sc.maybe_pause()
     sc.phase("grasp")
-    sc.move(_at(H, np.array([0.0, 0, 0.0]), R), v=0.04)
+    sc.move(_at(H, g_obj, R), v=0.04)
     sc.fingers(True)
     sc.phase("open")
     angle = rng.uniform(math.radians(70), math.radians(85))
     ee_in_obj = se3.inv(H) @ sc.current
-    hinge = H @ se3.make_pose(np.eye(3), [0.0, w, 0.0])
+    hinge = H @ hinge_obj
 
     def arc(s: NDArray) -> NDArray:
-        c, si = np.cos(s * angle), np.sin(s * angle)
+        c, si = np.cos(sign * s * angle), np.sin(sign * s * angle)
         Rz = np.zeros((s.shape[0], 4, 4))
         Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -si, si, c
         Rz[:, 2, 2] = Rz[:, 3, 3] = 1.0
@@ -241,8 +246,7 @@ def _task_open_cabinet(sc: _Script, obj_id: str) -> dict[str, Any]:
     sc.hold(rng.uniform(0.2, 0.6))
     sc.phase("release")
     sc.fingers(False)
-    back = sc.current.copy()
-    back[:3, 3] += np.array([-0.08, 0.0, 0.0])
+    back = sc.current @ se3.make_pose(np.eye(3), [0.0, 0.0, -0.08])  # out along the palm
     sc.move(back)
     sc.phase("end")
     return {
@@ -259,15 +263,20 @@ def _task_open_cabinet(sc: _Script, obj_id: str) -> dict[str, Any]:
     }
 
 
-def _side_rotation(H_obj: NDArray) -> NDArray[np.float64]:
-    return _rot(np.array([1.0, 0, 0]), np.array([0, 0, 1.0]))
+def _grasp_rotation(o: Any) -> NDArray[np.float64]:
+    """Hand orientation (object frame) of the object's grasp frame (object database)."""
+    if "grasp_frame" in o.frames and not np.allclose(o.frames["grasp_frame"][:3, :3], np.eye(3)):
+        return o.frames["grasp_frame"][:3, :3]
+    if o.kind == "graspable":  # side grasp from the user, z = approach along +X
+        return _rot(np.array([1.0, 0, 0]), np.array([0, 0, 1.0]))
+    return _rot(np.array([-1.0, 0, 0]), np.array([0, 0, 1.0]))
 
 
 def _task_pick_cup(sc: _Script, obj_id: str) -> dict[str, Any]:
     o = sc.world.get(obj_id)
     H = o.base
     rng = sc.rng
-    R = _side_rotation(H)
+    R = H[:3, :3] @ _grasp_rotation(o)
     g = (H @ o.grasp2obj())[:3, 3]
     sc.phase("approach")
     pre = se3.make_pose(R, g - 0.12 * R[:, 2] + _jitter(rng, 0.008))
@@ -298,7 +307,7 @@ def _task_pour(sc: _Script, obj_id: str) -> dict[str, Any]:
     rng = sc.rng
     target = sc.world.get("red_mug$0")
     # start with the bottle in the hand, lifted 6 cm above its place
-    R = _side_rotation(o.base)
+    R = o.base[:3, :3] @ _grasp_rotation(o)
     g = (o.base @ o.grasp2obj())[:3, 3] + [0, 0, 0.06]
     start = se3.make_pose(R, g)
     sc.desired[-1] = start
@@ -497,6 +506,17 @@ def demonstrate(task: str, world: SimWorld, seed: int, rate: float = 50.0) -> De
     return DemoResult(demo, truth)
 
 
+def _load_odb() -> Any:
+    """The bundled object database (frames as the skills see them), if it loads."""
+    try:
+        from sctlearn.sct import ObjectDatabase
+
+        return ObjectDatabase.load()
+    except Exception as exc:  # noqa: BLE001 - fall back to the simulator's own frames
+        log.warning("object database not usable (%s); using default frames", exc)
+        return None
+
+
 def record_demonstrations(
     task: str,
     n_demos: int,
@@ -516,7 +536,7 @@ def record_demonstrations(
         raise ArgumentError(f"--demos: need at least 1 demonstration, got {n_demos}")
     if task not in _TASK_FUNCS:
         raise ArgumentError(f"--task: unknown task {task!r} (choose from {', '.join(TASKS)})")
-    w = SimWorld.from_yaml(world)
+    w = SimWorld.from_yaml(world, _load_odb())
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc: dict[str, Any] = {
@@ -524,8 +544,8 @@ def record_demonstrations(
         "world": Path(w.path).name,
         "seed": int(seed),
         "rate_hz": float(rate),
-        "wrench_convention": "hand on environment: K*(x_desired - x_measured) (+ held weight), "
-        "world frame, plus uniform +-3 N noise",
+        "wrench_convention": "exerted by the environment on the end-effector, world frame: "
+        "K*(x_measured - x_desired) - carried weight, plus uniform +-3 N noise",
         "topics": {
             "pose": "/ee_pose",
             "wrench": "/ee_wrench",

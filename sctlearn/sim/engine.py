@@ -12,7 +12,8 @@
 
 The controller's reached pose is passed through the world's quasi-static contact model and
 the workspace boundaries to give ``E_MEASURED``; the impedance wrench estimate is
-``K·(x_D − x_MEASURED)`` plus uniform ±3 N (±0.3 N·m) noise (§4.4.4 "[-3, 3] N"), and a
+``K·(x_D − x_contact)`` plus an estimation error within ±3 N (±0.3 N·m) that varies slowly
+(0.3 s correlation; the thesis reports a fluctuation within [-3, 3] N, §4.4.2), and a
 safety stop (§3.4.3) fires when its force magnitude exceeds the active threshold.
 """
 
@@ -32,11 +33,11 @@ __all__ = ["EdanSim", "SimStatus", "SAFETY_LEVELS", "WRENCH_SIGN"]
 
 #: Force thresholds (N) of the safety stop (§3.4.3): default and ``torque_safety_level: high``.
 SAFETY_LEVELS = {"default": 40.0, "normal": 40.0, "low": 25.0, "high": 60.0}
-#: The reported wrench is ``WRENCH_SIGN · K·(x_desired − x_measured)``: with +1 it is the
-#: force the hand applies to the environment through the impedance spring, so pressing down
-#: on a table gives ``fz < 0`` and pushing onto a drawer handle gives a force along the push
-#: (the sign the skill-file examples use: ``range: [-8, .inf]`` on z fires on 8 N downwards).
-WRENCH_SIGN = 1.0
+#: The reported wrench is ``WRENCH_SIGN · (K·(x_desired − x_measured) + carried weight)``.
+#: With −1 it is the wrench the environment exerts ON the end-effector (docs/conventions.md,
+#: ``sctlearn.sct.RobotStatus.wrench``): pressing down on a table gives ``fz > 0``, holding a
+#: 0.5 kg bottle in free air gives ``fz ≈ −4.9 N``.
+WRENCH_SIGN = -1.0
 
 
 @dataclass
@@ -50,7 +51,8 @@ class SimStatus:
     ee_frame, ee_measured, ee_desired : (4, 4) arrays
         ``E_FRAME`` (interpolator output), ``E_MEASURED`` and the controller's desired pose.
     wrench : (6,) array
-        Impedance wrench estimate, world frame, N and N·m (see :data:`WRENCH_SIGN`).
+        Impedance wrench estimate exerted by the environment on the end-effector, world frame,
+        N and N·m (see :data:`WRENCH_SIGN`).
     q : (8,) array
         Arm joints, rad.
     chair : (3,) array
@@ -117,6 +119,7 @@ class EdanSim:
         if seed is not None:
             self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
+        self._noise_state = self.rng.uniform(-1.0, 1.0, 6)
         self.world.reset()
         self.ctrl = WholeBodyController(chair=self.world.chair_start.copy(), q=self.home_q.copy())
         ee = self.ctrl.ee2world()
@@ -136,6 +139,21 @@ class EdanSim:
             self.ctrl.q.copy(),
             self.ctrl.chair.copy(),
         )
+
+    def place(self, ee2world: NDArray[np.float64], iterations: int = 60) -> NDArray[np.float64]:
+        """Move the arm (without simulated time passing) to ``ee2world``; returns the reached pose.
+
+        Used to set up a trial that starts with an object in the hand.
+        """
+        for _ in range(iterations):
+            A = self.ctrl.track(ee2world, 0.0)
+        self.interp.reset(A)
+        self.desired = A.copy()
+        self.status.ee_frame = A.copy()
+        self.status.ee_measured = A.copy()
+        self.status.ee_desired = A.copy()
+        self.status.q = self.ctrl.q.copy()
+        return A
 
     def ee_home(self) -> NDArray[np.float64]:
         """End-effector pose of the home configuration at the wheelchair start."""
@@ -166,9 +184,11 @@ class EdanSim:
                 M[:3, 3] = self.world.boundaries.project_out(M[:3, 3])
             A = self.ctrl.track(M, dt)
             measured = A
+            # the impedance spring is stretched by the contact (D → M); tracking errors of the
+            # arm itself (reach, joint limits) are not external forces
             dev = np.empty(6)
-            dev[:3] = D[:3, 3] - A[:3, 3]
-            dev[3:] = se3.so3_log(D[:3, :3] @ A[:3, :3].T)
+            dev[:3] = D[:3, 3] - M[:3, 3]
+            dev[3:] = se3.so3_log(D[:3, :3] @ M[:3, :3].T)
             wrench = K * dev
             wrench[2] += self.world.held_weight()  # the hand also carries the held object
             wrench *= WRENCH_SIGN
@@ -182,7 +202,7 @@ class EdanSim:
                 wrench = np.zeros(6)
                 break
         self.desired = measured.copy() if stop else targets[-1].copy()
-        noise = self.rng.uniform(-1.0, 1.0, 6) * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
+        noise = self._wrench_noise(dt_period)
         self.world.flow(dt_period)
         self.t += dt_period
         self.status = SimStatus(
@@ -198,6 +218,13 @@ class EdanSim:
             safety_stop=stop,
         )
         return self.status
+
+    def _wrench_noise(self, dt: float) -> NDArray[np.float64]:
+        """Estimation error of the wrench: a slowly varying (0.3 s) signal within ±noise N."""
+        a = min(1.0, dt / 0.3)
+        self._noise_state += -a * self._noise_state + np.sqrt(2 * a) * 0.5 * self.rng.normal(size=6)
+        np.clip(self._noise_state, -1.0, 1.0, out=self._noise_state)
+        return self._noise_state * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
 
     def set_fingers(self, closed: bool) -> str | None:
         """Open or close the fingers at the measured pose; returns a newly grasped id."""

@@ -178,8 +178,9 @@ class WholeBodyController:
         Joint angles, rad.
     damping : float
         DLS damping λ (m).
-    iterations : int
-        DLS iterations per control step.
+    iterations, max_iterations : int
+        DLS iterations per control step: at least ``iterations``, more (up to
+        ``max_iterations``) while the error exceeds 1 mm / 0.01 rad.
     reach_min, reach_max : float
         Reach band (m) from the arm base outside which the wheelchair moves.
     v_chair, w_chair : float
@@ -190,6 +191,7 @@ class WholeBodyController:
     q: NDArray[np.float64] = field(default_factory=lambda: HOME_Q.copy())
     damping: float = 0.02
     iterations: int = 2
+    max_iterations: int = 8
     reach_min: float = 0.35
     reach_max: float = 0.85
     v_chair: float = 0.3
@@ -259,12 +261,18 @@ class WholeBodyController:
         target = se3.inv(self.chair2world()) @ ee_target2world
         lam2 = self.damping**2
         eye6 = np.eye(6)
-        for _ in range(self.iterations):
+        for it in range(self.max_iterations):
             frames = chain_transforms(self.q)
             ee = frames[9]
             e = np.empty(6)
             e[:3] = target[:3, 3] - ee[:3, 3]
             e[3:] = se3.so3_log(target[:3, :3] @ ee[:3, :3].T)
+            if (
+                it >= self.iterations
+                and float(e[:3] @ e[:3]) < 1e-6
+                and float(e[3:] @ e[3:]) < 1e-4
+            ):
+                break  # converged (1 mm, 0.01 rad) after the minimum number of iterations
             J = jacobian(self.q, frames)
             JJt = J @ J.T + lam2 * eye6
             J_pinv = J.T @ np.linalg.solve(JJt, eye6)

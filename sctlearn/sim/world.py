@@ -59,33 +59,35 @@ class WorldWarning(UserWarning):
 #: ``joint:`` / ``physics:`` keys override these; an object class's ``attributes.physics`` too.
 CLASS_PHYSICS: dict[str, dict[str, Any]] = {
     "table": {"kind": "fixed", "size": [0.8, 1.2, 0.75], "top": 0.75},
+    # Handles (object-database convention): origin at the handle centre, X out of the front
+    # (towards the user), Z up; the hand's grasp frame sits 3 cm in front of and 2 cm above it.
+    # Obstacles for the end-effector point, in the object frame, as [lo, hi, exit face]:
     "kitchen_drawer": {
         "kind": "prismatic",
         "travel": 0.35,
         "friction": 8.0,
-        # obstacles in the handle frame (closed drawer) as [lo, hi, exit face]: the drawer
-        # front (pushed out towards +x) and the handle bar (pushed out upwards)
         "boxes": [
-            [[-0.5, -0.25, -0.12], [-0.02, 0.25, 0.12], "+x"],
-            [[-0.025, -0.08, -0.06], [0.015, 0.08, -0.005], "+z"],
+            [[-0.5, -0.25, -0.12], [0.02, 0.25, 0.12], "+x"],  # drawer front + handle (palm)
+            [[0.0, -0.08, -0.06], [0.06, 0.08, 0.012], "+z"],  # top of the handle (fingers)
         ],
         "footprint": [[-0.5, -0.25, -0.12], [0.0, 0.25, 0.12]],
     },
+    # Doors: hinge at the object's ``hinge_frame`` (default y = -width), opening towards +X.
     "cabinet_door": {
         "kind": "revolute",
         "width": 0.35,
         "max_angle": 1.75,
         "friction": 1.0,
-        "boxes": [[[-0.3, -0.02, -0.25], [-0.02, 0.35, 0.25], "+x"]],
-        "footprint": [[-0.3, 0.0, -0.25], [0.0, 0.35, 0.25]],
+        "boxes": [[[-0.3, -0.36, -0.25], [0.02, 0.03, 0.25], "+x"]],
+        "footprint": [[-0.3, -0.35, -0.25], [0.0, 0.02, 0.25]],
     },
     "room_door": {
         "kind": "revolute",
         "width": 0.8,
         "max_angle": 1.6,
         "friction": 4.0,
-        "boxes": [[[-0.3, -0.02, -1.0], [-0.04, 0.8, 1.0], "+x"]],
-        "footprint": [[-0.1, 0.0, -1.0], [0.0, 0.8, 1.0]],
+        "boxes": [[[-0.3, -0.81, -1.0], [0.02, 0.05, 1.0], "+x"]],
+        "footprint": [[-0.1, -0.8, -1.0], [0.0, 0.05, 1.0]],
     },
     "red_mug": {
         "kind": "graspable",
@@ -108,6 +110,13 @@ CLASS_PHYSICS: dict[str, dict[str, Any]] = {
         "height": 0.25,
         "mass": 0.35,
     },
+    "_container": {
+        "kind": "graspable",
+        "capacity_ml": 300,
+        "opening_radius": 0.03,
+        "height": 0.12,
+        "mass": 0.3,
+    },
     "thermos": {
         "kind": "graspable",
         "capacity_ml": 750,
@@ -116,9 +125,6 @@ CLASS_PHYSICS: dict[str, dict[str, Any]] = {
         "mass": 0.6,
     },
 }
-
-#: Default grasp frames (object frame) used when no object database provides them.
-DEFAULT_FRAMES: dict[str, dict[str, NDArray[np.float64]]] = {}
 
 #: Liquid model parameters: q = k·max(0, θ − θ₀)^1.5 (ml/s, θ rad); θ₀ falls linearly from
 #: ``theta_empty`` (empty) to ``theta_full`` (full).
@@ -178,6 +184,7 @@ class SimObject:
     frames: dict[str, NDArray[np.float64]] = field(default_factory=dict)
     pose_: NDArray[np.float64] | None = None  # free bodies: current pose
     received_ml: float = 0.0
+    flow_rate: float = 0.0  # ml/s out of this container at the last liquid step
 
     def pose(self) -> NDArray[np.float64]:
         """Current ``obj2world`` ``(4, 4)``."""
@@ -186,14 +193,28 @@ class SimObject:
             H[:3, 3] += self.q * self.base[:3, 0]
             return H
         if self.kind == "revolute":
-            w = float(self.params["width"])
-            hinge = se3.make_pose(np.eye(3), [0.0, w, 0.0])
-            c, s = math.cos(self.q), math.sin(self.q)
+            hinge, sign = self.hinge()
+            a = sign * self.q
+            c, s = math.cos(a), math.sin(a)
             rot = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
             return self.base @ hinge @ rot @ se3.inv(hinge)
         if self.pose_ is not None:
             return self.pose_
         return self.base
+
+    def hinge(self) -> tuple[NDArray[np.float64], float]:
+        """Hinge pose in the object frame (z = axis) and the rotation sign that opens the door.
+
+        The hinge is the ``hinge_frame`` position when the object database gives one, else
+        ``(0, -width, 0)``; the door opens so that the handle first moves along +X.
+        """
+        if "hinge_frame" in self.frames:
+            h = self.frames["hinge_frame"][:3, 3].copy()
+        else:
+            h = np.array([0.0, -float(self.params["width"]), 0.0])
+        r0 = -h  # hinge -> handle (object origin)
+        sign = -1.0 if r0[1] > 0 else 1.0
+        return se3.make_pose(np.eye(3), h), sign
 
     def frame(self, name: str) -> NDArray[np.float64]:
         """``frame2world`` of a named object frame (``origin`` is the object pose)."""
@@ -279,18 +300,18 @@ class SimWorld:
 
     # ------------------------------------------------------------------ loading
     @classmethod
-    def from_yaml(
-        cls, path: str | Path, frames: dict[str, dict[str, NDArray[np.float64]]] | None = None
-    ) -> SimWorld:
+    def from_yaml(cls, path: str | Path, odb: Any = None) -> SimWorld:
         """Load a world file.
 
         Parameters
         ----------
         path : str or Path
             World YAML (or a library world name).
-        frames : dict, optional
-            Object id → frame name → ``frame2obj`` from the object database; objects without
-            entries get a ``grasp_frame`` at their origin (articulated) or at mid-height.
+        odb : sctlearn.sct.ObjectDatabase, optional
+            Object database giving each class its frames, its ancestors (physics is looked
+            up along them in :data:`CLASS_PHYSICS`) and optional ``attributes.physics``
+            overrides. Without it, only the classes of :data:`CLASS_PHYSICS` are known and
+            grasp frames default to the object origin (articulated) or mid-height.
 
         Raises
         ------
@@ -326,16 +347,30 @@ class SimWorld:
             if oid in seen:
                 raise WorldError(f"{where}: duplicate object id {oid!r}")
             seen.add(oid)
-            if ocls not in CLASS_PHYSICS:
+            ancestors: tuple[str, ...] = (ocls,)
+            ofr: dict[str, NDArray[np.float64]] = {}
+            cattr: dict[str, Any] = {}
+            if odb is not None:
+                if ocls not in odb:
+                    raise WorldError(f"{where}: unknown object class {ocls!r} for {oid!r}")
+                oc = odb.get(ocls)
+                ancestors = tuple(oc.ancestors)
+                ofr = {k: np.asarray(v, float) for k, v in oc.frames.items()}
+                cattr = dict(oc.attributes or {})
+            phys_cls = next((a for a in ancestors if a in CLASS_PHYSICS), None)
+            if phys_cls is None:
                 raise WorldError(
                     f"{where}: unknown object class {ocls!r} for {oid!r} "
-                    f"(known: {sorted(CLASS_PHYSICS)})"
+                    f"(simulated classes: {sorted(CLASS_PHYSICS)})"
                 )
-            params = dict(CLASS_PHYSICS[ocls])
+            params = dict(CLASS_PHYSICS[phys_cls])
+            for key in ("capacity_ml", "opening_radius", "height", "mass"):
+                if isinstance(cattr.get(key), (int, float)) and cattr.get(key):
+                    params[key] = float(cattr[key])
+            params.update(cattr.get("physics", {}) or {})
             params.update(e.get("joint", {}) or {})
             params.update(e.get("physics", {}) or {})
             base = _pose_from_entry(e, where)
-            ofr = dict((frames or {}).get(oid, {}))
             if "grasp_frame" not in ofr:
                 g = np.eye(4)
                 if params["kind"] == "graspable":
@@ -472,11 +507,14 @@ class SimWorld:
                 o.q = float(np.clip(qn, 0.0, float(o.params["travel"])))
                 return o.pose() @ ee_in_obj
             if o.kind == "revolute":
-                w = float(o.params["width"])
+                hinge, sign = o.hinge()
                 handle_d = desired @ se3.inv(ee_in_obj)
-                loc = (se3.inv(o.base) @ handle_d[:, 3])[:3] - np.array([0.0, w, 0.0])
-                phi_d = math.atan2(loc[0], -loc[1])  # 0 when closed, >0 opening towards +x
-                play = float(o.params["friction"]) / (K * w * w)
+                loc = (se3.inv(o.base) @ handle_d[:, 3])[:3] - hinge[:3, 3]
+                r0 = -hinge[:3, 3]
+                ang = math.atan2(r0[0] * loc[1] - r0[1] * loc[0], r0[0] * loc[0] + r0[1] * loc[1])
+                phi_d = sign * ang
+                radius = max(float(np.hypot(r0[0], r0[1])), 1e-3)
+                play = float(o.params["friction"]) / (K * radius * radius)
                 qn = min(max(o.q, phi_d - play), phi_d + play)
                 o.q = float(np.clip(qn, 0.0, float(o.params["max_angle"])))
                 return o.pose() @ ee_in_obj
@@ -519,12 +557,17 @@ class SimWorld:
 
     # ------------------------------------------------------------------ grasping
     def set_fingers(
-        self, closed: bool, ee2world: NDArray[np.float64], radius: float = 0.03
+        self,
+        closed: bool,
+        ee2world: NDArray[np.float64],
+        radius: float = 0.03,
+        max_angle: float = 0.5,
     ) -> str | None:
         """Close or open the fingers at ``ee2world``; returns the newly attached object id.
 
         Closing attaches the nearest object whose grasp frame lies within ``radius`` (m) of the
-        end-effector; opening detaches (a free body then drops onto the support below it).
+        end-effector and within ``max_angle`` (rad) of its orientation; opening detaches (a
+        free body then drops onto the support below it).
         """
         if not closed:
             if self.attached is not None:
@@ -542,7 +585,8 @@ class SimWorld:
                 continue
             g = o.pose() @ o.grasp2obj()
             d = float(np.linalg.norm(g[:3, 3] - ee2world[:3, 3]))
-            if d <= best_d:
+            ang = float(se3.rotation_angle(g[:3, :3] @ ee2world[:3, :3].T))
+            if d <= best_d and ang <= max_angle:
                 best, best_d = o, d
         if best is None:
             return None
@@ -569,16 +613,19 @@ class SimWorld:
         total = 0.0
         for o in self.objects.values():
             if o.kind != "graspable" or o.fill_ml <= 0 or o.capacity_ml <= 0:
+                o.flow_rate = 0.0
                 continue
             theta = o.tilt()
             frac = o.fill_ml / o.capacity_ml
             theta0 = LIQUID["theta_empty"] - (LIQUID["theta_empty"] - LIQUID["theta_full"]) * frac
             if theta <= theta0:
+                o.flow_rate = 0.0
                 continue
             q = LIQUID["k"] * (theta - theta0) ** 1.5
             vol = min(o.fill_ml, q * dt)
             o.fill_ml -= vol
             total += vol
+            o.flow_rate = vol / dt if dt > 0 else 0.0
             spout = o.opening2world()
             receiver = self._receiver(o, spout)
             if receiver is None:
