@@ -322,8 +322,14 @@ class SegmentDocument:
             raise SegmentationError(
                 f"demo {i}: unknown loader {loader!r} (known: {', '.join(LOADERS)})"
             )
-        if obj and demo.frame != obj:
-            demo = demo.to_object_frame(obj)
+        target = obj or rec.get("pose_frame")
+        if target and demo.frame != target:
+            if target not in demo.objects:
+                raise SegmentationError(
+                    f"demo {i} ({path}): reloaded in frame {demo.frame!r}, but the segments "
+                    f"were computed in {target!r}, which is not among its objects"
+                )
+            demo = demo.to_object_frame(target)
         _check_count(i, rec, demo)
         return demo
 
