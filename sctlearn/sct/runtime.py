@@ -553,6 +553,15 @@ class SkillInstance:
         self.ctx.ee_measured = self.H
         self._cs = self._compile(self.state)
         self._events.append({"type": "enter", "state": self.state, "t": self.t})
+        if self._cs.ee_config is not None:
+            self._events.append(
+                {
+                    "type": "ee_config",
+                    "config": self._cs.ee_config,
+                    "params": self._cs.ee_config_params,
+                    "t": self.t,
+                }
+            )
 
     # ------------------------------------------------------------------ setup
     def _check_bindings(self) -> None:
@@ -898,7 +907,7 @@ class SkillInstance:
             torque_safety_level=str(cs.params.get("torque_safety_level", "default")),
             max_force=cs.max_force,
             velocity_limits=(cs.k_trans, cs.k_rot),
-            parameters=cs.params,
+            parameters=dict(cs.params),
             done=self.done,
             blocked=self._blocked,
             correcting=self.correcting,

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,13 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from sctlearn.errors import InputFileError, ModelError, ObjectDatabaseError, SkillError
+from sctlearn.errors import (
+    InputFileError,
+    ModelError,
+    ObjectDatabaseError,
+    SkillError,
+    SkillWarning,
+)
 from sctlearn.sct._issues import Issue, Issues
 from sctlearn.sct.expr import ExpressionError, parse_mapping_row
 from sctlearn.sct.frames import AXES, EE_VARIANTS, WORLD_NAMES, FrameSpec, parse_frame, split_name
@@ -1605,8 +1612,10 @@ def load_skill(
     if issues.errors or sk is None:
         where = ""
         if not isinstance(path_or_name, dict):
-            where = f"{Path(str(path_or_name)).name}: "
+            where = f"{resolve_skill_path(path_or_name).name}: "
         first = issues.errors[0] if issues.errors else Issue("", "could not be loaded")
         more = f" (+{len(issues.errors) - 1} more)" if len(issues.errors) > 1 else ""
         raise SkillError(f"{where}{first}{more}")
+    for w in issues.warnings:
+        warnings.warn(f"skill {sk.name!r}: {w}", SkillWarning, stacklevel=2)
     return sk

@@ -238,3 +238,71 @@ def test_library_skills_flatten_with_approach() -> None:
     assert sk.parameters_of("reach.orient")["k_trans"] == 0.08
     assert [t.to for t in sk.states["reach.exit"].transitions] == ["hook"]
     assert [t.to for t in sk.states["reach.orient"].transitions] == ["reach.go_closer"]
+
+
+def test_errors_inside_an_imported_skill_are_prefixed(tmp_path: Path) -> None:
+    bad = {
+        "name": "sub",
+        "states": {"x": {"transitions": [{"to": "y", "predicates": [{"trigger": True}]}]}},
+    }
+    _write(tmp_path, "sub", bad)
+    d = {
+        "name": "m",
+        "states": {
+            "A": {
+                "import_skill": "sub",
+                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+            }
+        },
+    }
+    _, issues = check_skill(_write(tmp_path, "m", d), EMPTY_ODB)
+    assert "states.A.import_skill(sub): states.x.transitions[0].to: unknown state 'y'" in [
+        str(e) for e in issues.errors
+    ]
+
+
+def test_warnings_are_emitted_on_load(tmp_path: Path) -> None:
+    from sctlearn.errors import SkillWarning
+
+    d = {
+        "name": "osc",
+        "states": {
+            "a": {
+                "transitions": [
+                    {
+                        "to": "b",
+                        "predicates": [
+                            {
+                                "aux_fct": {
+                                    "frame": "EE",
+                                    "reference": "world",
+                                    "mapping": [1, 1, 1, 0, 0, 0],
+                                    "range": [0.5, "inf"],
+                                }
+                            }
+                        ],
+                    }
+                ]
+            },
+            "b": {
+                "transitions": [
+                    {
+                        "to": "a",
+                        "predicates": [
+                            {
+                                "aux_fct": {
+                                    "frame": "EE",
+                                    "reference": "world",
+                                    "mapping": [1, 1, 1, 0, 0, 0],
+                                    "range": [1.0, "inf"],
+                                }
+                            }
+                        ],
+                    },
+                    {"to": "exit", "predicates": [{"trigger": True}]},
+                ]
+            },
+        },
+    }
+    with pytest.warns(SkillWarning, match="transitions a -> b and b -> a can hold at once"):
+        load_skill(d, EMPTY_ODB)
