@@ -279,8 +279,23 @@ class ActiveConstraint:
             return f"fix [{ent}] in {ref}{fr}"
         if self.kind == "model":
             pr = f", {self.projection}" if self.projection else ""
-            return f"{self.model}{pr}{fr}"
-        return f"tilt towards {self.target.label() if self.target else '?'}{fr}"
+            kw = ", ".join(f"{k}={_kwarg_label(v)}" for k, v in self.kwargs.items())
+            return f"{self.model}({kw}){pr}{fr}"
+        tg = self.target.label() if self.target else "?"
+        (d0, d1), (a0, a1) = self.distance, self.angle
+        return f"tilt towards {tg}: {a0:g} rad at {d0:g} m .. {a1:g} rad at {d1:g} m{fr}"
+
+
+def _kwarg_label(v: Any) -> str:
+    if isinstance(v, FrameSpec):
+        return v.label()
+    if isinstance(v, tuple) and v and v[0] == "attribute":
+        return str(v[1])
+    if isinstance(v, tuple):
+        return "[" + ", ".join(f"{x:g}" for x in v) + "]"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
 
 
 @dataclass(frozen=True)

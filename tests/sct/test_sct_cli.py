@@ -70,7 +70,10 @@ def test_validate_missing_file(runner: CliRunner) -> None:
 def test_show_formats(runner: CliRunner) -> None:
     res = runner.invoke(app, ["show", "open_cabinet"])
     assert res.exit_code == 0
-    assert "state reach.orient [start]" in res.stdout and "constraint  Cone, inside" in res.stdout
+    assert (
+        "state reach.orient [start]" in res.stdout
+        and "constraint  Cone(apex=target.pre_grasp_frame(axis=position)" in res.stdout
+    )
     assert "-> hook" in res.stdout
     res = runner.invoke(app, ["show", "pour", "--format", "mermaid"])
     assert res.exit_code == 0 and res.stdout.startswith("stateDiagram-v2")
