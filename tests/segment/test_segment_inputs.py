@@ -151,3 +151,30 @@ def test_events_become_boundaries(drawer):
     for i, d in enumerate(demos):
         b = doc.boundaries[1]
         assert d.t[b.indices[i]] == pytest.approx(drawer.boundaries[i][2], abs=0.011)
+
+
+def test_pipeline_warns_about_unrelated_demo(drawer):
+    other = make_demos(random_task(np.random.default_rng(3)), 1, np.random.default_rng(4))
+    demos = _named(drawer.demos[:4] + [replace(other.demos[0], frame="drawer")])
+    with pytest.warns(DataWarning, match=r"demo 4 \(demo4\.mcap\) looks unrelated"):
+        doc = segment_demonstrations(demos, method="curvature")
+    assert doc.alignment["outliers"] == [4]
+
+
+def test_orientation_features_and_unknown_feature(drawer):
+    al = align(drawer.demos, features=("position", "orientation"))
+    assert al.features == ("position", "orientation")
+    with pytest.raises(SegmentationError, match=r"unknown alignment feature\(s\) \['speed'\]"):
+        align(drawer.demos, features=("speed",))
+    demos = list(drawer.demos)
+    demos[0] = replace(demos[0], wrench=None)
+    with pytest.raises(SegmentationError, match="alignment on wrench needs a wrench.*demo 0"):
+        align(demos, features=("position", "wrench"))
+
+
+def test_window_controls_consensus(drawer):
+    wide = segment_demonstrations(drawer.demos, method="curvature")
+    narrow = segment_demonstrations(drawer.demos, method="curvature", window=0.005)
+    assert len(narrow.boundaries) < len(wide.boundaries)
+    with pytest.raises(SegmentationError, match="window must be positive"):
+        segment_demonstrations(drawer.demos, window=-1.0)
