@@ -80,7 +80,7 @@ def show(
         "--format",
         "-f",
         help="text (states with mappings, constraints, predicates), "
-        "mermaid (stateDiagram-v2) or dot (Graphviz).",
+        "mermaid (stateDiagram-v2), dot (Graphviz) or yaml (the flattened skill file).",
     ),
     objects: Path | None = typer.Option(None, "--objects", help="Object database directory."),
     json_out: bool = typer.Option(

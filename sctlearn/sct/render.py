@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from sctlearn.sct.skill import Skill, State, Transition
 
-__all__ = ["render_text", "render_mermaid", "render_dot", "render", "FORMATS"]
+__all__ = ["render_text", "render_mermaid", "render_dot", "render_yaml", "render", "FORMATS"]
 
-FORMATS = ("text", "mermaid", "dot")
+FORMATS = ("text", "mermaid", "dot", "yaml")
 
 
 def _params(st: State) -> list[str]:
@@ -106,4 +106,13 @@ def render(skill: Skill, fmt: str = "text") -> str:
         return render_mermaid(skill)
     if fmt == "dot":
         return render_dot(skill)
+    if fmt == "yaml":
+        return render_yaml(skill)
     return render_text(skill)
+
+
+def render_yaml(skill: Skill) -> str:
+    """The flattened skill as a skill file (imports expanded); it loads and runs identically."""
+    import yaml
+
+    return yaml.safe_dump(skill.to_dict(), sort_keys=False, allow_unicode=True, width=100)

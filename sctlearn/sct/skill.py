@@ -157,6 +157,31 @@ class Predicate:
     wrench_frame: FrameSpec | None = None
     relative: bool = False
 
+    def to_yaml(self) -> dict[str, Any]:
+        """The predicate as written in a skill file."""
+        if self.kind == "trigger":
+            return {"trigger": self.trigger}
+        if self.kind == "timeout":
+            return {"timeout": self.timeout}
+        rng = [_inf_out(x) for x in self.range]
+        if self.kind == "wrench":
+            d: dict[str, Any] = {"wrench": "EE"}
+            if self.wrench_frame is not None:
+                d["frame"] = self.wrench_frame.to_yaml()
+            if self.relative:
+                d["relative"] = "start_of_state"
+            d.update(mapping=list(self.weights), range=rng)
+            return {"aux_fct": d}
+        return {
+            "aux_fct": {
+                "frame": self.frame.to_yaml() if self.frame else "EE",
+                "reference": self.reference.to_yaml() if self.reference else "world",
+                "function": self.function,
+                "mapping": list(self.weights),
+                "range": rng,
+            }
+        }
+
     def label(self) -> str:
         """Short text for ``show``."""
         if self.kind == "trigger":
@@ -286,6 +311,25 @@ class ActiveConstraint:
         return f"tilt towards {tg}: {a0:g} rad at {d0:g} m .. {a1:g} rad at {d1:g} m{fr}"
 
 
+def _inf_out(x: float) -> float | str:
+    if x == math.inf:
+        return ".inf"
+    if x == -math.inf:
+        return "-.inf"
+    return x
+
+
+def _plain(obj: Any) -> Any:
+    """Tuples → lists, infinities → '.inf' strings, recursively (for yaml.safe_dump)."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, float) and math.isinf(obj):
+        return _inf_out(obj)
+    return obj
+
+
 def _kwarg_label(v: Any) -> str:
     if isinstance(v, FrameSpec):
         return v.label()
@@ -361,6 +405,48 @@ class Skill:
 
     def successors(self, name: str) -> list[str]:
         return [t.to for t in self.state(name).transitions]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The flattened skill as a skill-file mapping (``yaml.safe_dump``-able).
+
+        Loading the result gives a skill that behaves identically (same states, mappings,
+        constraints and transitions); imports are already expanded.
+        """
+        ents = {}
+        for e in self.entities.values():
+            d: dict[str, Any] = {}
+            if e.cls is not None:
+                d["class"] = e.cls
+            if e.attached != (e.name == "grasped"):
+                d["attached"] = e.attached
+            ents[e.name] = d
+        states: dict[str, Any] = {}
+        for n, st in self.states.items():
+            sd: dict[str, Any] = {}
+            if st.description:
+                sd["description"] = st.description
+            if st.parameters:
+                sd["parameters"] = _plain(st.parameters)
+            if st.input_mapping is not None:
+                sd["input_mapping"] = [_plain(m.raw) for m in st.input_mapping]
+            if st.active_constraints:
+                sd["active_constraints"] = [_plain(c.raw) for c in st.active_constraints]
+            sd["transitions"] = [
+                {"to": t.to, "predicates": [p.to_yaml() for p in t.predicates]}
+                for t in st.transitions
+            ]
+            states[n] = sd
+        out: dict[str, Any] = {"schema_version": self.schema_version, "name": self.name}
+        if self.description:
+            out["description"] = self.description
+        out["entities"] = ents
+        if self.parameters:
+            out["parameters"] = _plain(self.parameters)
+        if self.correction is not None:
+            out["correction"] = _plain(self.correction)
+        out["start"] = self.start
+        out["states"] = states
+        return out
 
     def frames_used(self) -> dict[str, set[str]]:
         """Entity name → object-database frame names the skill uses."""

@@ -19,6 +19,7 @@ KITCHEN = {
             "yaw": 3.14159265,
         },
         {"id": "cabinet$0", "class": "cabinet_door", "xyz": [0.7, 0.3, 0.9], "yaw": 3.14159265},
+        {"id": "room_door$0", "class": "room_door", "xyz": [1.5, -0.5, 1.0], "yaw": 3.14159265},
         {"id": "red_mug$0", "class": "red_mug", "xyz": [0.65, 0.15, 0.75]},
         {"id": "thermos$0", "class": "thermos", "xyz": [0.7, 0.35, 0.75], "fill_ml": 400},
     ],

@@ -306,3 +306,45 @@ def test_warnings_are_emitted_on_load(tmp_path: Path) -> None:
     }
     with pytest.warns(SkillWarning, match="transitions a -> b and b -> a can hold at once"):
         load_skill(d, EMPTY_ODB)
+
+
+ROUND_TRIP = {
+    "approach": {"target": "red_mug$0"},
+    "pick": {"target": "red_mug$0"},
+    "release": {"grasped": "red_mug$0"},
+    "open_drawer": {"target": "drawer_handle$0"},
+    "open_cabinet": {"target": "cabinet$0"},
+    "open_door": {"target": "room_door$0"},
+    "pour": {"grasped": "thermos$0", "target": "red_mug$0"},
+    "drink": {"grasped": "red_mug$0", "mouth": "mouth$0"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(ROUND_TRIP))
+def test_flattened_yaml_round_trip_behaves_identically(name: str, odb, rng) -> None:
+    """to_dict → YAML → load gives the same states and the same E_SCT trajectory."""
+    from sctlearn.sct import SkillInstance, WorldModel
+    from sctlearn.sct.render import render_yaml
+    from tests.sct.conftest import KITCHEN
+
+    sk = load_skill(name, odb)
+    again = load_skill(yaml.safe_load(render_yaml(sk)), odb)
+    assert list(again.states) == list(sk.states) and again.start == sk.start
+    b = ROUND_TRIP[name]
+    runs = []
+    us = rng.uniform(-1, 1, (120, 3))
+    trig = rng.random(120) < 0.1
+    for s in (sk, again):
+        w = WorldModel.from_dict(KITCHEN, odb)
+        ent = next(iter(b.values()))
+        ee = w.pose(ent) @ w.get(ent).cls.frames["pre_grasp_frame"]
+        inst = SkillInstance(s, w, b, ee)
+        runs.append(
+            [
+                (inst.step(u, trigger=bool(t)).ee_target, inst.state)
+                for u, t in zip(us, trig, strict=True)
+            ]
+        )
+    for (H1, s1), (H2, s2) in zip(*runs, strict=True):
+        assert s1 == s2
+        np.testing.assert_array_equal(H1, H2)
