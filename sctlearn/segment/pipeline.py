@@ -216,6 +216,18 @@ def segment_demonstrations(
         boundaries = single_demo_boundaries(cands[0], al.phase[0], demos[0].t)
     else:
         boundaries = consensus(cands, al.phase, times, window=win_phase, min_length=min_length)
+    if not boundaries:
+        counts = ", ".join(str(len(c)) for c in cands)
+        warnings.warn(
+            f"no boundary found (candidates per demo: {counts}); the result is one segment. "
+            + (
+                "Try a larger --window, a smaller --min-length or another --method"
+                if any(cands)
+                else f"No {'/'.join(signals)} candidates at all: try another --method"
+            ),
+            DataWarning,
+            stacklevel=2,
+        )
     log.info(
         "%d candidates -> %d boundaries (window %.3g s)",
         sum(len(c) for c in cands),

@@ -156,8 +156,10 @@ def test_events_become_boundaries(drawer):
 def test_pipeline_warns_about_unrelated_demo(drawer):
     other = make_demos(random_task(np.random.default_rng(3)), 1, np.random.default_rng(4))
     demos = _named(drawer.demos[:4] + [replace(other.demos[0], frame="drawer")])
-    with pytest.warns(DataWarning, match=r"demo 4 \(demo4\.mcap\) looks unrelated"):
+    with pytest.warns(DataWarning) as rec:
         doc = segment_demonstrations(demos, method="curvature")
+    messages = [str(w.message) for w in rec]
+    assert any("demo 4 (demo4.mcap) looks unrelated" in m for m in messages)
     assert doc.alignment["outliers"] == [4]
 
 
@@ -174,7 +176,11 @@ def test_orientation_features_and_unknown_feature(drawer):
 
 def test_window_controls_consensus(drawer):
     wide = segment_demonstrations(drawer.demos, method="curvature")
-    narrow = segment_demonstrations(drawer.demos, method="curvature", window=0.005)
+    with pytest.warns(DataWarning, match="no boundary found"):
+        narrow = segment_demonstrations(drawer.demos, method="curvature", window=0.005)
     assert len(narrow.boundaries) < len(wide.boundaries)
+    with pytest.warns(DataWarning, match=r"no boundary found \(candidates per demo: 0, 0"):
+        doc = segment_demonstrations(drawer.demos, method="events")
+    assert doc.n_segments == 1 and doc.segments[0].ranges[0] == (0, drawer.demos[0].n)
     with pytest.raises(SegmentationError, match="window must be positive"):
         segment_demonstrations(drawer.demos, window=-1.0)
