@@ -27,7 +27,7 @@ def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume
         t.add_column("volume (l)", justify="right")
     t.add_column("")
     for r in rows:
-        cells = [r["model"], f"{r['cost']:.4f}", f"({r['dofs'][0]},{r['dofs'][1]})"]
+        cells = [r["model"], f"{r['cost']:.5f}", f"({r['dofs'][0]},{r['dofs'][1]})"]
         if volume:
             cells.append(f"{1000 * r['volume']:.2f}")
         cells.append("← suggested" if r["model"] == suggested else "")

@@ -146,7 +146,7 @@ def model_cost(
 
 
 def _budget(dim: int) -> int:
-    return 100 * dim + 200
+    return 60 * dim + 150
 
 
 def fit_restart(

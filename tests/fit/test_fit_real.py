@@ -87,8 +87,15 @@ def test_real_pr2_cabinet_door(datasets_dir):
         pytest.skip(f"{d} is not present")
     segs = []
     for i, f in enumerate(sorted(d.glob("*.npz"))):
-        P = np.load(f)["ee_list"]
-        segs.append(SegmentInput(i, se3.make_pose(None, P), has_orientation=False, source=f.name))
+        try:  # the foundation importer (hrl_pr2 preset, auto-detected)
+            from sctlearn.io import load_demonstration
+
+            demo = load_demonstration(f)
+            H, has_q = demo.poses, demo.has_orientation
+        except ImportError:  # pragma: no cover - before the tabular importer existed
+            H, has_q = se3.make_pose(None, np.load(f)["ee_list"]), False
+        assert not has_q
+        segs.append(SegmentInput(i, H, has_orientation=has_q, source=f.name))
     rep = fit_segments(segs, models=MODELS, restarts=1, seed=0, jobs=2)
     for s_in, seg in zip(segs, rep.segments, strict=True):
         assert seg["suggested"]["surface"] in ("AxialRotation", "ArcCircle"), seg["surfaces"]
