@@ -29,6 +29,7 @@ from sctlearn import se3
 from sctlearn.errors import ArgumentError
 from sctlearn.io.atomic import write_json
 from sctlearn.io.demonstration import Demonstration, Provenance
+from sctlearn.sim._fast import rot_log1
 from sctlearn.sim.engine import WRENCH_SIGN
 from sctlearn.sim.robot import HOME_Q, chair_pose, forward_kinematics
 from sctlearn.sim.world import SimWorld
@@ -87,7 +88,7 @@ class _Script:
         dt = 1.0 / PHYSICS_HZ
         M = self.world.constrain(D, dt)
         K = self.world.stiffness
-        dev = np.r_[D[:3, 3] - M[:3, 3], se3.so3_log(D[:3, :3] @ M[:3, :3].T)]
+        dev = np.r_[D[:3, 3] - M[:3, 3], rot_log1(D[:3, :3] @ M[:3, :3].T)]
         w = K * dev
         w[2] += self.world.held_weight()
         self.world.flow(dt)

@@ -12,8 +12,8 @@
 
 The controller's reached pose is passed through the world's quasi-static contact model and
 the workspace boundaries to give ``E_MEASURED``; the impedance wrench estimate is
-``K·(x_D − x_contact)`` plus an estimation error within ±3 N (±0.3 N·m) that varies slowly
-(0.3 s correlation; the thesis reports a fluctuation within [-3, 3] N, §4.4.2), and a
+``K·(x_D − x_contact)`` plus an estimation error uniform within ±3 N (±0.3 N·m) that drifts
+slowly (5 s correlation; the thesis reports a fluctuation within [-3, 3] N, §4.4.2), and a
 safety stop (§3.4.3) fires when its force magnitude exceeds the active threshold.
 """
 
@@ -23,8 +23,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import erf
 
 from sctlearn import se3
+from sctlearn.sim._fast import rot_log1
 from sctlearn.sim.interpolator import FrameInterpolator
 from sctlearn.sim.robot import HOME_Q, WholeBodyController, forward_kinematics
 from sctlearn.sim.world import SimWorld
@@ -90,6 +92,8 @@ class EdanSim:
         Whole-body controller rate (Hz); a multiple of 30 up to 1000.
     noise : float
         Half-width of the uniform force noise, N (torque noise is a tenth, N·m).
+    noise_tau : float
+        Correlation time of the wrench noise, s.
     """
 
     sct_rate = 30.0
@@ -103,6 +107,7 @@ class EdanSim:
         w_max: float = 0.5,
         controller_hz: float = 30.0,
         noise: float = 3.0,
+        noise_tau: float = 5.0,
         home_q: NDArray[np.float64] | None = None,
     ) -> None:
         self.world = world
@@ -110,6 +115,7 @@ class EdanSim:
         self.v_max, self.w_max = float(v_max), float(w_max)
         self.controller_hz = float(controller_hz)
         self.noise = float(noise)
+        self.noise_tau = float(noise_tau)
         self.home_q = HOME_Q.copy() if home_q is None else np.asarray(home_q, float)
         self.reset(seed)
 
@@ -119,7 +125,7 @@ class EdanSim:
         if seed is not None:
             self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
-        self._noise_state = self.rng.uniform(-1.0, 1.0, 6)
+        self._noise_state = self.rng.normal(size=6)
         self.world.reset()
         self.ctrl = WholeBodyController(chair=self.world.chair_start.copy(), q=self.home_q.copy())
         ee = self.ctrl.ee2world()
@@ -188,7 +194,7 @@ class EdanSim:
             # arm itself (reach, joint limits) are not external forces
             dev = np.empty(6)
             dev[:3] = D[:3, 3] - M[:3, 3]
-            dev[3:] = se3.so3_log(D[:3, :3] @ M[:3, :3].T)
+            dev[3:] = rot_log1(D[:3, :3] @ M[:3, :3].T)
             wrench = K * dev
             wrench[2] += self.world.held_weight()  # the hand also carries the held object
             wrench *= WRENCH_SIGN
@@ -220,11 +226,20 @@ class EdanSim:
         return self.status
 
     def _wrench_noise(self, dt: float) -> NDArray[np.float64]:
-        """Estimation error of the wrench: a slowly varying (0.3 s) signal within ±noise N."""
-        a = min(1.0, dt / 0.3)
-        self._noise_state += -a * self._noise_state + np.sqrt(2 * a) * 0.5 * self.rng.normal(size=6)
-        np.clip(self._noise_state, -1.0, 1.0, out=self._noise_state)
-        return self._noise_state * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
+        """Estimation error of the wrench: uniform within ±noise N, drifting slowly.
+
+        A unit Ornstein-Uhlenbeck process (correlation time :attr:`noise_tau`) is mapped
+        through the normal CDF, so each sample is uniform on ±``noise`` (SPEC) while
+        consecutive samples are correlated like a calibration error (the thesis' "fluctuating
+        within [-3, 3] N"); white noise of that size would fire the 5 N relative thresholds
+        of the library skills at random.
+        """
+        rho = float(np.exp(-dt / self.noise_tau))
+        self._noise_state = rho * self._noise_state + np.sqrt(1 - rho * rho) * self.rng.normal(
+            size=6
+        )
+        u = erf(self._noise_state / np.sqrt(2.0))  # uniform on (-1, 1)
+        return u * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
 
     def set_fingers(self, closed: bool) -> str | None:
         """Open or close the fingers at the measured pose; returns a newly grasped id."""

@@ -22,6 +22,7 @@ from scipy.signal import lfilter
 
 from sctlearn import se3
 from sctlearn.errors import ArgumentError
+from sctlearn.sim._fast import rot_exp, rot_log, rot_log1
 
 __all__ = ["FrameInterpolator"]
 
@@ -120,13 +121,13 @@ class FrameInterpolator:
         w = self.w_max if w_max is None else min(float(w_max), self.w_max)
         P = self.linear
         d = float(np.linalg.norm(T[:3, 3] - P[:3, 3]))
-        r_rel = se3.so3_log(T[:3, :3] @ P[:3, :3].T)
+        r_rel = rot_log1(T[:3, :3] @ P[:3, :3].T)
         theta = float(np.linalg.norm(r_rel))
         T_m = max(d / v, theta / w)
         T_q = max(T_m, 1.0 / self.sct_rate)
         s = np.minimum(1.0, np.arange(1, n + 1) * self.dt / T_q)
         lin_p = P[:3, 3] + s[:, None] * (T[:3, 3] - P[:3, 3])
-        lin_R = se3.so3_exp(s[:, None] * r_rel) @ P[:3, :3]
+        lin_R = rot_exp(s[:, None] * r_rel) @ P[:3, :3]
         linear = se3.make_pose(lin_R, lin_p)
         self.linear = linear[-1].copy()
 
@@ -136,13 +137,13 @@ class FrameInterpolator:
         R_ref = self.output[:3, :3]
         x = np.empty((n, 6))
         x[:, :3] = lin_p
-        x[:, 3:] = se3.so3_log(lin_R @ R_ref.T)
-        y1_0 = np.r_[self.stage1[:3, 3], se3.so3_log(self.stage1[:3, :3] @ R_ref.T)]
+        x[:, 3:] = rot_log(lin_R @ R_ref.T)
+        y1_0 = np.r_[self.stage1[:3, 3], rot_log1(self.stage1[:3, :3] @ R_ref.T)]
         y2_0 = np.r_[self.output[:3, 3], np.zeros(3)]
         y1, _ = lfilter(b, den, x, axis=0, zi=((1.0 - a) * y1_0)[None, :])
         y2, _ = lfilter(b, den, y1, axis=0, zi=((1.0 - a) * y2_0)[None, :])
-        frame = se3.make_pose(se3.so3_exp(y2[:, 3:]) @ R_ref, y2[:, :3])
-        self.stage1 = se3.make_pose(se3.so3_exp(y1[-1, 3:]) @ R_ref, y1[-1, :3])
+        frame = se3.make_pose(rot_exp(y2[:, 3:]) @ R_ref, y2[:, :3])
+        self.stage1 = se3.make_pose(rot_exp(y1[-1, 3:]) @ R_ref, y1[-1, :3])
         self.output = frame[-1].copy()
         return linear, frame
 

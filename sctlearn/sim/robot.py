@@ -20,6 +20,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from sctlearn import se3
+from sctlearn.sim._fast import rot_log1
 
 __all__ = [
     "DH_D",
@@ -190,8 +191,8 @@ class WholeBodyController:
     chair: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     q: NDArray[np.float64] = field(default_factory=lambda: HOME_Q.copy())
     damping: float = 0.02
-    iterations: int = 2
-    max_iterations: int = 8
+    iterations: int = 1
+    max_iterations: int = 6
     reach_min: float = 0.35
     reach_max: float = 0.85
     v_chair: float = 0.3
@@ -266,7 +267,7 @@ class WholeBodyController:
             ee = frames[9]
             e = np.empty(6)
             e[:3] = target[:3, 3] - ee[:3, 3]
-            e[3:] = se3.so3_log(target[:3, :3] @ ee[:3, :3].T)
+            e[3:] = rot_log1(target[:3, :3] @ ee[:3, :3].T)
             if (
                 it >= self.iterations
                 and float(e[:3] @ e[:3]) < 1e-6

@@ -46,6 +46,8 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 DT = 1.0 / 30.0
+#: The simulated user re-plans its command every USER_UPDATE SCT cycles (≈ 10 Hz).
+USER_UPDATE = 3
 #: Requested volume (ml) of the pour intention.
 POUR_ML = 150.0
 
@@ -383,9 +385,11 @@ class Recorder:
         if t.size == 0:
             raise ArgumentError("--record: nothing to record")
         with Ros2McapWriter(path) as w:
+            # the measured pose is the one PoseStamped topic (what `sctlearn info` picks); the
+            # desired (E_SCT) and interpolated (E_FRAME) poses go on /tf as frames
             w.write_pose("/ee_pose", t, np.array(self.measured), "world")
-            w.write_pose("/sct/target", t, np.array(self.sct), "world")
-            w.write_pose("/ee_frame", t, np.array(self.frame), "world")
+            w.write_tf(t, "world", "sct_target", np.array(self.sct))
+            w.write_tf(t, "world", "ee_frame", np.array(self.frame))
             w.write_wrench("/ee_wrench", t, np.array(self.wrench), "world")
             w.write_joint_state("/joint_states", t, self.JOINTS, np.array(self.q))
             for ts, s in self.states:
@@ -668,10 +672,15 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
     t = 0.0
     done = False
     chair_prev = sim.ctrl.chair.copy()
+    tick, last_state = 0, None
+    u_star, want = np.zeros(3), False
     while t < max_time:
         st = sim.status
         status = RobotStatus(ee_frame=st.ee_frame, ee_measured=st.ee_measured, wrench=st.wrench)
-        u_star, want = _shared_intention(inst, ctx, visited, st.wrench)
+        if tick % USER_UPDATE == 0 or inst.state != last_state:  # a person updates at ~10 Hz
+            u_star, want = _shared_intention(inst, ctx, visited, st.wrench)
+            last_state = inst.state
+        tick += 1
         u, trig = iface.command(u_star, want)
         res = inst.step(u, trig, status, DT)
         _guard_target(inst, res)

@@ -22,8 +22,8 @@ from collections import deque
 import numpy as np
 from numpy.typing import NDArray
 
-from sctlearn import se3
 from sctlearn.errors import ArgumentError
+from sctlearn.sim._fast import rot_exp
 
 __all__ = ["USER_MODELS", "UserModel", "SpaceMouseUser", "EmgUser", "DirectUser", "make_user"]
 
@@ -74,7 +74,7 @@ class UserModel:
         n = float(np.linalg.norm(self._err))
         if n > self.max_err:
             self._err *= self.max_err / n
-        return se3.so3_exp(self._err)
+        return rot_exp(self._err)
 
     def command(self, intention: NDArray[np.float64], trigger: bool) -> tuple[NDArray, bool]:
         """The interface's output ``(u (3,), trigger)`` for this cycle's intention."""

@@ -165,3 +165,26 @@ def test_velocity_integration_stops_only_the_normal_component():
 def test_bad_boundary_type_names_the_entry():
     with pytest.raises(WorldError, match=r"boundaries\[0\].*unknown boundary type 'cube'"):
         boundaries_from_yaml([{"type": "cube"}])
+
+
+def test_fast_rotation_maps_match_se3(rng):
+    from sctlearn.sim._fast import rot_exp, rot_log, rot_log1
+
+    axes = rng.normal(size=(200, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.r_[
+        rng.uniform(0, np.pi, 190),
+        [0.0, 1e-9, 1e-5, np.pi - 1e-4, np.pi - 1e-7, np.pi, 3.0, 1e-3, 2.5, 0.1],
+    ]
+    w = axes * angles[:, None]
+    R = se3.so3_exp(w)
+    np.testing.assert_allclose(rot_exp(w), R, atol=1e-12)
+    ref = se3.so3_log(R)
+    batched = rot_log(R)
+    for k in range(len(w)):
+        one = rot_log1(R[k])
+        # near π the vector and its negation describe the same rotation
+        np.testing.assert_allclose(rot_exp(one), R[k], atol=1e-7)
+        if angles[k] < np.pi - 1e-3:
+            np.testing.assert_allclose(one, ref[k], atol=1e-9)
+    np.testing.assert_allclose(rot_exp(batched), R, atol=1e-7)

@@ -1,0 +1,200 @@
+"""``sctlearn run`` and ``sctlearn record``: the simulated EDAN (thesis §3.4, Fig. 3.2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from sctlearn.cli._common import console, emit_json, handle_errors, progress
+from sctlearn.errors import ArgumentError
+
+__all__ = ["register", "run", "record"]
+
+
+def _parse_bindings(bind: list[str] | None) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in bind or []:
+        if "=" not in item:
+            raise ArgumentError(
+                f"--bind {item!r}: expected ENTITY=OBJECT_ID, e.g. target=red_mug$0"
+            )
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+@handle_errors
+def run(
+    skill: Annotated[
+        str, typer.Argument(help="Skill file or library skill name (open_drawer, pour, …).")
+    ],
+    world: Annotated[
+        str, typer.Option("--world", "-w", help="World file or library world name.")
+    ] = "kitchen",
+    user: Annotated[
+        str,
+        typer.Option(
+            "--user",
+            "-u",
+            help="Simulated user: spacemouse (precise), emg (noisy, slow, dropouts) or direct "
+            "(spacemouse in direct control, no skill: the baseline).",
+        ),
+    ] = "spacemouse",
+    trials: Annotated[int, typer.Option("--trials", "-n", help="Number of trials.")] = 1,
+    seed: Annotated[int, typer.Option("--seed", help="Seed; trial k uses [seed, k].")] = 0,
+    control: Annotated[
+        str | None,
+        typer.Option(
+            "--control",
+            help="Override the scheme: shared or direct (e.g. --user emg --control direct).",
+        ),
+    ] = None,
+    bind: Annotated[
+        list[str] | None,
+        typer.Option("--bind", help="ENTITY=OBJECT_ID, repeatable (default: first free instance)."),
+    ] = None,
+    max_time: Annotated[
+        float, typer.Option("--max-time", help="Time limit per trial, simulated seconds.")
+    ] = 120.0,
+    controller_hz: Annotated[
+        float, typer.Option("--controller-hz", help="Whole-body controller rate, Hz (30-1000).")
+    ] = 30.0,
+    record_path: Annotated[
+        Path | None,
+        typer.Option(
+            "--record",
+            help="Write the trials as a ROS 2 MCAP (poses, wrench, state, joints, scene).",
+        ),
+    ] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Run a skill on the simulated EDAN with a simulated user, and report each trial.
+
+    Each trial resets the world, lets the user (a task intention through an interface model)
+    command the skill at 30 Hz, and runs the 1 kHz frame interpolator, the whole-body
+    impedance controller and the world physics. A trial succeeds per the task's definition
+    (drawer ≥ 0.25 m, door ≥ 60°, pour ≥ 90 % without spilling, …; see docs/sim.md).
+
+    Example: sctlearn run pour --user emg --trials 5 --seed 1 --record /tmp/pour.mcap
+    """
+    from sctlearn.sim.runner import run_trials
+
+    if trials < 1:
+        raise ArgumentError(f"--trials: need at least 1 trial, got {trials}")
+    with progress(enabled=not json_out and trials > 1) as bar:
+        task = bar.add_task(f"{skill} ({user})", total=trials)
+        report = run_trials(
+            skill,
+            world=world,
+            user=user,
+            trials=trials,
+            seed=seed,
+            control=control,
+            bindings=_parse_bindings(bind),
+            max_time=max_time,
+            record=record_path,
+            controller_hz=controller_hz,
+            progress=lambda k: bar.update(task, completed=k),
+        )
+    doc = report.to_dict()
+    if record_path is not None:
+        doc["record"] = str(record_path)
+    if json_out:
+        emit_json(doc)
+        return
+    con = console()
+    table = Table(show_edge=False, pad_edge=False)
+    for col in ("trial", "success", "time s", "spill ml", "max F N", "stops", "switches", "states"):
+        table.add_column(col)
+    for t in report.trials:
+        table.add_row(
+            str(t.trial),
+            "yes" if t.success else "no",
+            f"{t.time_s:.1f}",
+            f"{t.spill_ml:.0f}",
+            f"{t.max_force_n:.1f}",
+            str(t.safety_stops),
+            str(t.mode_switches),
+            " → ".join(t.states_visited[:8]) + (" …" if len(t.states_visited) > 8 else ""),
+        )
+    con.print(table)
+    med = report.median_time_s
+    con.print(
+        f"{report.skill} in {report.world}, {report.user} ({report.control}): success "
+        f"{100 * report.success_rate:.0f} %, median time "
+        f"{'—' if med is None else f'{med:.1f} s'}"
+    )
+    if record_path is not None:
+        con.print(f"recorded {record_path}")
+
+
+@handle_errors
+def record(
+    task: Annotated[
+        str,
+        typer.Option(
+            "--task", "-t", help="open_drawer, open_cabinet, pick_cup or pour.", show_default=False
+        ),
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.", show_default=False)],
+    demos: Annotated[int, typer.Option("--demos", "-n", help="Number of demonstrations.")] = 6,
+    seed: Annotated[int, typer.Option("--seed", help="Seed; demo k uses seed + k.")] = 0,
+    world: Annotated[str, typer.Option("--world", "-w", help="World file or name.")] = "kitchen",
+    rate: Annotated[float, typer.Option("--rate", help="Recording rate, Hz (≤ 100).")] = 50.0,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Record scripted kinesthetic demonstrations with ground truth.
+
+    A human-like demonstrator (minimum-jerk through jittered via-points, ±30 % speed, pauses,
+    1 mm / 0.5° sensor noise, real contact wrench, gripper events) performs the task in the
+    world; each demonstration becomes OUT/<task>_NN.mcap (ROS 2; the target object's pose on
+    /tf) and OUT/truth.json holds the true phase boundaries and constraint parameters.
+
+    Example: sctlearn record --task open_drawer --demos 6 --seed 0 --out demos/open_drawer
+    """
+    from sctlearn.sim.demonstrator import record_demonstrations
+
+    with progress(enabled=not json_out and demos > 1) as bar:
+        t = bar.add_task(f"record {task}", total=max(demos, 1))
+        doc = record_demonstrations(
+            task,
+            demos,
+            seed,
+            out,
+            world=world,
+            rate=rate,
+            progress=lambda k: bar.update(t, completed=k),
+        )
+    summary = {
+        "task": task,
+        "out": str(out),
+        "truth": str(Path(out) / "truth.json"),
+        "demos": [
+            {
+                "file": str(Path(out) / d["file"]),
+                "duration_s": d["duration_s"],
+                "n": d["n"],
+                "phases": [p["name"] for p in d["phases"]],
+            }
+            for d in doc["demos"]
+        ],
+    }
+    if json_out:
+        emit_json(summary)
+        return
+    con = console()
+    for d in summary["demos"]:
+        con.print(
+            f"{d['file']}: {d['duration_s']:.1f} s, {d['n']} samples, "
+            f"phases {' → '.join(d['phases'])}"
+        )
+    con.print(f"ground truth: {summary['truth']}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``run`` and ``record`` to the CLI."""
+    app.command("run")(run)
+    app.command("record")(record)
