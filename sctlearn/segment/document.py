@@ -61,7 +61,7 @@ LOAD_OPTION_KEYS = (
 )
 
 #: Loaders a demo record may name. A fixed table: a file never chooses which code is imported.
-LOADERS = ("sctlearn.io", "figueroa_wiping", "memory")
+LOADERS = ("sctlearn.io", "memory")
 
 
 @dataclass(frozen=True)
@@ -314,10 +314,6 @@ class SegmentDocument:
                 demo = demos[item]
             else:
                 demo = load_demonstration(path, **opts)
-        elif loader == "figueroa_wiping":
-            from sctlearn.segment.datasets import load_figueroa_wiping
-
-            demo = load_figueroa_wiping(path, items=[int(rec.get("item", 0))])[0]
         else:
             raise SegmentationError(
                 f"demo {i}: unknown loader {loader!r} (known: {', '.join(LOADERS)})"

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sctlearn.segment.datasets import figueroa_labels, load_figueroa_wiping
+from sctlearn.io import load_demonstrations
+from sctlearn.segment.datasets import figueroa_labels
 from sctlearn.segment.pipeline import segment_demonstrations
 
 pytestmark = pytest.mark.shared
@@ -20,7 +21,7 @@ def wiping(datasets_dir):
     path = datasets_dir / "figueroa_wiping" / "circular_wiping_dataset.mat"
     if not path.is_file():
         pytest.skip("figueroa_wiping dataset not present")
-    return load_figueroa_wiping(path), figueroa_labels(path)
+    return load_demonstrations([path]), figueroa_labels(path)
 
 
 def test_wipe_phase_boundaries_within_3_percent(wiping):
@@ -42,10 +43,33 @@ def test_wiping_reload_from_document(wiping, tmp_path, datasets_dir):
 
     demos, _ = wiping
     path = datasets_dir / "figueroa_wiping" / "circular_wiping_dataset.mat"
-    recs = [{"loader": "figueroa_wiping", "item": i} for i in range(len(demos))]
+    recs = [{"path": str(path), "item": i} for i in range(len(demos))]
     doc = segment_demonstrations(demos, method="contact", records=recs)
     write_segments(doc, tmp_path / "s.json")
     back = read_segments(tmp_path / "s.json")
-    assert back.demos[2].source.path == str(path)
+    assert back.demo_records[2]["loader"] == "sctlearn.io"
+    assert back.demos[2].source.path == f"{path}[2]"
     for a, b in zip(back.segment_poses(1), doc.segment_poses(1), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_wiping_cli(datasets_dir, tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from sctlearn.cli import app
+
+    path = datasets_dir / "figueroa_wiping" / "circular_wiping_dataset.mat"
+    if not path.is_file():
+        pytest.skip("figueroa_wiping dataset not present")
+    res = CliRunner().invoke(app, ["segment", str(path), "--method", "contact", "--json"])
+    assert res.exit_code == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert [r["item"] for r in data["demos"]] == [0, 1, 2, 3]
+    labels = figueroa_labels(path)
+    for b, label in zip(data["boundaries"], (2, 3), strict=True):
+        for i, lab in enumerate(labels):
+            true = int(np.flatnonzero(lab == label)[0])
+            n = data["demos"][i]["n_poses"]
+            assert abs(b["indices"][i] - true) <= 0.03 * n
