@@ -37,6 +37,7 @@ __all__ = [
     "SIGNALS",
     "PRIORITY",
     "PathCurvature",
+    "path_speed",
     "path_curvature",
     "curvature_candidates",
     "contact_state",
@@ -243,7 +244,7 @@ def curvature_candidates(
         prominence=np.deg2rad(min_turn_deg),
         distance=max(1, int(round(min_distance / step))),
     )
-    speed = _speed(demo, speed_smooth)
+    speed = path_speed(demo, speed_smooth)
     out = []
     m = pc.node_index.shape[0]
     for k, prom in zip(peaks, props["prominences"], strict=True):
@@ -262,7 +263,7 @@ def curvature_candidates(
     return out
 
 
-def _speed(demo: Demonstration, time_smooth: float) -> NDArray[np.float64]:
+def path_speed(demo: Demonstration, time_smooth: float) -> NDArray[np.float64]:
     """Speed (m/s) from positions smoothed in time (Gaussian, ``time_smooth`` s)."""
     p = demo.positions
     sig = _sigma_samples(demo.t, time_smooth)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from sctlearn.io.atomic import atomic_path
-from sctlearn.segment.candidates import _speed, path_curvature
+from sctlearn.segment.candidates import path_curvature, path_speed
 from sctlearn.segment.document import SegmentDocument
 
 __all__ = ["plot_segments"]
@@ -62,7 +62,7 @@ def plot_segments(doc: SegmentDocument, path: str | os.PathLike[str], dpi: int =
 
     for i, d in enumerate(demos):
         s = doc.phase(i)
-        axes[0].plot(s, _speed(d, 0.1), lw=0.8, alpha=0.8)
+        axes[0].plot(s, path_speed(d, 0.1), lw=0.8, alpha=0.8)
         axes[1].plot(s, np.rad2deg(path_curvature(d).curvature) / 100.0, lw=0.8, alpha=0.8)
         if d.wrench is not None:
             axes[2].plot(s, np.linalg.norm(d.wrench[:, :3], axis=1), lw=0.8, alpha=0.8)

@@ -184,3 +184,20 @@ def test_window_controls_consensus(drawer):
     assert doc.n_segments == 1 and doc.segments[0].ranges[0] == (0, drawer.demos[0].n)
     with pytest.raises(SegmentationError, match="window must be positive"):
         segment_demonstrations(drawer.demos, window=-1.0)
+
+
+def test_contact_thresholds(drawer):
+    from sctlearn.segment.candidates import contact_candidates, contact_state
+
+    d = drawer.demos[0]
+    state, f, on, off = contact_state(d, on=6.0, off=4.0)
+    assert (on, off) == (6.0, 4.0)
+    assert np.all(f[state] >= 4.0)  # in contact the force never dropped below "off"
+    edges = contact_candidates(d, on=6.0, off=4.0)
+    assert [c.signal for c in edges] == ["contact_on"]
+    assert edges[0].time == pytest.approx(drawer.boundaries[0][1], abs=0.03 * d.duration)
+    with pytest.raises(SegmentationError, match=r"off \(7.0\) must not exceed on \(6.0\)"):
+        contact_state(d, on=6.0, off=7.0)
+    # no contact at all when the force never rises 2 N above its baseline
+    quiet = replace(d, wrench=d.wrench * 0.01)
+    assert contact_candidates(quiet) == []
