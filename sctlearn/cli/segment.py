@@ -83,7 +83,7 @@ def segment(
             "--window",
             metavar="W",
             help="Consensus window (s of the reference demo): a boundary is kept only if "
-            "every demo has a matching candidate within W after DTW alignment. Default: 10 %% "
+            "every demo has a matching candidate within W after DTW alignment. Default: 10 % "
             "of the reference demo's duration.",
         ),
     ] = None,
@@ -139,15 +139,15 @@ def segment(
     format: io_opt.Format = None,  # noqa: A002
     allow_truncated: io_opt.AllowTruncated = False,
 ) -> None:
-    """Split demonstrations of one task into phases (future SCT states) and write
-    segments.json.
+    """Split demonstrations of one task into phases (future SCT states).
 
-    The demos are aligned with dynamic time warping onto the medoid demo; candidate
-    boundaries are found in each demo (sharp turns of the path in arc length, contact
-    edges, gripper/trigger events); a boundary is kept only when every demo has one of the
-    same kind within --window after alignment, and segments are at least --min-length long.
+    The demos are aligned with dynamic time warping onto the medoid demo.
+    Candidate boundaries are found in each demo: sharp turns of the path
+    (in arc length), contact-force edges, gripper and trigger events.
+    A boundary is kept only when every demo has one of the same kind
+    within --window after alignment; segments last at least --min-length.
 
-    Example: sctlearn segment demos/*.mcap --object drawer --out segments.json --plot seg.png
+    Example: sctlearn segment demos/*.mcap --object drawer --out segments.json
     """
     from sctlearn.segment.document import write_segments
     from sctlearn.segment.pipeline import METHODS, segment_demonstrations
