@@ -189,6 +189,10 @@ class EdanSim:
             if len(self.world.boundaries):
                 M[:3, 3] = self.world.boundaries.project_out(M[:3, 3])
             A = self.ctrl.track(M, dt)
+            if len(self.world.boundaries):
+                # the virtual-environment forces act on the real end-effector (§3.4.2): the
+                # arm's own tracking error (≤ 1 mm when reachable) cannot carry it inside
+                A[:3, 3] = self.world.boundaries.project_out(A[:3, 3])
             measured = A
             # the impedance spring is stretched by the contact (D → M); tracking errors of the
             # arm itself (reach, joint limits) are not external forces

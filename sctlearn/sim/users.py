@@ -41,7 +41,7 @@ class UserModel:
     delay : float
         Reaction delay, s.
     noise : float
-        Relative noise (fraction of full scale, per axis, Gaussian σ).
+        Relative noise: Gaussian σ per axis as a fraction of the command's magnitude.
     direction_error_deg : float
         Bound of the direction error, degrees.
     """
@@ -60,7 +60,7 @@ class UserModel:
         self.dt = float(dt)
         self.noise = float(noise)
         self.max_err = math.radians(direction_error_deg)
-        n = max(1, int(round(delay / dt)))
+        n = max(1, int(round(delay / dt))) + 1  # the output is n - 1 cycles old
         self._u = deque([np.zeros(3)] * n, maxlen=n)
         self._trig = deque([False] * n, maxlen=n)
         self._err = np.zeros(3)  # rotation vector of the direction error
@@ -82,7 +82,7 @@ class UserModel:
         self._trig.append(bool(trigger))
         u = self._u[0]
         R = self._direction_error()
-        u = R @ u + self.noise * self.rng.normal(size=3) * (np.abs(u).max() > 0)
+        u = R @ u + self.noise * float(np.abs(u).max()) * self.rng.normal(size=3)
         return np.clip(u, -1.0, 1.0), self._trig[0]
 
 
@@ -102,7 +102,7 @@ class EmgUser(UserModel):
         self._lp = np.zeros(3)
         self._a = 1.0 - math.exp(-2 * math.pi * 1.5 * dt)
         self._dropout = 0.0
-        n = max(1, int(round(0.5 / dt)))
+        n = max(1, int(round(0.5 / dt))) + 1
         self._tq = deque([False] * n, maxlen=n)
         self._retry = 0.0
         self._prev_want = False

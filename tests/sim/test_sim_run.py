@@ -1,0 +1,213 @@
+"""``sctlearn run`` / ``sctlearn record``: library skills in the kitchen, bad input, round trips."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from sctlearn.cli import app
+from sctlearn.errors import ArgumentError, WorldError
+from sctlearn.sim.runner import run_trials
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _runner() -> CliRunner:
+    try:
+        return CliRunner(mix_stderr=False)
+    except TypeError:  # click >= 8.2 keeps stderr apart already
+        return CliRunner()
+
+
+@pytest.mark.parametrize(
+    ("skill", "key", "lo"),
+    [
+        ("open_drawer", "drawer_opening_m", 0.25),
+        ("open_cabinet", "door_angle_deg", 60.0),
+        ("pick", "lifted_m", 0.05),
+        ("pour", "poured_ml", 135.0),
+        ("release", "on_surface", True),
+    ],
+)
+def test_library_skills_succeed_in_the_kitchen(skill, key, lo):
+    rep = run_trials(skill, "kitchen", "spacemouse", trials=1, seed=0)
+    t = rep.trials[0]
+    assert t.success, t
+    assert t.states_visited[-1] == "exit"
+    assert t.spill_ml == 0.0
+    assert t.safety_stops == 0
+    v = t.outcome[key]
+    assert v >= lo if not isinstance(lo, bool) else v is lo
+
+
+def test_identical_seeds_give_identical_results():
+    a = run_trials("pour", "kitchen", "emg", trials=2, seed=7).to_dict()
+    b = run_trials("pour", "kitchen", "emg", trials=2, seed=7).to_dict()
+    assert a == b
+    c = run_trials("pour", "kitchen", "emg", trials=1, seed=8).to_dict()
+    assert c["trials"][0]["seed"] != a["trials"][0]["seed"]
+
+
+def test_direct_control_baseline_counts_mode_switches():
+    rep = run_trials("pour", "kitchen", "direct", trials=1, seed=0)
+    t = rep.trials[0]
+    assert rep.control == "direct"
+    assert t.mode_switches >= 3
+    shared = run_trials("pour", "kitchen", "spacemouse", trials=1, seed=0).trials[0]
+    assert shared.time_s < t.time_s
+
+
+def test_trials_zero_is_an_argument_error():
+    with pytest.raises(ArgumentError, match="--trials: need at least 1 trial, got 0"):
+        run_trials("open_drawer", trials=0)
+    res = _runner().invoke(app, ["run", "open_drawer", "--trials", "0"])
+    assert res.exit_code == 2
+    assert "error: --trials: need at least 1 trial, got 0" in res.stderr
+
+
+def test_unknown_world_object_binding_names_entity_and_object():
+    with pytest.raises(WorldError, match=r"unknown world object 'drawer\$9' for entity 'target'"):
+        run_trials("open_drawer", bindings={"target": "drawer$9"})
+    res = _runner().invoke(app, ["run", "open_drawer", "--bind", "target=drawer$9"])
+    assert res.exit_code == 2
+    assert "drawer$9" in res.stderr and "'target'" in res.stderr
+
+
+def test_unknown_entity_binding_names_entity_and_skill():
+    with pytest.raises(WorldError, match=r"skill 'open_drawer' has no entity 'handle'"):
+        run_trials("open_drawer", bindings={"handle": "drawer_handle$0"})
+
+
+def test_binding_an_instance_of_the_wrong_class():
+    with pytest.raises(WorldError, match=r"red_mug\$0"):
+        run_trials("open_drawer", bindings={"target": "red_mug$0"})
+
+
+def test_skill_frames_the_world_objects_lack(tmp_path):
+    sk = yaml.safe_load((REPO / "library" / "skills" / "pick.yaml").read_text())
+    sk["name"] = "pick_lid"
+    sk["states"]["approach"]["active_constraints"][0]["reference"] = "target.lid_frame"
+    p = tmp_path / "pick_lid.yaml"
+    p.write_text(yaml.safe_dump(sk))
+    from sctlearn.errors import SctlearnError
+
+    with pytest.raises(SctlearnError, match="lid_frame"):
+        run_trials(p, "kitchen", trials=1)
+    res = _runner().invoke(app, ["run", str(p)])
+    assert res.exit_code == 2
+    assert "lid_frame" in res.stderr
+
+
+def test_unknown_world_file():
+    with pytest.raises(WorldError, match="no such world file or library world"):
+        run_trials("open_drawer", world="garage")
+
+
+def test_direct_baseline_only_for_known_tasks():
+    with pytest.raises(ArgumentError, match="no direct-control baseline for skill 'release'"):
+        run_trials("release", user="direct")
+
+
+def test_run_json_shape_and_record_round_trip(tmp_path):
+    out = tmp_path / "run.mcap"
+    res = _runner().invoke(
+        app, ["run", "release", "--trials", "2", "--seed", "3", "--record", str(out), "--json"]
+    )
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert set(doc) >= {"trials", "success_rate", "median_time_s"}
+    t0 = doc["trials"][0]
+    for k in (
+        "success",
+        "time_s",
+        "spill_ml",
+        "max_force_n",
+        "safety_stops",
+        "mode_switches",
+        "states_visited",
+    ):
+        assert k in t0
+    assert doc["success_rate"] == 1.0
+    info = _runner().invoke(app, ["info", str(out), "--json"])
+    assert info.exit_code == 0, info.stderr
+    rep = json.loads(info.stdout)["files"][0]
+    names = {tp["name"] for tp in rep["topics"]}
+    assert {"/ee_pose", "/ee_wrench", "/sct/state", "/joint_states", "/tf", "/scene"} <= names
+    assert rep["pose_topic"] == "/ee_pose"
+    from sctlearn.io.load import load_demonstration
+
+    demo = load_demonstration(out)
+    total = sum(t["time_s"] for t in doc["trials"])
+    assert demo.duration == pytest.approx(total + 1.0, abs=0.1)  # 1 s gap between trials
+
+
+def test_record_writes_demos_and_truth(tmp_path):
+    from sctlearn.io.load import load_demonstration
+
+    res = _runner().invoke(
+        app,
+        [
+            "record",
+            "--task",
+            "open_drawer",
+            "--demos",
+            "2",
+            "--seed",
+            "4",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ],
+    )
+    assert res.exit_code == 0, res.stderr
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert [d["file"] for d in truth["demos"]] == ["open_drawer_00.mcap", "open_drawer_01.mcap"]
+    d0 = truth["demos"][0]
+    assert [p["name"] for p in d0["phases"]] == [
+        "approach",
+        "push_forward",
+        "push_down",
+        "pull_open",
+        "release",
+    ]
+    demo = load_demonstration(tmp_path / "open_drawer_00.mcap")
+    assert demo.n == d0["n"]
+    assert "drawer_handle$0" in demo.objects
+    # phase boundaries are consistent in time and index
+    for p in d0["phases"]:
+        assert demo.t[p["i_start"]] == pytest.approx(p["t_start"], abs=0.03)
+    # the pull phase moves along the true drawer axis, by the true range
+    pull = d0["phases"][3]
+    P = demo.positions[pull["i_start"] : pull["i_end"]]
+    axis = np.asarray(d0["pull_open"]["axis_world"])
+    travel = float((P[-1] - P[0]) @ axis)
+    assert travel == pytest.approx(d0["pull_open"]["range"][1], abs=0.02)
+    # contact produced real forces during push_down (environment pushes the hand up)
+    pd = d0["phases"][2]
+    assert demo.wrench[pd["i_start"] : pd["i_end"], 2].max() > 8.0
+    assert d0["drawer_opening_m"] >= 0.25
+
+
+def test_record_bad_task_and_count(tmp_path):
+    res = _runner().invoke(app, ["record", "--task", "juggle", "--out", str(tmp_path)])
+    assert res.exit_code == 2
+    assert "unknown task 'juggle'" in res.stderr
+    res = _runner().invoke(
+        app, ["record", "--task", "pour", "--demos", "0", "--out", str(tmp_path)]
+    )
+    assert res.exit_code == 2
+    assert "--demos" in res.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("skill", ["open_drawer", "pour"])
+@pytest.mark.parametrize("user", ["spacemouse", "emg"])
+def test_shared_control_success_sweep(skill, user):
+    rep = run_trials(skill, "kitchen", user, trials=10, seed=11)
+    assert rep.success_rate >= (0.9 if user == "spacemouse" else 0.8)
+    assert all(t.spill_ml == 0.0 for t in rep.trials)
