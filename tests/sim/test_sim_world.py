@@ -137,7 +137,7 @@ def test_liquid_lands_in_the_opening_below_and_is_conserved(kitchen):
     E[:3, 3] += shift
     kitchen.constrain(E, 0.01)
     total0 = b.fill_ml + mug.fill_ml
-    for a in np.linspace(0, 1.3, 40):
+    for _ in range(40):
         kitchen.constrain(
             _tilt_about_spout(kitchen, b, 1.3 / 40)
             @ kitchen.objects[b.id].pose()
