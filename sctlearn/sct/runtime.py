@@ -801,7 +801,9 @@ class SkillInstance:
 
         H_prev = self.H
         H_cand = self._pipeline(H_prev, u_arr, dt)
-        H_cand = self._walls(H_cand, H_prev, wrench, events)
+        walled = self._walls(H_cand, H_prev, wrench, events)
+        if walled is not H_cand:
+            H_cand = limit_velocity1(walled, H_prev, self._cs.k_trans, self._cs.k_rot, dt)
         idx = self._first(H_cand, edge or self._latched, wrench)
         if idx is None:
             self.H = H_cand

@@ -140,6 +140,32 @@ def test_pulled_in_monotonically_under_zero_command(mworld) -> None:
     assert seen[-1] < 1e-9
 
 
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    commands,
+    st.lists(
+        st.tuples(unit, unit, unit).map(lambda f: np.r_[np.array(f) * 60, 0, 0, 0]),
+        min_size=25,
+        max_size=25,
+    ),
+    st.integers(0, 10_000),
+)
+def test_velocity_limits_hold_with_force_walls(mworld, us, wrenches, seed) -> None:
+    walls = {
+        "max_force": {"x": [-20, 20], "y": [-20, 20], "z": [-20, 20]},
+        "k_trans": 0.1,
+        "k_rot": 0.5,
+    }
+    d = one_state([{"mapping": ["tx", "ty", "tz", 0, 0, 0]}], [], walls)
+    inst = make(mworld, d, start_pose(seed))
+    for u, w in zip(us, wrenches, strict=False):
+        H_prev = inst.H.copy()
+        H = inst.step(u, status=RobotStatus(wrench=w), dt=DT).ee_target
+        assert np.linalg.norm(H[:3, 3] - H_prev[:3, 3]) <= 0.1 * DT + TOL
+
+
 # ------------------------------------------------------------------ input mappings
 
 
