@@ -303,29 +303,31 @@ def _task_pick_cup(sc: _Script, obj_id: str) -> dict[str, Any]:
     }
 
 
+def _pour_start(world: SimWorld, obj_id: str) -> NDArray[np.float64]:
+    """Put the bottle in the hand, lifted 6 cm above its place; returns ``ee2world``."""
+    o = world.get(obj_id)
+    R = o.base[:3, :3] @ _grasp_rotation(o)
+    g = (o.base @ o.grasp2obj())[:3, 3] + [0, 0, 0.06]
+    start = se3.make_pose(R, g)
+    o.pose_ = o.base.copy()
+    o.pose_[2, 3] += 0.06
+    world.set_fingers(True, start)
+    return start
+
+
 def _task_pour(sc: _Script, obj_id: str) -> dict[str, Any]:
     o = sc.world.get(obj_id)
     rng = sc.rng
     target = sc.world.get("red_mug$0")
-    # start with the bottle in the hand, lifted 6 cm above its place
-    R = o.base[:3, :3] @ _grasp_rotation(o)
-    g = (o.base @ o.grasp2obj())[:3, 3] + [0, 0, 0.06]
-    start = se3.make_pose(R, g)
-    sc.desired[-1] = start
-    o.pose_ = o.base.copy()
-    o.pose_[2, 3] += 0.06
-    sc.world.set_fingers(True, start)
-    sc.grip = 0.0
-    sc.closed = True
     hgt = float(o.params["height"])
     mug_top = target.opening2world()
     sc.phase("approach")
     # upright bottle beside the mug (−y side), spout 3 cm above the rim
     spout_start = mug_top + np.array([0.0, -0.10, 0.19]) + _jitter(rng, 0.005) * [1, 0.3, 0.5]
     ee_in_obj = o.grasp2obj()
-    obj_at = se3.make_pose(np.eye(3), spout_start - [0, 0, hgt])
+    obj_at = se3.make_pose(o.base[:3, :3], spout_start - [0, 0, hgt])  # upright, as placed
     approach = obj_at @ ee_in_obj
-    sc.move(se3.make_pose(R, approach[:3, 3]))
+    sc.move(approach)
     sc.maybe_pause()
     sc.phase("tilt")
     # rotation about a world-x axis through a pivot that carries the spout over the mug
@@ -439,10 +441,14 @@ def demonstrate(task: str, world: SimWorld, seed: int, rate: float = 50.0) -> De
     speed = rng.uniform(0.7, 1.3)
     home = chair_pose(*world.chair_start) @ forward_kinematics(HOME_Q)
     sc = _Script(world, rng, speed)
+    grip = GRIPPER_OPEN
+    if task == "pour":  # the pour demonstration starts with the bottle in the hand
+        home = _pour_start(world, TASK_TARGET[task])
+        sc.grip, sc.closed, grip = 0.0, True, 0.0
     sc.desired.append(home)
     sc.measured.append(home)
     sc.wrench.append(np.zeros(6))
-    sc.gripper.append(GRIPPER_OPEN)
+    sc.gripper.append(grip)
     sc.hold(rng.uniform(0.3, 0.8))
     obj_id = TASK_TARGET[task]
     truth = _TASK_FUNCS[task](sc, obj_id)
