@@ -28,6 +28,8 @@ states:
       - to: exit
         predicates: [{trigger: true}]
   tilt_towards_target:
+    parameters:
+      velocity_limit_mode: synchronized      # translation waits for the distance-dependent tilt
     input_mapping:
       - mapping: [tx, ty, tz, 0, 0, 0]
     active_constraints:
@@ -46,6 +48,8 @@ states:
           - aux_fct: {frame: grasped.tip_frame, reference: {origin_frame: target.tip_frame, orientation: world},
                       function: EuclideanDistance, mapping: [1, 1, 0, 0, 0, 0], range: [-.inf, 0.32]}
   pour:
+    parameters:
+      velocity_limit_mode: synchronized      # the tip stays on its line while rotating about it
     input_mapping:
       - function: pour                       # rotation about the tip from [u1, u2, 0] · x_F
         frame: grasped.tip_frame

@@ -101,6 +101,33 @@ def limit_velocity1(
     return out
 
 
+def limit_velocity_sync1(
+    H_new: NDArray[np.float64], H_prev: NDArray[np.float64], v_max: float, w_max: float, dt: float
+) -> NDArray[np.float64]:
+    """Velocity limit that scales translation and rotation by one common fraction.
+
+    ``s = min(1, v_max·dt/‖Δp‖, w_max·dt/‖Δθ‖)`` and the result is
+    ``se3.interpolate(H_prev, H_new, s)``: E_SCT stops at the same fraction of its way along both
+    components, so a rotation about a feature frame (a tip held above a glass) keeps the feature
+    frame on its path instead of letting the translation lag behind the rotation.
+    """
+    d = H_new[:3, 3] - H_prev[:3, 3]
+    n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    w = rot_log(H_new[:3, :3] @ H_prev[:3, :3].T)
+    wn = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    s = 1.0
+    if n > v_max * dt:
+        s = v_max * dt / n
+    if wn > w_max * dt:
+        s = min(s, w_max * dt / wn)
+    if s >= 1.0:
+        return H_new.copy()
+    out = np.eye(4)
+    out[:3, 3] = H_prev[:3, 3] + s * d
+    out[:3, :3] = rot_exp(w * s) @ H_prev[:3, :3]
+    return out
+
+
 def euler_to_matrix(rpy: NDArray[np.float64]) -> NDArray[np.float64]:
     """One extrinsic-XYZ rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` (as ``se3``'s batched one)."""
     cr, sr = math.cos(rpy[0]), math.sin(rpy[0])

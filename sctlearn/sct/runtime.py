@@ -36,6 +36,7 @@ from sctlearn.sct._fast import (
     euler_to_matrix,
     inv1,
     limit_velocity1,
+    limit_velocity_sync1,
     matrix_to_euler,
     renormalize1,
     rot_exp,
@@ -478,6 +479,7 @@ class _CompiledState:
     ee_config_params: dict[str, Any]
     max_force: dict[str, tuple[float, float]] | None
     correction_mapping: NDArray[np.float64] | None = field(default=None)
+    limiter: Any = limit_velocity1
 
 
 # --------------------------------------------------------------------------- the instance
@@ -656,6 +658,8 @@ class SkillInstance:
             cfg_params,
             dict(mf) if mf else None,
         )
+        if params.get("velocity_limit_mode", "independent") == "synchronized":
+            cs.limiter = limit_velocity_sync1
         self._compiled[name] = cs
         return cs
 
@@ -673,12 +677,12 @@ class SkillInstance:
             for m in cs.mappings:
                 H = m.apply(H, u, cs.k_trans, cs.k_rot, dt)
             if limits and H is not H_prev:
-                H = limit_velocity1(H, H_prev, cs.k_trans, cs.k_rot, dt)
+                H = cs.limiter(H, H_prev, cs.k_trans, cs.k_rot, dt)
         if cs.constraints:
             for c in cs.constraints:
                 H = c.apply(H)
             if limits and H is not H_prev:
-                H = limit_velocity1(H, H_prev, cs.k_trans, cs.k_rot, dt)
+                H = cs.limiter(H, H_prev, cs.k_trans, cs.k_rot, dt)
         return H if H is H_prev else renormalize1(H)
 
     def project(self, H: npt.ArrayLike | None = None) -> NDArray[np.float64]:
@@ -803,7 +807,7 @@ class SkillInstance:
         H_cand = self._pipeline(H_prev, u_arr, dt)
         walled = self._walls(H_cand, H_prev, wrench, events)
         if walled is not H_cand:
-            H_cand = limit_velocity1(walled, H_prev, self._cs.k_trans, self._cs.k_rot, dt)
+            H_cand = self._cs.limiter(walled, H_prev, self._cs.k_trans, self._cs.k_rot, dt)
         idx = self._first(H_cand, edge or self._latched, wrench)
         if idx is None:
             self.H = H_cand

@@ -16,6 +16,7 @@ from sctlearn.sct.skill import (
     PROJECTIONS,
     SCHEMA_VERSION,
     TORQUE_LEVELS,
+    VELOCITY_LIMIT_MODES,
 )
 
 __all__ = ["skill_schema"]
@@ -214,6 +215,7 @@ def skill_schema() -> dict[str, Any]:
                 "anyOf": [{"type": "number", "minimum": 0}, {"type": "null"}, _NUM_OR_INF]
             },
             "torque_safety_level": {"enum": list(TORQUE_LEVELS)},
+            "velocity_limit_mode": {"enum": list(VELOCITY_LIMIT_MODES)},
             "EE_config": {
                 "type": "object",
                 "required": ["entity", "config_name"],

@@ -78,6 +78,7 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "torque_safety_level": "default",
 }
 TORQUE_LEVELS = ("low", "default", "high")
+VELOCITY_LIMIT_MODES = ("independent", "synchronized")
 DISTANCE_FUNCTIONS = ("EuclideanDistance", "Displacement", "TiltAngle")
 PROJECTIONS = ("surface", "inside", "outside")
 FUNCTIONAL_MAPPINGS = ("pour",)
@@ -849,6 +850,11 @@ def _parse_parameters(p: Any, path: str, issues: Issues) -> dict[str, Any]:
             x = _num(_inf(v), f"{path}.interpolator_transition_threshold", issues, nonneg=True)
             if x is not None:
                 out["interpolator_transition_threshold"] = x
+    if "velocity_limit_mode" in p and p["velocity_limit_mode"] not in VELOCITY_LIMIT_MODES:
+        issues.error(
+            f"{path}.velocity_limit_mode",
+            f"expected one of {', '.join(VELOCITY_LIMIT_MODES)}, got {p['velocity_limit_mode']!r}",
+        )
     if "torque_safety_level" in p and p["torque_safety_level"] not in TORQUE_LEVELS:
         issues.error(
             f"{path}.torque_safety_level",

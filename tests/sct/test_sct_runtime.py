@@ -248,8 +248,10 @@ def test_pour_mapping_tilts_towards_target_about_the_tip(mworld) -> None:
     sk = load_skill("pour")
     mug = mworld.pose("red_mug$0")
     th_frames = mworld.odb.get("thermos").frames
-    # thermos 0.2 m from the mug in +y, already tilted 0.4 rad towards it (as after 'tilt')
-    th = pose(mug[:3, 3] + [0.0, 0.2, 0.0], [0.4, 0.0, 0.0])
+    # thermos tilted 0.4 rad towards the mug (−y), its tip 0.1 m above the mug's opening
+    R = se3.matrices_from_euler_xyz([0.4, 0.0, 0.0])
+    mug_tip = (mug @ mworld.odb.get("red_mug").frames["tip_frame"])[:3, 3]
+    th = se3.make_pose(R, mug_tip + [0.0, 0.0, 0.1] - R @ th_frames["tip_frame"][:3, 3])
     mworld.update_pose("thermos$0", th)
     ee = th @ th_frames["grasp_frame"]
     inst = SkillInstance(sk, mworld, {"grasped": "thermos$0", "target": "red_mug$0"}, ee)
@@ -269,10 +271,8 @@ def test_pour_mapping_tilts_towards_target_about_the_tip(mworld) -> None:
     assert tip()[1, 2] < 0  # the opening leans towards the mug
     inst.step([0.0, 1.0, 0.0])  # away from the mug: tilt back
     assert tilt() == pytest.approx(a0, abs=1e-9)
-    # the tip is pulled (under the velocity limit) onto the vertical line above the mug
-    before = np.hypot(*(tip()[:2, 3] - mug[:2, 3]))
-    inst.step([0.0, 0.0, 0.0])
-    assert np.hypot(*(tip()[:2, 3] - mug[:2, 3])) < before
+    # the tip stayed on the vertical line above the mug throughout
+    np.testing.assert_allclose(tip()[:2, 3], mug_tip[:2], atol=1e-6)
 
 
 # ------------------------------------------------------------------ transitions
@@ -597,3 +597,50 @@ def test_library_skills_bind_and_step_in_the_bundled_kitchen(name: str) -> None:
     inst = SkillInstance(load_skill(name), w, b, ee)
     r = inst.step([0.2, -0.1, 0.3])
     assert r.ee_target.shape == (4, 4) and np.all(np.isfinite(r.ee_target))
+
+
+LIBRARY_STATES = [
+    ("open_drawer", "approach", {"target": "drawer_handle$0"}, 1e-9),
+    ("open_drawer", "push_forward", {"target": "drawer_handle$0"}, 1e-9),
+    ("open_drawer", "pull_open", {"target": "drawer_handle$0"}, 1e-9),
+    ("open_cabinet", "reach.go_closer", {"target": "cabinet$0"}, 1e-9),
+    ("open_cabinet", "pull_open", {"target": "cabinet$0"}, 1e-9),
+    ("pour", "translational", {"grasped": "thermos$0", "target": "red_mug$0"}, 1e-9),
+    ("pour", "pour", {"grasped": "thermos$0", "target": "red_mug$0"}, 1e-9),
+    # the tilt depends on the position, so its target moves: only approximately monotone
+    ("pour", "tilt_towards_target", {"grasped": "thermos$0", "target": "red_mug$0"}, 1e-5),
+    ("drink", "bring", {"grasped": "red_mug$0", "mouth": "mouth$0"}, 1e-9),
+    ("drink", "sip", {"grasped": "red_mug$0", "mouth": "mouth$0"}, 1e-9),
+]
+
+
+def _single_state(skill_name: str, state: str):
+    d = load_skill(skill_name).to_dict()
+    sd = d["states"][state]
+    sd["transitions"] = [{"to": "exit", "predicates": [{"trigger": True}]}]
+    d["states"], d["start"] = {state: sd}, state
+    return load_skill(d)
+
+
+@pytest.mark.parametrize(("skill_name", "state", "bindings", "tol"), LIBRARY_STATES)
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(us=st.lists(command, min_size=30, max_size=30), offset=st.tuples(unit, unit, unit))
+def test_library_states_keep_their_constraints(
+    odb, skill_name, state, bindings, tol, us, offset
+) -> None:
+    """In every library state, E_SCT satisfies the active constraints after each step, or its
+    distance to them does not grow while it is pulled in."""
+    w = WorldModel.from_dict(KITCHEN, odb)
+    ent = bindings.get("target", bindings.get("grasped"))
+    H0 = (w.pose(ent) @ w.get(ent).cls.frames["pre_grasp_frame"]).copy()
+    H0[:3, 3] += 0.1 * np.asarray(offset)
+    inst = SkillInstance(_single_state(skill_name, state), w, bindings, H0)
+    prev = inst.constraint_distances()
+    for u in us:
+        inst.step(u)
+        cur = inst.constraint_distances()
+        for a, b in zip(prev, cur, strict=True):
+            assert b <= max(a, 1e-9) + tol, (prev, cur)
+        prev = cur
