@@ -565,6 +565,11 @@ class SkillInstance:
                 }
             )
 
+    @property
+    def ee_target(self) -> NDArray[np.float64]:
+        """E_SCT (4, 4), the current SCT target (a copy)."""
+        return self.H.copy()
+
     # ------------------------------------------------------------------ setup
     def _check_bindings(self) -> None:
         sk = self.skill

@@ -11,6 +11,7 @@ from sctlearn.sct._fast import (
     euler_to_matrix,
     inv1,
     limit_velocity1,
+    limit_velocity_sync1,
     matrix_to_euler,
     renormalize1,
     rot_exp,
@@ -78,3 +79,18 @@ def test_renormalize_removes_drift(p, w, eps) -> None:
     np.testing.assert_allclose(out[:3, :3] @ out[:3, :3].T, np.eye(3), atol=1e-14)
     np.testing.assert_allclose(out[:3, :3], se3.orthonormalize(drifted[:3, :3]), atol=1e-10)
     assert renormalize1(H) is H  # exact rotations are returned untouched
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3, vec3, vec3, vec3, st.floats(0.01, 0.5), st.floats(0.01, 2.0))
+def test_synchronized_limit_is_interpolation_with_common_fraction(
+    p1, w1, p2, w2, v_max, w_max
+) -> None:
+    A, B = _pose(p1, w1), _pose(p2, w2)
+    dt = 1 / 30
+    out = limit_velocity_sync1(A, B, v_max, w_max, dt)
+    dp = np.linalg.norm(A[:3, 3] - B[:3, 3])
+    dth = se3.rotation_angle(A[:3, :3] @ B[:3, :3].T)
+    s = min(1.0, v_max * dt / max(dp, 1e-300), w_max * dt / max(dth, 1e-300))
+    np.testing.assert_allclose(out, se3.interpolate(B, A, s), atol=1e-9)
+    assert np.linalg.norm(out[:3, 3] - B[:3, 3]) <= v_max * dt + 1e-12
