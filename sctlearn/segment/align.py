@@ -240,7 +240,7 @@ def align(
     reference: int | None = None,
     max_samples: int = 300,
     sakoe_chiba_radius: float | None = None,
-    outlier_factor: float = 3.0,
+    outlier_factor: float = 2.5,
     time_weight: float = 0.1,
     backend: str = "numpy",
     callback: Callable[[int, int], None] | None = None,
@@ -264,6 +264,9 @@ def align(
         With H ≥ 3, a demo whose lower-median cost to the others exceeds ``outlier_factor``
         times the median of these values over all demos is reported as an outlier (a
         :class:`~sctlearn.errors.DataWarning` naming it): it probably shows another task.
+        Default 2.5: on the LASA kinesthetic sets, demos of one task stay below 1.6× (2.1×
+        seen on synthetic sets of 5) and a demo of another task lands at 2.5–13.6× in 22 of
+        30 task pairs (see ``docs/segment.md``).
     time_weight : float
         See :func:`alignment_features`.
     backend : {"numpy", "tslearn"}

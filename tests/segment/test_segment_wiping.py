@@ -73,3 +73,25 @@ def test_wiping_cli(datasets_dir, tmp_path):
             true = int(np.flatnonzero(lab == label)[0])
             n = data["demos"][i]["n_poses"]
             assert abs(b["indices"][i] - true) <= 0.03 * n
+
+
+@pytest.fixture(scope="module")
+def lasa(datasets_dir):
+    d = datasets_dir / "lasa_kinesthetic_3d"
+    if not (d / "3D_Cshape_top.mat").is_file():
+        pytest.skip("lasa_kinesthetic_3d dataset not present")
+    return {n: load_demonstrations([d / f"{n}.mat"]) for n in ("3D_Cshape_top", "3D-cube-pick")}
+
+
+def test_real_unrelated_demo_is_named(lasa):
+    import warnings
+
+    from sctlearn.errors import DataWarning
+    from sctlearn.segment.align import align
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DataWarning)  # one task: no outlier
+        assert align(lasa["3D_Cshape_top"][:10]).outliers == []
+    demos = lasa["3D_Cshape_top"][:6] + lasa["3D-cube-pick"][:1]
+    with pytest.warns(DataWarning, match=r"demo 6 \(.*3D-cube-pick\.mat\[0\]\) looks unrelated"):
+        assert align(demos).outliers == [6]
