@@ -29,6 +29,7 @@ Flattening rules (§4.4.3):
 
 from __future__ import annotations
 
+import difflib
 import inspect
 import math
 import warnings
@@ -79,6 +80,16 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
 }
 TORQUE_LEVELS = ("low", "default", "high")
 VELOCITY_LIMIT_MODES = ("independent", "synchronized")
+#: Parameters the runtime interprets (others pass through to the robot unchanged).
+KNOWN_PARAMETERS = (
+    "k_trans",
+    "k_rot",
+    "interpolator_transition_threshold",
+    "torque_safety_level",
+    "EE_config",
+    "max_force",
+    "velocity_limit_mode",
+)
 DISTANCE_FUNCTIONS = ("EuclideanDistance", "Displacement", "TiltAngle")
 PROJECTIONS = ("surface", "inside", "outside")
 FUNCTIONAL_MAPPINGS = ("pour",)
@@ -850,6 +861,11 @@ def _parse_parameters(p: Any, path: str, issues: Issues) -> dict[str, Any]:
             x = _num(_inf(v), f"{path}.interpolator_transition_threshold", issues, nonneg=True)
             if x is not None:
                 out["interpolator_transition_threshold"] = x
+    for k in p:
+        if k not in KNOWN_PARAMETERS:
+            close = difflib.get_close_matches(str(k), KNOWN_PARAMETERS, n=1, cutoff=0.8)
+            if close:
+                issues.warn(f"{path}.{k}", f"unknown parameter (did you mean {close[0]!r}?)")
     if "velocity_limit_mode" in p and p["velocity_limit_mode"] not in VELOCITY_LIMIT_MODES:
         issues.error(
             f"{path}.velocity_limit_mode",

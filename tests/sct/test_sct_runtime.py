@@ -644,3 +644,16 @@ def test_library_states_keep_their_constraints(
         for a, b in zip(prev, cur, strict=True):
             assert b <= max(a, 1e-9) + tol, (prev, cur)
         prev = cur
+
+
+def test_trigger_is_latched_while_the_transition_is_blocked(world) -> None:
+    mug_ee = world.pose("red_mug$0") @ world.odb.get("red_mug").frames["grasp_frame"]
+    inst = SkillInstance(load_skill("pick"), world, {"target": "red_mug$0"}, mug_ee)
+    far = pose(mug_ee[:3, 3] + [0.0, 0.0, 0.1])  # the interpolator lags 10 cm behind
+    r = inst.step([0, 0, 0], trigger=True, status=RobotStatus(ee_frame=far))
+    assert r.state == "approach" and r.blocked
+    for _ in range(3):  # trigger released, still blocked
+        r = inst.step([0, 0, 0], trigger=False, status=RobotStatus(ee_frame=far))
+        assert r.state == "approach"
+    r = inst.step([0, 0, 0], trigger=False, status=RobotStatus(ee_frame=inst.H))
+    assert r.state == "close_gripper"

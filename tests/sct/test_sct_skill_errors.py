@@ -373,3 +373,12 @@ def test_missing_file_is_input_error(tmp_path: Path) -> None:
 
     with pytest.raises(InputFileError, match="not found"):
         load_skill("no_such_skill_anywhere")
+
+
+def test_parameter_typo_warns() -> None:
+    d = mutated(lambda d: d["states"]["pull"].update(parameters={"k_tans": 0.05, "stiffness": 500}))
+    _, issues = check_skill(d)
+    assert issues.errors == []
+    assert [str(w) for w in issues.warnings] == [
+        "states.pull.parameters.k_tans: unknown parameter (did you mean 'k_trans'?)"
+    ]
