@@ -13,6 +13,7 @@ All kinematic functions are vectorised over leading batch dimensions of ``q``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,8 @@ __all__ = [
     "N_JOINTS",
     "ELBOW_INDEX",
     "chain_transforms",
+    "chain_transforms1",
+    "jacobian1",
     "forward_kinematics",
     "jacobian",
     "chair_pose",
@@ -114,6 +117,66 @@ def chain_transforms(q: npt.ArrayLike) -> NDArray[np.float64]:
     hand[2, 3] = HAND_OFFSET
     out[..., 9, :, :] = T @ hand
     return out
+
+
+_MOUNT = np.eye(4)
+_MOUNT[:3, 3] = MOUNT_XYZ
+_CA = np.cos(DH_ALPHA)
+_SA = np.sin(DH_ALPHA)
+
+
+def chain_transforms1(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Fast single-configuration :func:`chain_transforms` (``q`` shape (8,)); same output.
+
+    The controller calls this a few times per control step; building the seven DH matrices
+    from scalars avoids the per-call overhead of the batched version (a parity test keeps
+    both equal).
+    """
+    out = np.empty((10, 4, 4))
+    c, s = math.cos(q[0]), math.sin(q[0])
+    T = np.array(
+        [
+            [c, 0.0, s, MOUNT_XYZ[0]],
+            [0.0, 1.0, 0.0, MOUNT_XYZ[1]],
+            [-s, 0.0, c, MOUNT_XYZ[2]],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    out[0] = T
+    A = np.zeros((4, 4))
+    A[3, 3] = 1.0
+    for k in range(7):
+        c, s = math.cos(q[k + 1]), math.sin(q[k + 1])
+        ca, sa = _CA[k], _SA[k]
+        A[0, 0], A[0, 1], A[0, 2] = c, -s * ca, s * sa
+        A[1, 0], A[1, 1], A[1, 2] = s, c * ca, -c * sa
+        A[2, 1], A[2, 2], A[2, 3] = sa, ca, DH_D[k]
+        T = T @ A
+        out[k + 1] = T
+    out[8] = T
+    E = T.copy()
+    E[:3, 3] += HAND_OFFSET * T[:3, 2]
+    out[9] = E
+    return out
+
+
+def jacobian1(frames: NDArray[np.float64], point_index: int = 9) -> NDArray[np.float64]:
+    """Fast single-configuration :func:`jacobian` from :func:`chain_transforms1` output."""
+    axes = np.empty((8, 3))
+    origins = np.empty((8, 3))
+    axes[0] = frames[0, :3, 1]
+    origins[0] = frames[0, :3, 3]
+    axes[1:] = frames[0:7, :3, 2]
+    origins[1:] = frames[0:7, :3, 3]
+    d = frames[point_index, :3, 3] - origins
+    J = np.empty((6, 8))
+    J[0] = axes[:, 1] * d[:, 2] - axes[:, 2] * d[:, 1]
+    J[1] = axes[:, 2] * d[:, 0] - axes[:, 0] * d[:, 2]
+    J[2] = axes[:, 0] * d[:, 1] - axes[:, 1] * d[:, 0]
+    J[3:] = axes.T
+    n_active = 8 if point_index >= 7 else point_index + 1
+    J[:, n_active:] = 0.0
+    return J
 
 
 def forward_kinematics(q: npt.ArrayLike) -> NDArray[np.float64]:
@@ -263,7 +326,7 @@ class WholeBodyController:
         lam2 = self.damping**2
         eye6 = np.eye(6)
         for it in range(self.max_iterations):
-            frames = chain_transforms(self.q)
+            frames = chain_transforms1(self.q)
             ee = frames[9]
             e = np.empty(6)
             e[:3] = target[:3, 3] - ee[:3, 3]
@@ -274,19 +337,19 @@ class WholeBodyController:
                 and float(e[3:] @ e[3:]) < 1e-4
             ):
                 break  # converged (1 mm, 0.01 rad) after the minimum number of iterations
-            J = jacobian(self.q, frames)
+            J = jacobian1(frames)
             JJt = J @ J.T + lam2 * eye6
             J_pinv = J.T @ np.linalg.solve(JJt, eye6)
             dq = J_pinv @ e
             # elbow null-space task: elbow towards a point above/outside the shoulder
             elbow = frames[ELBOW_INDEX, :3, 3]
             elbow_goal = MOUNT_XYZ + ELBOW_GOAL
-            Je = jacobian(self.q, frames, ELBOW_INDEX)[:3]
+            Je = jacobian1(frames, ELBOW_INDEX)[:3]
             dq_null = self.elbow_gain * Je.T @ (elbow_goal - elbow)
             dq_null += self.posture_gain * (HOME_Q - self.q)
             dq += (np.eye(8) - J_pinv @ J) @ dq_null
             self.q = np.clip(self.q + dq, -JOINT_LIMITS, JOINT_LIMITS)
-        return self.ee2world()
+        return self.chair2world() @ chain_transforms1(self.q)[9]
 
 
 #: Home configuration (rad): arm folded in front of the mount, hand pointing forward.

@@ -455,7 +455,7 @@ class SimWorld:
         """Height (m) of the highest support surface below the point (0 = floor)."""
         h = 0.0
         for H, half, top in self._supports():
-            local = se3.inv(H) @ np.r_[p, 1.0]
+            local = H[:3, :3].T @ (p - H[:3, 3])
             if abs(local[0]) <= half[0] and abs(local[1]) <= half[1] and p[2] >= top - 0.06:
                 h = max(h, H[2, 3] + top)
         return h
@@ -466,7 +466,8 @@ class SimWorld:
             if not boxes:
                 continue
             H = o.pose()
-            local = (se3.inv(H) @ np.r_[p, 1.0])[:3]
+            R = H[:3, :3]
+            local = R.T @ (p - H[:3, 3])
             moved = local
             for box in boxes:
                 face = box[2] if len(box) > 2 else None
@@ -474,7 +475,7 @@ class SimWorld:
                     moved, np.asarray(box[0], float), np.asarray(box[1], float), face
                 )
             if moved is not local:
-                p = (H @ np.r_[moved, 1.0])[:3]
+                p = R @ moved + H[:3, 3]
         return p
 
     def constrain(self, desired: NDArray[np.float64], dt: float) -> NDArray[np.float64]:

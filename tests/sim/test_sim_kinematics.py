@@ -188,3 +188,13 @@ def test_fast_rotation_maps_match_se3(rng):
         if angles[k] < np.pi - 1e-3:
             np.testing.assert_allclose(one, ref[k], atol=1e-9)
     np.testing.assert_allclose(rot_exp(batched), R, atol=1e-7)
+
+
+def test_fast_single_configuration_kinematics_match_batched(rng):
+    for q in rng.uniform(-2.5, 2.5, (20, 8)):
+        F = robot.chain_transforms1(q)
+        np.testing.assert_allclose(F, robot.chain_transforms(q), atol=1e-13)
+        for idx in (9, robot.ELBOW_INDEX):
+            np.testing.assert_allclose(
+                robot.jacobian1(F, idx), robot.jacobian(q, point_index=idx), atol=1e-13
+            )

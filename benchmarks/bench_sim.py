@@ -1,0 +1,125 @@
+"""Simulated EDAN benchmarks (run by hand; results go to docs/benchmarks.md).
+
+1. Real-time factor of the full chain (30 Hz SCT → 1 kHz interpolator → whole-body
+   controller → world) for 60 s of open-drawer trials on one core, with the controller at
+   30 Hz (default) and at 1 kHz, with and without the simulated user / SCT runtime.
+2. The thesis' Table 5.1-style comparison: pour and open_drawer with the spacemouse and EMG
+   users, N seeded trials each, shared control (library skills) vs direct control.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_sim.py            # both parts, 30 trials per cell
+    .venv/bin/python benchmarks/bench_sim.py --rtf      # only the real-time factor
+    .venv/bin/python benchmarks/bench_sim.py --trials 10 --json /tmp/bench_sim.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from sctlearn import se3
+from sctlearn.sim.engine import EdanSim
+from sctlearn.sim.runner import run_trials
+from sctlearn.sim.world import SimWorld
+
+
+def rtf_session(controller_hz: float, seconds: float = 60.0) -> dict:
+    """Open-drawer trials back to back until ``seconds`` of simulated time."""
+    sim_t, wall, k = 0.0, 0.0, 0
+    while sim_t < seconds:
+        t0 = time.perf_counter()
+        rep = run_trials(
+            "open_drawer", "kitchen", "spacemouse", 1, seed=k, controller_hz=controller_hz
+        )
+        wall += time.perf_counter() - t0
+        sim_t += rep.trials[0].time_s
+        k += 1
+    return {
+        "controller_hz": controller_hz,
+        "sim_s": sim_t,
+        "wall_s": wall,
+        "rtf": sim_t / wall,
+        "trials": k,
+    }
+
+
+def rtf_chain(controller_hz: float, seconds: float = 60.0) -> dict:
+    """The chain alone (no user, no SCT): E_SCT moves the hand on a slow figure-eight."""
+    w = SimWorld.from_yaml("kitchen")
+    sim = EdanSim(w, seed=0, controller_hz=controller_hz)
+    H0 = sim.status.ee_frame
+    n = int(seconds * 30)
+    t0 = time.perf_counter()
+    for k in range(n):
+        s = k / 30.0
+        T = H0.copy()
+        T[:3, 3] += [0.08 * np.sin(0.4 * s), 0.1 * np.sin(0.2 * s), 0.05 * np.sin(0.3 * s)]
+        T[:3, :3] = se3.so3_exp([0.0, 0.0, 0.3 * np.sin(0.25 * s)]) @ H0[:3, :3]
+        sim.step_shared(T)
+    wall = time.perf_counter() - t0
+    return {
+        "controller_hz": controller_hz,
+        "sim_s": n / 30.0,
+        "wall_s": wall,
+        "rtf": n / 30.0 / wall,
+    }
+
+
+def comparison(trials: int, seed: int = 100) -> list[dict]:
+    rows = []
+    for skill in ("pour", "open_drawer"):
+        for user in ("spacemouse", "emg"):
+            for control in ("shared", "direct"):
+                t0 = time.perf_counter()
+                rep = run_trials(skill, "kitchen", user, trials, seed=seed, control=control)
+                ok = [t for t in rep.trials if t.success]
+                rows.append(
+                    {
+                        "skill": skill,
+                        "user": user,
+                        "control": control,
+                        "trials": trials,
+                        "success_rate": rep.success_rate,
+                        "median_time_s": rep.median_time_s,
+                        "spill_trials": sum(t.spill_ml > 0 for t in rep.trials),
+                        "median_spill_ml": float(np.median([t.spill_ml for t in rep.trials])),
+                        "median_switches": float(np.median([t.mode_switches for t in rep.trials])),
+                        "safety_stops": int(sum(t.safety_stops for t in rep.trials)),
+                        "median_time_all_s": float(np.median([t.time_s for t in rep.trials])),
+                        "n_success": len(ok),
+                        "wall_s": time.perf_counter() - t0,
+                    }
+                )
+                print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--trials", type=int, default=30)
+    ap.add_argument("--rtf", action="store_true", help="only the real-time factor")
+    ap.add_argument("--json", default=None, help="write all figures to this file")
+    args = ap.parse_args()
+    out: dict = {"rtf": []}
+    for hz in (30.0, 1000.0):
+        r = rtf_chain(hz)
+        r["what"] = "chain only"
+        out["rtf"].append(r)
+        print(json.dumps(r), flush=True)
+        r = rtf_session(hz)
+        r["what"] = "open_drawer trials (user + SCT + chain)"
+        out["rtf"].append(r)
+        print(json.dumps(r), flush=True)
+    if not args.rtf:
+        out["comparison"] = comparison(args.trials)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
