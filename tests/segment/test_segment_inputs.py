@@ -201,3 +201,16 @@ def test_contact_thresholds(drawer):
     # no contact at all when the force never rises 2 N above its baseline
     quiet = replace(d, wrench=d.wrench * 0.01)
     assert contact_candidates(quiet) == []
+
+
+def test_document_phase_matches_alignment(drawer):
+    doc = segment_demonstrations(drawer.demos, method="auto")
+    al = align(drawer.demos, features=doc.params["features"])
+    for i in range(len(drawer.demos)):
+        np.testing.assert_allclose(doc.phase(i), al.phase[i], atol=1e-6)
+        # index_at inverts the phase: the first sample reaching s
+        idx = al.index_at(i, np.array([0.25, 0.5, 0.75]))
+        assert np.all(al.phase[i][idx] >= [0.25, 0.5, 0.75])
+        assert np.all(al.phase[i][np.maximum(idx - 1, 0)] < [0.25, 0.5, 0.75])
+    # boundary phases are the mean member phase, increasing along the task
+    assert np.all(np.diff([b.phase for b in doc.boundaries]) > 0)
