@@ -283,6 +283,26 @@ def _resolve_kwarg(v: Any, ctx: FrameContext, attrs: dict[str, dict[str, Any]]) 
     return v
 
 
+def _to_local(spec: Any, value: Any, world2ref: NDArray[np.float64], ctx: FrameContext) -> Any:
+    """Express a frame-valued keyword (resolved in the world) in the model's reference frame."""
+    kind = None
+    if isinstance(spec, FrameSpec):
+        kind = "pose" if spec.axis is None else ("point" if spec.axis == "position" else "dir")
+    elif isinstance(spec, tuple) and spec and isinstance(spec[0], str):
+        kind = {"origin_position": "point", "origin_axis": "dir", "origin_quaternion": "quat"}.get(
+            spec[0]
+        )
+    if kind == "point":
+        return world2ref[:3, :3] @ value + world2ref[:3, 3]
+    if kind == "dir":
+        return world2ref[:3, :3] @ value
+    if kind == "pose":
+        return world2ref @ value
+    if kind == "quat":
+        return se3.quaternions_from_matrices(world2ref[:3, :3] @ ctx.pose(spec[1])[:3, :3])
+    return value
+
+
 def _kwarg_dynamic(v: Any, skill: Skill) -> bool:
     specs = []
     if isinstance(v, FrameSpec):
@@ -387,16 +407,28 @@ class _Model(_Constraint):
 
         self.cls = get_model_class(ac.model)
         self.kwargs = model_kwargs_names(self.cls.name, ac.kwargs)
-        self.dynamic = any(_kwarg_dynamic(v, skill) for v in self.kwargs.values())
+        self.dynamic = any(_kwarg_dynamic(v, skill) for v in self.kwargs.values()) or (
+            ac.reference is not None and _kwarg_dynamic(ac.reference, skill)
+        )
         self.attrs = attrs
         self.version_of = version_of
         self._key: Any = None
         self._model: Any = None
 
+    def _ref(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """(ref2world, world2ref) of the model's reference frame, or None (world)."""
+        if self.ac.reference is None:
+            return None
+        R = self.ctx.pose(self.ac.reference)
+        return R, inv1(R)
+
     def model(self) -> Any:
         key = self.version_of()
         if self._model is None or self.dynamic or key != self._key:
             kw = {k: _resolve_kwarg(v, self.ctx, self.attrs) for k, v in self.kwargs.items()}
+            ref = self._ref()
+            if ref is not None:
+                kw = {k: _to_local(self.kwargs[k], kw[k], ref[1], self.ctx) for k in kw}
             if self.ac.projection is not None:
                 kw["projection"] = self.ac.projection
             ori = kw.get("orientation")
@@ -418,12 +450,18 @@ class _Model(_Constraint):
     def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
         F = self.feature.of(H)
         m = self.model()
-        F_new = np.asarray(m.project(F[None]))[0]
+        ref = self._ref()
+        if ref is None:
+            F_new = np.asarray(m.project(F[None]))[0]
+        else:
+            F_new = ref[0] @ np.asarray(m.project((ref[1] @ F)[None]))[0]
         return _reattach(H, F, F_new)
 
     def distance(self, H: NDArray[np.float64]) -> float:
         F = self.feature.of(H)
-        return float(np.asarray(self.model().distance(F[None]))[0])
+        ref = self._ref()
+        F_loc = F if ref is None else ref[1] @ F
+        return float(np.asarray(self.model().distance(F_loc[None]))[0])
 
 
 class _TiltTowards(_Constraint):

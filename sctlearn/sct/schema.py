@@ -182,6 +182,7 @@ def skill_schema() -> dict[str, Any]:
                             "name": {"type": "string"},
                             "frame": _ref("frame"),
                             "projection": {"enum": list(PROJECTIONS)},
+                            "reference": _ref("frame"),
                             "kwargs": {"type": "object", "additionalProperties": kwarg},
                         },
                     }

@@ -127,7 +127,7 @@ _IM_KEYS = {
     "target",
 }
 _AC_DOF_KEYS = {"mapping", "reference", "frame"}
-_AC_MODEL_KEYS = {"name", "frame", "kwargs", "projection"}
+_AC_MODEL_KEYS = {"name", "frame", "kwargs", "projection", "reference"}
 _AC_FUNC_KEYS = {"function", "frame", "target", "distance", "angle"}
 
 
@@ -317,7 +317,8 @@ class ActiveConstraint:
         if self.kind == "model":
             pr = f", {self.projection}" if self.projection else ""
             kw = ", ".join(f"{k}={_kwarg_label(v)}" for k, v in self.kwargs.items())
-            return f"{self.model}({kw}){pr}{fr}"
+            ref = f" in {self.reference.label()}" if self.reference else ""
+            return f"{self.model}({kw}){pr}{ref}{fr}"
         tg = self.target.label() if self.target else "?"
         (d0, d1), (a0, a1) = self.distance, self.angle
         return f"tilt towards {tg}: {a0:g} rad at {d0:g} m .. {a1:g} rad at {d1:g} m{fr}"
@@ -785,10 +786,17 @@ def _parse_active_constraint(c: Any, path: str, issues: Issues) -> ActiveConstra
             issues.error(f"{p}.kwargs", "expected a mapping")
             kwargs_raw = {}
         kwargs = {str(k): _parse_kwarg(v, f"{p}.kwargs.{k}", issues) for k, v in kwargs_raw.items()}
+        ref = _frame(e["reference"], f"{p}.reference", issues) if "reference" in e else None
         if frame is None:
             return None
         return ActiveConstraint(
-            "model", frame=frame, model=name, kwargs=kwargs, projection=proj, raw=c
+            "model",
+            frame=frame,
+            reference=ref,
+            model=name,
+            kwargs=kwargs,
+            projection=proj,
+            raw=c,
         )
     if "function" in c:
         _unknown_keys(c, _AC_FUNC_KEYS, path, issues, "functional constraint")

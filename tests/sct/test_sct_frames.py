@@ -171,3 +171,56 @@ def test_prismatic_range_stops_the_pull(world) -> None:
         out, 0.35 * -g[:3, 2], atol=1e-9
     )  # along −Z of the grasp frame, at the end of the range
     np.testing.assert_allclose(inst.H[:3, :3], g[:3, :3], atol=1e-9)
+
+
+def test_model_in_an_object_frame_follows_the_object(world) -> None:
+    """explicit_model.reference: parameters in the target's frame (learned, object-centric
+    models); the constraint moves with the object and matches the world-frame equivalent."""
+
+    def skill(model):
+        return {
+            "name": "p",
+            "entities": {"target": {"class": "red_mug"}},
+            "states": {
+                "s": {
+                    "input_mapping": [{"mapping": ["tx", "ty", "tz", 0, 0, 0]}],
+                    "active_constraints": [{"explicit_model": model}],
+                    "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
+                }
+            },
+        }
+
+    local = skill(
+        {
+            "name": "Plane",
+            "reference": "target",
+            "kwargs": {"point": [0, 0, 0.2], "normal": [0, 1, 0]},
+        }
+    )
+    mug = world.pose("red_mug$0")
+    world_eq = skill(
+        {
+            "name": "Plane",
+            "kwargs": {
+                "point": {"origin_frame": "target", "xyz": [0, 0, 0.2], "axis": "position"},
+                "normal": {"origin_frame": "target", "axis": "Y"},
+            },
+        }
+    )
+    H0 = pose(mug[:3, 3] + [0.05, 0.1, 0.3], [0.3, 0.2, 0.1])
+    a = SkillInstance(load_skill(local), world, {"target": "red_mug$0"}, H0)
+    b = SkillInstance(load_skill(world_eq), world, {"target": "red_mug$0"}, H0)
+    np.testing.assert_allclose(a.project(), b.project(), atol=1e-12)
+    rel = se3.inv(mug) @ a.project()
+    assert rel[1, 3] == pytest.approx(0.0, abs=1e-12)
+    moved = mug.copy()
+    moved[:3, :3] = se3.matrices_from_euler_xyz([0, 0, 1.0])
+    moved[1, 3] += 0.2
+    world.update_pose("red_mug$0", moved)
+    rel = se3.inv(moved) @ a.project()
+    assert rel[1, 3] == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(a.project(), b.project(), atol=1e-12)
+    assert (
+        "Plane(point=[0, 0, 0.2], normal=[0, 1, 0]) in target"
+        in a.skill.states["s"].active_constraints[0].label()
+    )
