@@ -194,7 +194,15 @@ def record(
     con.print(f"ground truth: {summary['truth']}")
 
 
+def _help(func: object) -> str:
+    """The command's docstring with each paragraph on one line (typer re-wraps it)."""
+    import inspect
+
+    doc = inspect.getdoc(func) or ""
+    return "\n\n".join(" ".join(par.split()) for par in doc.split("\n\n"))
+
+
 def register(app: typer.Typer) -> None:
     """Add ``run`` and ``record`` to the CLI."""
-    app.command("run")(run)
-    app.command("record")(record)
+    app.command("run", help=_help(run))(run)
+    app.command("record", help=_help(record))(record)
