@@ -734,6 +734,50 @@ class SkillInstance:
         self.ctx.ee = H_arr
         return self._pipeline(H_arr, None, 1.0, limits=False)
 
+    # ------------------------------------------------------------------ look-ahead
+    @property
+    def transitions(self) -> tuple[Transition, ...]:
+        """Transitions of the active state, in evaluation order (targets flattened)."""
+        return self._cs.transitions
+
+    def preview(
+        self, u: npt.ArrayLike, H: npt.ArrayLike | None = None, dt: float = 1.0 / 30.0
+    ) -> NDArray[np.float64]:
+        """E_SCT that command ``u`` would give from ``H`` (default E_SCT) in the active state:
+        map → limit → project → limit (§4.5), without walls, transitions or any state change."""
+        u_arr = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
+        if u_arr.shape != (3,) or not np.all(np.isfinite(u_arr)):
+            raise DataError(f"preview: command u must be 3 finite numbers, got {u_arr.tolist()}")
+        H_arr = self.H if H is None else se3.check_poses(H, "H")
+        return self._pipeline(H_arr, u_arr, dt)
+
+    def predicate_value(
+        self,
+        predicate: Predicate,
+        H: npt.ArrayLike | None = None,
+        wrench: npt.ArrayLike | None = None,
+    ) -> float:
+        """Value of a distance or wrench predicate at ``H`` (default E_SCT) — the number that is
+        compared with its ``range`` (the predicate holds outside it)."""
+        if predicate.kind not in ("distance", "wrench"):
+            raise SkillError(f"predicate_value: {predicate.kind} predicates have no value")
+        H_arr = self.H if H is None else se3.check_poses(H, "H")
+        w = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=np.float64)
+        return self._value(predicate, H_arr, w)
+
+    def frame_pose(
+        self, frame: str | FrameSpec, H: npt.ArrayLike | None = None
+    ) -> NDArray[np.float64]:
+        """Pose (4, 4) of a frame name or reference (``"grasped.tip_frame"``) with EE = ``H``."""
+        spec = frame if isinstance(frame, FrameSpec) else FrameSpec(frame)
+        self.ctx.ee = self.H if H is None else se3.check_poses(H, "H")
+        return self.ctx.pose(spec).copy()
+
+    def state_ee_config(self, state: str) -> tuple[str | None, dict[str, Any]]:
+        """``(config_name, config settings)`` that ``state`` sets (``(None, {})`` if none)."""
+        cs = self._compile(state)
+        return cs.ee_config, dict(cs.ee_config_params)
+
     def constraint_distances(self, H: npt.ArrayLike | None = None) -> list[float]:
         """Distance of ``H`` (default E_SCT) to each active constraint of the active state."""
         H_arr = self.H if H is None else se3.check_poses(H, "H")

@@ -657,3 +657,19 @@ def test_trigger_is_latched_while_the_transition_is_blocked(world) -> None:
         assert r.state == "approach"
     r = inst.step([0, 0, 0], trigger=False, status=RobotStatus(ee_frame=inst.H))
     assert r.state == "close_gripper"
+
+
+def test_look_ahead_api_has_no_side_effects(world) -> None:
+    sk = load_skill("open_drawer")
+    inst = SkillInstance(sk, world, {"target": "drawer_handle$0"}, start_pose(3))
+    H, state, t = inst.H.copy(), inst.state, inst.t
+    Hp = inst.preview([1, 0, 0])
+    assert np.array_equal(inst.H, H) and inst.state == state and inst.t == t
+    np.testing.assert_allclose(inst.step([1, 0, 0]).ee_target, Hp, atol=1e-15)
+    tr = inst.transitions[0]
+    assert tr.to == "push_forward"
+    pre = _at(world, "pre_grasp_frame")
+    v = inst.predicate_value(tr.predicates[0])
+    assert v == pytest.approx(np.linalg.norm(inst.H[:3, 3] - pre[:3, 3]), abs=1e-12)
+    np.testing.assert_allclose(inst.frame_pose("target.pre_grasp_frame"), pre)
+    assert inst.state_ee_config("push_down") == ("grasp", {"fingers": "hook", "force": 15})
