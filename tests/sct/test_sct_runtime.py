@@ -644,6 +644,12 @@ def test_library_states_keep_their_constraints(
         for a, b in zip(prev, cur, strict=True):
             assert b <= max(a, 1e-9) + tol, (prev, cur)
         prev = cur
+    # zero command: once pulled in, nothing moves
+    for _ in range(300):
+        inst.step(np.zeros(3))
+    H = inst.H.copy()
+    for _ in range(3):
+        np.testing.assert_allclose(inst.step(np.zeros(3)).ee_target, H, atol=1e-12)
 
 
 def test_trigger_is_latched_while_the_transition_is_blocked(world) -> None:
