@@ -331,7 +331,7 @@ def _task_pour(sc: _Script, obj_id: str) -> dict[str, Any]:
     sc.maybe_pause()
     sc.phase("tilt")
     # rotation about a world-x axis through a pivot that carries the spout over the mug
-    phi = math.radians(rng.uniform(68.0, 78.0))
+    phi = math.radians(rng.uniform(80.0, 90.0))  # enough to pour 160 ml from 400 ml
     s_yz = spout_start[1:]
     e_yz = (mug_top + [0, 0, 0.02])[1:]
     chord = e_yz - s_yz

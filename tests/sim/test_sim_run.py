@@ -211,3 +211,44 @@ def test_shared_control_success_sweep(skill, user):
     rep = run_trials(skill, "kitchen", user, trials=10, seed=11)
     assert rep.success_rate >= (0.9 if user == "spacemouse" else 0.8)
     assert all(t.spill_ml == 0.0 for t in rep.trials)
+
+
+def test_overlapping_fixed_objects_warn_on_the_cli(tmp_path):
+    world = {
+        "objects": [
+            {"id": "table$0", "class": "table", "xyz": [0.9, 0.4, 0.0]},
+            {"id": "table$1", "class": "table", "xyz": [1.0, 0.5, 0.0]},
+            {"id": "red_mug$0", "class": "red_mug", "xyz": [0.6, 0.1, 0.75], "yaw": 1.5708},
+        ]
+    }
+    p = tmp_path / "crowded.yaml"
+    p.write_text(yaml.safe_dump(world))
+    res = _runner().invoke(app, ["run", "release", "--world", str(p), "--json"])
+    assert res.exit_code == 0, res.stderr
+    assert "warning:" in res.stderr and "overlap" in res.stderr
+    assert json.loads(res.stdout)["trials"][0]["success"]
+
+
+@pytest.mark.parametrize(
+    ("task", "phases"),
+    [
+        ("open_cabinet", ["approach", "grasp", "open", "release"]),
+        ("pick_cup", ["approach", "grasp", "lift", "hold"]),
+        ("pour", ["approach", "tilt", "pour", "untilt"]),
+    ],
+)
+def test_record_other_tasks_truth(tmp_path, task, phases):
+    from sctlearn.sim.demonstrator import record_demonstrations
+
+    doc = record_demonstrations(task, 1, 5, tmp_path)
+    d = doc["demos"][0]
+    assert [p["name"] for p in d["phases"]] == phases
+    assert d["spilled_ml"] == 0.0
+    starts = [p["i_start"] for p in d["phases"]]
+    assert starts == sorted(starts)
+    if task == "open_cabinet":
+        assert d["door_angle_rad"] == pytest.approx(d["open"]["angle_range"][1], abs=0.03)
+    if task == "pick_cup":
+        assert d["lifted_m"] == pytest.approx(d["lift"]["height"], abs=0.01)
+    if task == "pour":
+        assert d["poured_ml"] >= 0.9 * d["requested_ml"]
