@@ -201,19 +201,23 @@ def test_volume_projection_satisfies_and_is_idempotent(seed, name, projection):
     # orientation is never changed by volumes
     np.testing.assert_array_equal(P[:, :3, :3], H[:, :3, :3])
     gap = inside_gap(m, P[:, :3, 3])
+    # A funnel with exponent < 1 has a wall perpendicular to the axis at its neck
+    # (dr/dh → ∞): a rounding error of 1e-17 m in the height becomes up to ~1e-7 m of
+    # radius there, so its exactness is 1e-6 m instead of 1e-9 m.
+    tol = 1e-6 if name == "CurvedFunnel" else 1e-9
     if projection == "inside":
-        assert np.all(gap <= 1e-9)
+        assert np.all(gap <= tol)
         # poses already inside are left alone
         was_in = inside_gap(m, H[:, :3, 3]) <= 0
         np.testing.assert_allclose(P[was_in], H[was_in], atol=1e-12)
     elif projection == "outside":
-        assert np.all(gap >= -1e-9)
+        assert np.all(gap >= -tol)
         was_out = inside_gap(m, H[:, :3, 3]) > 0
         np.testing.assert_allclose(P[was_out], H[was_out], atol=1e-12)
     else:
-        assert np.all(np.abs(gap) <= 1e-9)
-    np.testing.assert_allclose(m.project(P), P, atol=1e-9)
-    assert np.max(m.distance(P)) < 1e-7
+        assert np.all(np.abs(gap) <= tol)
+    np.testing.assert_allclose(m.project(P), P, atol=tol)
+    assert np.max(m.distance(P)) < max(1e-7, 10 * tol)
 
 
 @settings(max_examples=30, deadline=None)
