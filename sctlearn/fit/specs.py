@@ -71,7 +71,7 @@ class FitData:
             raise DataError(f"poses: {bad} of {len(H)} poses contain NaN or inf")
         p = H[:, :3, 3].copy()
         R = H[:, :3, :3].copy()
-        c0 = p.mean(axis=0)
+        c0 = p.mean(axis=0) if len(p) else np.zeros(3)
         centred = p - c0
         if len(p) >= 2:
             _, sv, axes = np.linalg.svd(centred, full_matrices=False)
@@ -80,7 +80,7 @@ class FitData:
                 axes = np.vstack([axes, np.eye(3)])[:3]
         else:
             sv, axes = np.zeros(3), np.eye(3)
-        s = float(max(np.sqrt(np.mean(np.sum(centred**2, axis=1))), 1e-3))
+        s = float(max(np.sqrt(np.mean(np.sum(centred**2, axis=1))), 1e-3)) if len(p) else 1e-3
         n = len(p)
         idx = (
             np.arange(n)

@@ -175,3 +175,48 @@ def test_position_only_data_skips_orientation_models():
 def test_bad_options(kwargs, message):
     with pytest.raises((ArgumentError, ModelError), match=message):
         fit_model("Line", _line_poses(), **kwargs)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "Plane",
+        "Planar",
+        "Line",
+        "Prismatic",
+        "ArcCircle",
+        "AxialRotation",
+        "Cone",
+        "CurvedFunnel",
+        "Cylinder",
+    ],
+)
+@pytest.mark.parametrize("projection", ["inside", "surface"])
+def test_population_cost_matches_the_built_model(name, projection, rng):
+    """The fitter's batched cost of a candidate equals eq. 6.2/6.3 of the model it becomes."""
+    from sctlearn.fit.fitting import build_model
+
+    seg = make_segment("AxialRotation" if name != "Cone" else "Cone", random_state=2)
+    data = FitData.from_poses(seg.poses)
+    spec = get_spec(name)
+    x0, stds = spec.start(data, rng, 1)
+    X = x0 + 0.1 * rng.standard_normal((5, len(x0))) * stds
+    batch = population_cost(spec, X, data, alpha=0.2, beta=0.4, projection=projection)
+    for x, c in zip(X, batch, strict=True):
+        m = build_model(name, spec.finalize(spec.kwargs(x, data), data), projection)
+        assert model_cost(m, seg.poses, alpha=0.2, beta=0.4) == pytest.approx(c, rel=1e-9)
+
+
+def test_empty_segment_skips_every_model_quietly():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rep = fit_segments([SegmentInput(0, np.zeros((0, 4, 4)))], models="Line,Cone", restarts=1)
+    seg = rep.segments[0]
+    assert seg["n_poses"] == 0 and seg["surfaces"] == [] and seg["volumes"] == []
+    assert seg["suggested"] == {"surface": None, "volume": None}
+    assert [s["reason"] for s in seg["skipped"]] == [
+        "Line: needs at least 2 poses, the segment has 0",
+        "Cone: needs at least 3 poses, the segment has 0",
+    ]
