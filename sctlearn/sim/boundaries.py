@@ -118,6 +118,8 @@ class Boundaries:
     def project_out(self, points: npt.ArrayLike, sweeps: int = 20) -> NDArray[np.float64]:
         """Push points ``(..., 3)`` out of all zones (a few alternating sweeps)."""
         p = np.asarray(points, dtype=np.float64).copy()
+        if not self.zones or np.all(self.signed_distance(p) >= 0):
+            return p  # fast path: nothing inside
         for _ in range(sweeps):
             for z in self.zones:
                 p = z.project_out(p)

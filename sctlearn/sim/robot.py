@@ -325,8 +325,8 @@ class WholeBodyController:
         target = se3.inv(self.chair2world()) @ ee_target2world
         lam2 = self.damping**2
         eye6 = np.eye(6)
+        frames = chain_transforms1(self.q)
         for it in range(self.max_iterations):
-            frames = chain_transforms1(self.q)
             ee = frames[9]
             e = np.empty(6)
             e[:3] = target[:3, 3] - ee[:3, 3]
@@ -349,7 +349,8 @@ class WholeBodyController:
             dq_null += self.posture_gain * (HOME_Q - self.q)
             dq += (np.eye(8) - J_pinv @ J) @ dq_null
             self.q = np.clip(self.q + dq, -JOINT_LIMITS, JOINT_LIMITS)
-        return self.chair2world() @ chain_transforms1(self.q)[9]
+            frames = chain_transforms1(self.q)
+        return self.chair2world() @ frames[9]
 
 
 #: Home configuration (rad): arm folded in front of the mount, hand pointing forward.

@@ -193,11 +193,16 @@ class SimObject:
             H[:3, 3] += self.q * self.base[:3, 0]
             return H
         if self.kind == "revolute":
+            cache = self.__dict__.get("_pose_cache")
+            if cache is not None and cache[0] == self.q:
+                return cache[1]
             hinge, sign = self.hinge()
             a = sign * self.q
             c, s = math.cos(a), math.sin(a)
             rot = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
-            return self.base @ hinge @ rot @ se3.inv(hinge)
+            H = self.base @ hinge @ rot @ se3.inv(hinge)
+            self.__dict__["_pose_cache"] = (self.q, H)
+            return H
         if self.pose_ is not None:
             return self.pose_
         return self.base
