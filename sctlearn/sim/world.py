@@ -8,15 +8,16 @@ Each class belongs to a physics *kind*:
 * ``prismatic`` — drawers: the object origin is the handle (closed), the drawer opens along
   the object's +x axis up to ``travel`` (end stop) against Coulomb ``friction`` (N);
 * ``revolute`` — cabinet and room doors: origin at the handle (closed), a vertical hinge at
-  object ``y = +width``, the door opens towards +x up to ``max_angle`` against ``friction``
-  (N·m);
+  the class's ``hinge_frame`` (default ``y = -width``), the door opens so the handle first
+  moves along +x, up to ``max_angle`` against ``friction`` (N·m);
 * ``graspable`` — mugs, bottles, thermoses: free bodies that attach to the hand when the
-  fingers close within ``grasp_radius`` of the grasp frame and detach when they open, with a
+  fingers close within 3 cm / 0.5 rad of the grasp frame and detach when they open, with a
   liquid model (flow ``q = k·max(0, θ − θ₀(fill))^1.5``; what does not land in an opening is
   spilled).
 
 Contacts are quasi-static: the end-effector (or the held object) is pushed out of the
-obstacles; the impedance controller then reports the wrench ``K·(x_desired − x_measured)``.
+obstacles (:meth:`SimWorld.constrain`); the engine turns the difference between the desired
+and the feasible pose into the impedance wrench (:mod:`sctlearn.sim.engine`).
 """
 
 from __future__ import annotations
