@@ -252,3 +252,13 @@ def test_record_other_tasks_truth(tmp_path, task, phases):
         assert d["lifted_m"] == pytest.approx(d["lift"]["height"], abs=0.01)
     if task == "pour":
         assert d["poured_ml"] >= 0.9 * d["requested_ml"]
+
+
+def test_controller_rate_does_not_change_the_outcome():
+    """The default 30 Hz controller gives the same trial as the 1 kHz one (docs/sim.md)."""
+    a = run_trials("release", "kitchen", "spacemouse", 1, seed=2, controller_hz=30.0).trials[0]
+    b = run_trials("release", "kitchen", "spacemouse", 1, seed=2, controller_hz=1000.0).trials[0]
+    assert a.success and b.success
+    assert a.states_visited == b.states_visited
+    assert a.time_s == pytest.approx(b.time_s, abs=0.1)
+    assert a.max_force_n == pytest.approx(b.max_force_n, abs=1.0)
