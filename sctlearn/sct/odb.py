@@ -40,10 +40,28 @@ _CLASS_KEYS = {"inherits", "attributes", "frames", "configs", "skills", "descrip
 
 
 def library_dir() -> Path:
-    """The bundled ``library/`` directory (skills, objects, worlds)."""
+    """The bundled ``library/`` directory (skills, objects, worlds).
+
+    A source checkout (or editable install) uses the ``library/`` beside the package; a wheel
+    install ships it under ``<prefix>/share/sctlearn/library`` (``pyproject.toml``
+    ``data-files``). The environment variable ``SCTLEARN_LIBRARY`` overrides both.
+    """
+    import os
+    import sys
+
     import sctlearn
 
-    return Path(sctlearn.__file__).resolve().parent.parent / "library"
+    override = os.environ.get("SCTLEARN_LIBRARY")
+    if override:
+        return Path(override)
+    checkout = Path(sctlearn.__file__).resolve().parent.parent / "library"
+    if checkout.is_dir():
+        return checkout
+    for prefix in (sys.prefix, sys.base_prefix):
+        installed = Path(prefix) / "share" / "sctlearn" / "library"
+        if installed.is_dir():
+            return installed
+    return checkout
 
 
 def _load_yaml(path: Path, error: type[Exception]) -> Any:
