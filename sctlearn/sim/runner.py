@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn.errors import ArgumentError, DataError, WorldError
+from sctlearn.errors import ArgumentError, DataError, SctlearnError, WorldError
 from sctlearn.sim.engine import EdanSim
 from sctlearn.sim.users import USER_MODELS, DirectUser, UserModel, make_user
 from sctlearn.sim.world import SimWorld, resolve_world
@@ -245,7 +245,7 @@ DIRECT_TASKS = ("open_drawer", "pour")
 
 # ---------------------------------------------------------------------- shared-control user
 def _forward_transition(inst: Any, visited: list[str]) -> Any:
-    trs = list(inst._cs.transitions)
+    trs = list(inst.transitions)
     if not trs:
         return None
     for tr in trs:
@@ -259,21 +259,21 @@ def _closes_fingers(inst: Any, state: str) -> bool:
     if state == "exit":
         return False
     try:
-        cs = inst._compile(state)
-    except Exception:  # noqa: BLE001 - unknown state: no hint
+        _, cfg = inst.state_ee_config(state)
+    except SctlearnError:  # unknown state: no hint
         return False
-    fingers = (cs.ee_config_params or {}).get("fingers")
+    fingers = cfg.get("fingers")
     return fingers is not None and "open" not in str(fingers)
 
 
 def _probe(inst: Any, fn: Callable[[NDArray], float], excess: float) -> NDArray[np.float64]:
     """Command that decreases ``fn`` fastest through the state's pipeline (central probes)."""
-    H0 = inst.H
+    H0 = inst.ee_target
     grad = np.empty(3)
     for i in range(3):
         e = np.zeros(3)
         e[i] = 1.0
-        grad[i] = 0.5 * (fn(inst._pipeline(H0, e, DT)) - fn(inst._pipeline(H0, -e, DT)))
+        grad[i] = 0.5 * (fn(inst.preview(e, H0, DT)) - fn(inst.preview(-e, H0, DT)))
     gn = float(np.linalg.norm(grad))
     if gn < 1e-9:
         return np.zeros(3)
@@ -284,7 +284,7 @@ def _probe(inst: Any, fn: Callable[[NDArray], float], excess: float) -> NDArray[
 def _shared_intention(inst: Any, ctx: _Ctx, visited: list[str], wrench: NDArray) -> tuple:
     """Ideal command ``u*`` and trigger wish for the active state (probing the pipeline)."""
     tr = _forward_transition(inst, visited)
-    H0 = inst.H
+    H0 = inst.ee_target
     objectives: list[tuple[Callable[[NDArray], float], float]] = []
     want_trigger = False
     task_obj, met = _intention(ctx)
@@ -316,7 +316,7 @@ def _shared_intention(inst: Any, ctx: _Ctx, visited: list[str], wrench: NDArray)
                 lo, hi = p.range
 
                 def f(H: NDArray, p: Any = p) -> float:
-                    return inst._value(p, H, wrench)
+                    return inst.predicate_value(p, H, wrench)
 
                 if math.isfinite(lo):
                     excess = f(H0) - 0.4 * lo
@@ -328,8 +328,7 @@ def _shared_intention(inst: Any, ctx: _Ctx, visited: list[str], wrench: NDArray)
                 lo, hi = p.range
                 R = np.eye(3)
                 if p.wrench_frame is not None:
-                    inst.ctx.ee = H0
-                    R = inst.ctx.pose(p.wrench_frame)[:3, :3]
+                    R = inst.frame_pose(p.wrench_frame, H0)[:3, :3]
                 d = R @ np.asarray(p.weights[:3], float)
                 sgn = 1.0 if math.isfinite(hi) else -1.0  # env force along +d ⇒ push along −d
                 objectives.append(
@@ -627,21 +626,14 @@ def _track_drink(ctx: _Ctx, state: str) -> None:
         ctx.min_rim = min(ctx.min_rim, float(np.linalg.norm(rim - ctx.drink_point)))
 
 
-def _guard_target(inst: Any, res: Any) -> None:
-    """Keep E_SCT a rigid transform (workaround: the runtime's rotation may drift).
+def _check_target(res: Any) -> None:
+    """Raise :class:`~sctlearn.errors.DataError` when the runtime's E_SCT is not finite.
 
-    Re-orthonormalises the rotation of ``res.ee_target`` and of the instance's E_SCT when it
-    is off by more than 1e-9; a non-finite target raises :class:`~sctlearn.errors.DataError`.
+    (The runtime keeps E_SCT a rigid transform itself — ``tests/sim`` checks its rotation stays
+    orthonormal over a long trial — so nothing is corrected here.)
     """
-    H = res.ee_target
-    if not np.all(np.isfinite(H)):
+    if not np.all(np.isfinite(res.ee_target)):
         raise DataError(f"skill state {res.state!r}: the SCT runtime produced a non-finite E_SCT")
-    R = H[:3, :3]
-    if float(np.abs(R.T @ R - np.eye(3)).max()) > 1e-9:
-        R_fix = se3.orthonormalize(R)
-        res.ee_target[:3, :3] = R_fix
-        inst.H = res.ee_target.copy()
-        log.debug("re-orthonormalised E_SCT in state %s", res.state)
 
 
 def _grasped_entity(sk: Any, b: dict[str, str]) -> str | None:
@@ -683,7 +675,7 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
         tick += 1
         u, trig = iface.command(u_star, want)
         res = inst.step(u, trig, status, DT)
-        _guard_target(inst, res)
+        _check_target(res)
         if res.state != visited[-1]:
             visited.append(res.state)
         sim.safety_level = res.torque_safety_level

@@ -43,13 +43,19 @@ __all__ = [
     "SimObject",
     "SimWorld",
     "WorldWarning",
-    "LIBRARY_WORLDS",
+    "library_worlds",
     "resolve_world",
 ]
 
 log = logging.getLogger(__name__)
 
-LIBRARY_WORLDS = Path(__file__).resolve().parents[2] / "library" / "worlds"
+
+def library_worlds() -> Path:
+    """The bundled worlds folder, ``sctlearn.sct.library_dir() / "worlds"`` (looked up per call,
+    so ``SCTLEARN_LIBRARY`` and non-editable installs are honoured)."""
+    from sctlearn.sct import library_dir
+
+    return library_dir() / "worlds"
 
 
 class WorldWarning(UserWarning):
@@ -137,10 +143,11 @@ def resolve_world(name_or_path: str | Path) -> Path:
     p = Path(name_or_path)
     if p.is_file():
         return p
-    cand = LIBRARY_WORLDS / f"{name_or_path}.yaml"
+    folder = library_worlds()
+    cand = folder / f"{name_or_path}.yaml"
     if cand.is_file():
         return cand
-    known = sorted(x.stem for x in LIBRARY_WORLDS.glob("*.yaml"))
+    known = sorted(x.stem for x in folder.glob("*.yaml"))
     raise WorldError(f"{name_or_path}: no such world file or library world (known: {known})")
 
 

@@ -262,3 +262,35 @@ def test_controller_rate_does_not_change_the_outcome():
     assert a.states_visited == b.states_visited
     assert a.time_s == pytest.approx(b.time_s, abs=0.1)
     assert a.max_force_n == pytest.approx(b.max_force_n, abs=1.0)
+
+
+@pytest.mark.parametrize(("skill", "user"), [("pour", "emg"), ("open_cabinet", "emg")])
+def test_sct_target_stays_a_rigid_transform_over_a_long_trial(skill, user):
+    # the runner no longer re-orthonormalises E_SCT: the runtime must keep it rigid itself
+    from sctlearn.sim.engine import EdanSim
+    from sctlearn.sim.runner import Recorder, _prepare, _shared_trial, _task_of
+    from sctlearn.sim.users import make_user
+
+    sk, wm, sw, b, _ = _prepare(skill, "kitchen", None)
+    sim = EdanSim(sw, seed=3)
+    rec = Recorder()
+    res = _shared_trial(sk, wm, sim, b, _task_of(sk.name), make_user(user, 3), 3, 60.0, rec)
+    H = np.array(rec.sct)
+    assert H.shape[0] > 200 and res.success
+    R = H[:, :3, :3]
+    err = np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)).max()
+    assert err < 1e-9
+    assert np.allclose(np.linalg.det(R), 1.0, atol=1e-9)
+    assert np.allclose(H[:, 3], [0, 0, 0, 1])
+
+
+def test_library_worlds_follow_the_library_dir(tmp_path, monkeypatch):
+    from sctlearn.sim.world import library_worlds, resolve_world
+
+    (tmp_path / "worlds").mkdir()
+    (tmp_path / "worlds" / "tiny.yaml").write_text("objects: []\n")
+    monkeypatch.setenv("SCTLEARN_LIBRARY", str(tmp_path))
+    assert library_worlds() == tmp_path / "worlds"
+    assert resolve_world("tiny") == tmp_path / "worlds" / "tiny.yaml"
+    with pytest.raises(WorldError, match=r"nowhere: no such world file.*tiny"):
+        resolve_world("nowhere")
