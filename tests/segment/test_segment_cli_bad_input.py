@@ -1,0 +1,118 @@
+"""Every bad input of issue 6 through ``sctlearn segment``: one ``error:`` line (exit 2, no
+traceback) or a ``warning:`` line naming the demo. Library-level tests of the same inputs are
+in ``test_segment_inputs.py``."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from segment_generator import drawer_task, make_demos, random_task
+from typer.testing import CliRunner
+
+from sctlearn.cli import app
+from sctlearn.io.mcap_write import write_demonstration
+
+runner = CliRunner()
+
+
+def one_error(res, fragment: str) -> str:
+    """Assert a failed command printed exactly one ``error:`` line containing ``fragment``."""
+    assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
+    assert "Traceback" not in res.output and "Traceback" not in res.stderr
+    assert res.exception is None or isinstance(res.exception, SystemExit)
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1, res.stderr
+    assert fragment in lines[0], lines[0]
+    return lines[0]
+
+
+def warning_lines(res) -> list[str]:
+    assert res.exit_code == 0, res.stderr
+    assert "error:" not in res.stderr and "Traceback" not in res.output
+    return [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """Four drawer demos (poses in 'world'), one unrelated demo, one with its poses in
+    'base', one without wrench and one too short, as MCAP files."""
+    d = tmp_path_factory.mktemp("bad_segment")
+    drawer = make_demos(drawer_task(), 4, np.random.default_rng(7))
+    other = make_demos(random_task(np.random.default_rng(3)), 1, np.random.default_rng(4))
+    out = {
+        "good": [
+            write_demonstration(x, d / f"drawer_{i}.mcap") for i, x in enumerate(drawer.demos)
+        ],
+        "unrelated": write_demonstration(
+            replace(other.demos[0], frame="drawer"), d / "unrelated.mcap"
+        ),
+        "base": write_demonstration(drawer.demos[0], d / "base.mcap", world_frame="base"),
+        "bare": write_demonstration(replace(drawer.demos[1], wrench=None), d / "bare.mcap"),
+        "short": write_demonstration(drawer.demos[2].slice(0, 80), d / "short.mcap"),
+    }
+    return out
+
+
+def test_segment_cli_bad_contact_without_wrench(files):
+    line = one_error(
+        runner.invoke(
+            app,
+            ["segment", *map(str, files["good"][:2]), str(files["bare"]), "--method", "contact"],
+        ),
+        "--method contact needs a wrench (force/torque) in every demonstration; none in: demo 2",
+    )
+    assert "bare.mcap" in line and "drawer_0" not in line
+
+
+def test_segment_cli_auto_without_some_wrench_warns(files):
+    res = runner.invoke(app, ["segment", *map(str, files["good"][:2]), str(files["bare"])])
+    assert any(
+        "contact candidates skipped: no wrench in demo 2" in w and "bare.mcap" in w
+        for w in warning_lines(res)
+    )
+
+
+def test_segment_cli_unrelated_demo_warns_and_names_it(files):
+    res = runner.invoke(
+        app, ["segment", *map(str, files["good"]), str(files["unrelated"]), "--json"]
+    )
+    ws = warning_lines(res)
+    assert any("demo 4" in w and "unrelated.mcap" in w and "looks unrelated" in w for w in ws), ws
+    assert json.loads(res.stdout)["alignment"]["outliers"] == [4]
+
+
+def test_segment_cli_single_demo_warns(files):
+    res = runner.invoke(app, ["segment", str(files["good"][0]), "--json"])
+    assert any("only one demonstration: consensus is off" in w for w in warning_lines(res))
+    assert len(json.loads(res.stdout)["demos"]) == 1
+
+
+def test_segment_cli_bad_too_short(files):
+    line = one_error(
+        runner.invoke(app, ["segment", *map(str, files["good"][:2]), str(files["short"])]),
+        "demonstrations shorter than two minimum segment lengths (2 x 0.5 s)",
+    )
+    assert "short.mcap" in line and "drawer_0" not in line
+
+
+def test_segment_cli_bad_different_frames(files):
+    line = one_error(
+        runner.invoke(app, ["segment", *map(str, files["good"][:2]), str(files["base"])]),
+        "demonstrations are in different frames",
+    )
+    assert "base.mcap) in 'base'" in line and "--object" in line
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["--min-length", "0"], "min_length must be positive"),
+        (["--window", "-1"], "window must be positive"),
+        (["--method", "magic"], "--method must be one of"),
+    ],
+)
+def test_segment_cli_bad_options(files, args, fragment):
+    one_error(runner.invoke(app, ["segment", *map(str, files["good"][:2]), *args]), fragment)
