@@ -169,8 +169,10 @@ def check_spread(d: FitData, model: str, planar: bool) -> None:
             f"{model}: all {d.n} poses are at the same position; nothing to fit a model to"
         )
     if planar and d.sv[1] < 1e-9 * max(1.0, d.sv[0]):
+        article = "an" if model[:1] in "AEIOU" else "a"
         raise FitError(
-            f"{model}: the {d.n} positions are collinear; a {model} through them is not unique"
+            f"{model}: the {d.n} positions are collinear; {article} {model} through them is "
+            "not unique"
         )
 
 

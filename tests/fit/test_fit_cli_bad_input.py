@@ -1,0 +1,98 @@
+"""Every bad input of issue 5 through ``sctlearn fit``: skipped models with their reason in
+the text and JSON output, or one ``error:`` line (exit 2, no traceback). Library-level tests
+of the same inputs are in ``test_fit_core.py``."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from sctlearn.cli import app
+
+runner = CliRunner()
+
+
+def one_error(res, fragment: str) -> str:
+    """Assert a failed command printed exactly one ``error:`` line containing ``fragment``."""
+    assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
+    assert "Traceback" not in res.output and "Traceback" not in res.stderr
+    assert res.exception is None or isinstance(res.exception, SystemExit)
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1, res.stderr
+    assert fragment in lines[0], lines[0]
+    return lines[0]
+
+
+def _table(tmp_path, name, rows):
+    f = tmp_path / name
+    f.write_text("t x y z\n" + "".join(f"{0.1 * i:g} {x} {y} {z}\n" for i, (x, y, z) in rows))
+    return f
+
+
+def _fit(path, tmp_path, *args):
+    return runner.invoke(
+        app, ["fit", str(path), "--restarts", "1", "--out", str(tmp_path / "f.json"), *args]
+    )
+
+
+def _skipped(tmp_path) -> dict[str, str]:
+    doc = json.loads((tmp_path / "f.json").read_text())
+    return {s["model"]: s["reason"] for s in doc["segments"][0]["skipped"]}
+
+
+def test_fit_cli_too_few_points_skips_with_reason(tmp_path):
+    f = _table(tmp_path, "two.txt", enumerate([(0, 0, 0), (0.1, 0, 0)]))
+    res = _fit(f, tmp_path)
+    assert res.exit_code == 0, res.stderr
+    assert "skipped Plane: needs at least 3 poses, the segment has 2" in res.stdout
+    assert "skipped Cone: needs at least 3 poses, the segment has 2" in res.stdout
+    assert _skipped(tmp_path)["Plane"] == "Plane: needs at least 3 poses, the segment has 2"
+
+
+def test_fit_cli_identical_points_clear_message(tmp_path):
+    f = _table(tmp_path, "same.txt", enumerate([(0.1, 0.2, 0.3)] * 8))
+    res = _fit(f, tmp_path, "--models", "Line,Plane,Cone")
+    assert res.exit_code == 0, res.stderr
+    assert "LinAlgError" not in res.output and "Traceback" not in res.output
+    for name in ("Line", "Plane", "Cone"):
+        assert f"skipped {name}: all 8 poses are at the same position" in res.stdout
+    assert _skipped(tmp_path)["Line"].startswith("Line: all 8 poses are at the same position")
+
+
+def test_fit_cli_collinear_points_plane_skipped(tmp_path):
+    f = _table(tmp_path, "col.txt", enumerate([(0.05 * i, 0.0, 0.0) for i in range(8)]))
+    res = _fit(f, tmp_path, "--models", "Line,Plane,ArcCircle")
+    assert res.exit_code == 0, res.stderr
+    assert "skipped Plane: the 8 positions are collinear; a Plane through them" in res.stdout
+    assert "an ArcCircle through them" in res.stdout
+    doc = json.loads((tmp_path / "f.json").read_text())
+    assert [s["model"] for s in doc["segments"][0]["surfaces"]] == ["Line"]
+
+
+def test_fit_cli_nan_in_input(tmp_path):
+    f = tmp_path / "nan.txt"
+    f.write_text("t x y z\n0 0 0 0\n0.1 nan 0 0\n0.2 0.2 0 0\n")
+    one_error(_fit(f, tmp_path), "nan.txt: NaN or inf in pose at t=0.1")
+    assert not (tmp_path / "f.json").exists()
+
+
+def test_fit_cli_unknown_model_lists_valid(tmp_path):
+    f = _table(tmp_path, "a.txt", enumerate([(0.05 * i, 0.01 * i * i, 0.0) for i in range(8)]))
+    line = one_error(_fit(f, tmp_path, "--models", "Plane,Cube"), "unknown constraint model 'Cube'")
+    assert "valid: ArcCircle," in line and "Prismatic" in line
+    one_error(_fit(f, tmp_path, "--models", "Sphere"), "Sphere cannot be fitted (fittable: Plane,")
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        ("{not json", "segs.json"),
+        ('{"segments": []}', "segs.json"),
+    ],
+)
+def test_fit_cli_bad_segments_file(tmp_path, content, fragment):
+    f = tmp_path / "segs.json"
+    f.write_text(content)
+    one_error(_fit(f, tmp_path), fragment)
