@@ -530,6 +530,7 @@ def run_trials(
     record: str | Path | None = None,
     controller_hz: float = 30.0,
     progress: Callable[[int], None] | None = None,
+    notice_force: float = 20.0,
 ) -> RunReport:
     """Run ``trials`` seeded trials of ``skill`` in ``world`` with a simulated user.
 
@@ -554,6 +555,9 @@ def run_trials(
         Write all trials (back to back) as one ROS 2 MCAP.
     controller_hz : float
         Whole-body controller rate (30 … 1000 Hz).
+    notice_force : float
+        Direct control: lateral force (N) at which the user notices a sideways strain and
+        steers against it (:class:`~sctlearn.sim.users.DirectUser`); ``inf``: never.
 
     Raises
     ------
@@ -590,7 +594,14 @@ def run_trials(
         iface = make_user("spacemouse" if user == "direct" else user, tseed)
         if control == "direct":
             res = _direct_trial(
-                sk, sim, b, task, DirectUser(tseed, inner=iface), tseed, max_time, rec
+                sk,
+                sim,
+                b,
+                task,
+                DirectUser(tseed, inner=iface, notice_force=notice_force),
+                tseed,
+                max_time,
+                rec,
             )
         else:
             res = _shared_trial(sk, wm, sim, b, task, iface, tseed, max_time, rec)
@@ -666,6 +677,7 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
     chair_prev = sim.ctrl.chair.copy()
     tick, last_state = 0, None
     u_star, want = np.zeros(3), False
+    safety_mode = False
     while t < max_time:
         st = sim.status
         status = RobotStatus(ee_frame=st.ee_frame, ee_measured=st.ee_measured, wrench=st.wrench)
@@ -691,10 +703,15 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
         t = sim.t
         if rec is not None:
             rec.add(t, sim, res.ee_target, res.state)
+        if _in_safety_mode(sim):
+            safety_mode = True
+            break
         if res.done:
             done = True
             break
     ok, outcome = _success(ctx, done)
+    ok = ok and not safety_mode
+    outcome["safety_mode"] = safety_mode
     return TrialResult(
         trial=0,
         seed=tseed,
@@ -710,6 +727,19 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
 
 
 # ---------------------------------------------------------------------- direct control
+def _in_safety_mode(sim: EdanSim) -> bool:
+    """True when a safety stop fired while the hand holds a drawer or door handle.
+
+    The stop puts the arm in its maximally compliant mode (§3.4.3): it cannot exert force, and
+    it can only be reconfigured out of contact, so the task is lost (the thesis counts such
+    direct-control drawer trials as failed, §5.1.2). Stops out of contact only make the
+    desired pose yield (:meth:`~sctlearn.sim.engine.EdanSim._control`).
+    """
+    if not sim.status.safety_stop or sim.world.attached is None:
+        return False
+    return sim.world.get(sim.world.attached).kind in ("prismatic", "revolute")
+
+
 def _direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec) -> TrialResult:
     sim.reset(tseed)
     grasped = _grasped_entity(sk, b)
@@ -718,53 +748,68 @@ def _direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec)
     if grasped is not None:
         _hold_start(sim, grasped)
     ctx = _Ctx(sim, b, task, target if target != grasped else None, grasped, start_pose)
-    plan = _direct_plan(ctx)
+    plan = _direct_plan(ctx, user)
+    names = [p[0] for p in plan]
     k_trans, k_rot = 0.1, 0.5
     visited: list[str] = []
     t = 0.0
     step_i = 0
-    done = False
     grip_timer = 0.0
+    tick, planned = 0, -1
+    u_star, finished = np.zeros(3), False
+    safety_mode = False
     while t < max_time and step_i < len(plan):
         kind, mode, goal_fn = plan[step_i]
         if not visited or visited[-1] != kind:
             visited.append(kind)
         ready = user.select(mode)
-        ee = sim.status.ee_measured
-        u_star, finished = goal_fn(ee, ctx)
+        # like the shared-control user, the person re-plans at ~10 Hz (and on a new sub-goal)
+        if tick % USER_UPDATE == 0 or planned != step_i:
+            u_star, finished = goal_fn(sim.status.ee_measured, ctx)
+            planned = step_i
+        tick += 1
+        u, _ = user.command(u_star, False)  # through the interface (delay, noise, EMG, ...)
+        vel = np.zeros(3)
+        ang = np.zeros(3)
+        advance = False
         if mode == "gripper":
-            u, _ = user.command(u_star, False)
-            if ready:
-                grip_timer += DT
-                if grip_timer >= 0.5:
-                    sim.set_fingers(u_star[0] < 0)
-                    grip_timer = 0.0
-                    finished = True
-            vel = np.zeros(3)
-            ang = np.zeros(3)
+            # the gripper acts on the interface's output: a deflection held for 0.5 s
+            want_close = u_star[0] < 0
+            held = ready and (u[0] < -0.5 if want_close else u[0] > 0.5)
+            grip_timer = grip_timer + DT if held else 0.0
+            if grip_timer >= 0.5:
+                sim.set_fingers(want_close)
+                grip_timer = 0.0
+                advance = True
         else:
-            u, _ = user.command(u_star, False)
             R_user = sim.user2world()[:3, :3]
-            vel = k_trans * (R_user @ u) if mode == "translation" else np.zeros(3)
-            ang = k_rot * (R_user @ u) if mode == "rotation" else np.zeros(3)
-            finished = finished and ready
+            if mode == "translation":
+                vel = k_trans * (R_user @ u)
+            else:
+                ang = k_rot * (R_user @ u)
+            advance = finished and ready
         sim.step_direct(vel, ang)
         ctx.max_tilt = max(ctx.max_tilt, _held_tilt(ctx))
         t = sim.t
         if rec is not None:
             rec.add(t, sim, sim.desired, kind)
-        if finished:
+        if _in_safety_mode(sim):
+            safety_mode = True
+            break
+        if advance:
             step_i += 1
-            names = [p[0] for p in plan]
             if kind == "stop_flow":
                 rec_o = _receiver_of(ctx)
                 if rec_o is not None and rec_o.received_ml < 0.97 * POUR_ML:
                     step_i = names.index("correct")  # re-aim, then pour on
-            if plan[step_i - 1][0] == "retry_grasp" and sim.world.attached is None:
+            if kind == "close" and sim.world.attached is None:
                 sim.set_fingers(False)  # missed the handle: open and try again
-                step_i = 1
-    done = step_i >= len(plan)
+                step_i = names.index("to_grasp")
+    done = step_i >= len(plan) and not safety_mode
     ok, outcome = _success(ctx, done)
+    ok = ok and not safety_mode
+    outcome["safety_mode"] = safety_mode
+    outcome["strain_corrections"] = user.corrections
     return TrialResult(
         trial=0,
         seed=tseed,
@@ -790,7 +835,7 @@ def _toward(goal: NDArray, tol: float, slow: float = 0.03) -> Callable:
     return fn
 
 
-def _direct_plan(ctx: _Ctx) -> list[tuple[str, str, Callable]]:
+def _direct_plan(ctx: _Ctx, user: DirectUser) -> list[tuple[str, str, Callable]]:
     w = ctx.sim.world
     if ctx.task == "open_drawer":
         o = w.get(ctx.target)
@@ -801,14 +846,18 @@ def _direct_plan(ctx: _Ctx) -> list[tuple[str, str, Callable]]:
         grasp = g + np.array([0.0, 0.0, -0.004])
 
         def pull(ee: NDArray, c: _Ctx) -> tuple[NDArray, bool]:
+            # pull along the drawer; the interface's direction error builds a lateral strain
+            # that the user only corrects once noticed (DirectUser.strain_correction)
             R_user = c.sim.user2world()[:3, :3]
-            return R_user.T @ axis, o.q >= 0.30
+            f = c.sim.status.wrench[:3]
+            fix = user.strain_correction(f - (f @ axis) * axis)
+            d = axis if fix is None else (axis + fix) / math.sqrt(2.0)
+            return R_user.T @ d, o.q >= 0.30
 
         return [
             ("to_pre_grasp", "translation", _toward(pre, 0.01)),
             ("to_grasp", "translation", _toward(grasp, 0.006, 0.02)),
             ("close", "gripper", lambda ee, c: (np.array([-1.0, 0, 0]), False)),
-            ("retry_grasp", "gripper", lambda ee, c: (np.array([-1.0, 0, 0]), True)),
             ("pull", "translation", pull),
             ("open", "gripper", lambda ee, c: (np.array([1.0, 0, 0]), False)),
         ]

@@ -127,22 +127,52 @@ class EmgUser(UserModel):
 
 
 class DirectUser:
-    """A user in direct control: one mode at a time, 1–2 s per mode switch.
+    """A user in direct control: the interface model without a skill (SPEC "direct").
 
-    Wraps an interface model (default: spacemouse). :meth:`select` requests a mode
+    Wraps an interface model (default: spacemouse), so the direct user carries the same
+    imperfections as in shared control (reaction delay, noise, direction error; the EMG
+    low-pass, threshold, dropouts), plus mode switching: one of translation / rotation /
+    gripper at a time, each switch costing 1–2 s of no command. :meth:`select` requests a mode
     (``"translation"``, ``"rotation"``, ``"gripper"``); while a switch is under way
     :meth:`command` outputs zeros. :attr:`mode_switches` counts switches.
+
+    Nothing in direct control keeps the hand on an articulated object's path (the skill's
+    constraint does that in shared control), so a direction error while pulling a drawer
+    stretches the impedance spring sideways (§5.1.2). The user cannot see that (the handle
+    does not move sideways); they notice the strain only once the lateral force exceeds
+    ``notice_force`` (the arm visibly pulls sideways, the drawer binds) and then steer against
+    it — through the same interface, so after its reaction delay — until it has fallen below
+    half of that (:meth:`strain_correction`).
+
+    Parameters
+    ----------
+    seed : int
+    dt : float
+        SCT cycle, s.
+    inner : UserModel, optional
+        Interface model (default: :class:`SpaceMouseUser` with ``seed``).
+    notice_force : float
+        Lateral force (N) at which the user notices the strain; ``inf``: never.
     """
 
     name = "direct"
 
-    def __init__(self, seed: int, dt: float = 1.0 / 30.0, inner: UserModel | None = None) -> None:
+    def __init__(
+        self,
+        seed: int,
+        dt: float = 1.0 / 30.0,
+        inner: UserModel | None = None,
+        notice_force: float = 20.0,
+    ) -> None:
         self.inner = inner if inner is not None else SpaceMouseUser(seed, dt)
         self.rng = np.random.default_rng([seed, 7])
         self.dt = float(dt)
         self.mode = "translation"
         self.mode_switches = 0
+        self.notice_force = float(notice_force)
+        self.corrections = 0
         self._busy = 0.0
+        self._correcting = False
 
     def select(self, mode: str) -> bool:
         """Request ``mode``; returns True once it is active (after the switch time)."""
@@ -151,6 +181,25 @@ class DirectUser:
             self.mode_switches += 1
             self._busy = self.rng.uniform(1.0, 2.0)
         return self._busy <= 0
+
+    def strain_correction(self, lateral_force: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """Unit direction to steer along against a lateral strain, or None when not noticed.
+
+        Parameters
+        ----------
+        lateral_force : (3,) array
+            Force the environment exerts on the hand across the pulling direction (world, N).
+            Moving the hand along it relaxes the spring.
+        """
+        f = float(np.linalg.norm(lateral_force))
+        if not self._correcting and f > self.notice_force:
+            self._correcting = True
+            self.corrections += 1
+        elif self._correcting and f < 0.5 * self.notice_force:
+            self._correcting = False
+        if not self._correcting or f < 1e-9:
+            return None
+        return np.asarray(lateral_force, float) / f
 
     def command(self, intention: NDArray[np.float64], trigger: bool) -> tuple[NDArray, bool]:
         if self._busy > 0:

@@ -294,3 +294,81 @@ def test_library_worlds_follow_the_library_dir(tmp_path, monkeypatch):
     assert resolve_world("tiny") == tmp_path / "worlds" / "tiny.yaml"
     with pytest.raises(WorldError, match=r"nowhere: no such world file.*tiny"):
         resolve_world("nowhere")
+
+
+# ---------------------------------------------------------------- direct control per SPEC
+def _direct_drawer(inner, notice_force=float("inf"), seed=5):
+    from sctlearn.sim.engine import EdanSim
+    from sctlearn.sim.runner import _direct_trial, _prepare, _task_of
+    from sctlearn.sim.users import DirectUser
+
+    sk, _, sw, b, _ = _prepare("open_drawer", "kitchen", None)
+    sim = EdanSim(sw, seed=seed)
+    if isinstance(inner, _Skewed):
+        inner.world = sim.world
+    user = DirectUser(seed, inner=inner, notice_force=notice_force)
+    return _direct_trial(sk, sim, b, _task_of(sk.name), user, seed, 60.0, None)
+
+
+class _Skewed:
+    """An ideal interface that, while the hand holds something, turns every command by a fixed
+    angle about the vertical (a steady direction error while pulling)."""
+
+    def __init__(self, deg):
+        from sctlearn.sim.users import UserModel
+
+        self.world = None
+        self.inner = UserModel(0, noise=0.0, direction_error_deg=0.0)
+        a = np.radians(deg)
+        self.R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
+
+    def command(self, intention, trigger):
+        u, tr = self.inner.command(intention, trigger)
+        if self.world is not None and self.world.attached is not None:
+            u = self.R @ u
+        return np.clip(u, -1, 1), tr
+
+
+def test_direct_user_notices_strain_with_hysteresis():
+    from sctlearn.sim.users import DirectUser
+
+    u = DirectUser(0, notice_force=20.0)
+    assert u.strain_correction(np.array([0.0, 15.0, 0.0])) is None
+    d = u.strain_correction(np.array([0.0, 0.0, -25.0]))
+    assert np.allclose(d, [0, 0, -1])
+    assert np.allclose(u.strain_correction(np.array([12.0, 0.0, 0.0])), [1, 0, 0])  # > 10 N
+    assert u.strain_correction(np.array([9.0, 0.0, 0.0])) is None  # below half: relaxed
+    assert u.corrections == 1
+    never = DirectUser(0, notice_force=float("inf"))
+    assert never.strain_correction(np.array([1e4, 0.0, 0.0])) is None
+
+
+def test_direct_drawer_carries_the_interface_direction_error():
+    from sctlearn.sim.users import SpaceMouseUser, UserModel
+
+    ideal = _direct_drawer(UserModel(5, noise=0.0, direction_error_deg=0.0))
+    real = _direct_drawer(SpaceMouseUser(5))
+    assert ideal.success and real.success
+    # an ideal interface pulls along the drawer: only friction and the ±3 N estimate error
+    assert ideal.max_force_n < 15.0
+    # the ±10° direction error stretches the impedance spring across the drawer's joint
+    assert real.max_force_n > ideal.max_force_n + 5.0
+
+
+def test_direct_drawer_strain_correction_lowers_the_force():
+    off = _direct_drawer(_Skewed(12.0))
+    on = _direct_drawer(_Skewed(12.0), notice_force=15.0)
+    assert on.outcome["strain_corrections"] >= 1 and off.outcome["strain_corrections"] == 0
+    assert on.max_force_n < off.max_force_n
+    # a steady 12° error stops the arm before the drawer is open unless the user reacts
+    assert on.success and not off.success and off.outcome["safety_mode"]
+
+
+def test_safety_stop_holding_the_handle_fails_the_trial():
+    # a steady 30° error builds > 40 N across the drawer within the 0.3 m pull
+    res = _direct_drawer(_Skewed(30.0))
+    assert res.safety_stops == 1
+    assert res.outcome["safety_mode"] is True
+    assert not res.success
+    assert res.states_visited[-1] == "pull"
+    assert res.outcome["drawer_opening_m"] < 0.30
