@@ -147,7 +147,8 @@ def segment(
     A boundary is kept only when every demo has one of the same kind
     within --window after alignment; segments last at least --min-length.
 
-    Example: sctlearn segment demos/*.mcap --object drawer --out segments.json
+    Example: sctlearn segment demos/open_drawer/*.mcap --object 'drawer_handle$0'
+    --out segments.json
     """
     from sctlearn.segment.document import write_segments
     from sctlearn.segment.pipeline import METHODS, segment_demonstrations
