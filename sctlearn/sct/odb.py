@@ -64,20 +64,36 @@ def library_dir() -> Path:
     return checkout
 
 
-def _load_yaml(path: Path, error: type[Exception]) -> Any:
+def read_text(path: Path) -> str:
+    """The UTF-8 text of a skill / object / world file.
+
+    Raises
+    ------
+    InputFileError
+        ``PATH: no such file`` or ``PATH: cannot read (REASON)``.
+    """
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputFileError(f"{path}: no such file") from None
     except OSError as exc:
         raise InputFileError(f"{path}: cannot read ({exc.strerror})") from None
+
+
+def yaml_error_message(where: str | Path, exc: yaml.YAMLError) -> str:
+    """One-line ``WHERE: YAML syntax error at line L, column C: PROBLEM`` (1-based)."""
+    mark = getattr(exc, "problem_mark", None)
+    at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    problem = getattr(exc, "problem", None) or "invalid YAML"
+    return f"{where}: YAML syntax error{at}: {problem}"
+
+
+def _load_yaml(path: Path, error: type[Exception]) -> Any:
+    text = read_text(path)
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise error(f"{path}: YAML syntax error{where}: {problem}") from None
+        raise error(yaml_error_message(path, exc)) from None
 
 
 def pose_from_yaml(

@@ -51,7 +51,7 @@ from sctlearn.errors import (
 from sctlearn.sct._issues import Issue, Issues
 from sctlearn.sct.expr import ExpressionError, parse_mapping_row
 from sctlearn.sct.frames import AXES, EE_VARIANTS, WORLD_NAMES, FrameSpec, parse_frame, split_name
-from sctlearn.sct.odb import ObjectDatabase, library_dir
+from sctlearn.sct.odb import ObjectDatabase, library_dir, read_text, yaml_error_message
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -982,13 +982,6 @@ def _parse_state(name: str, s: Any, path: str, issues: Issues) -> State | None:
     )
 
 
-def _yaml_error(path: str, exc: yaml.YAMLError) -> str:
-    mark = getattr(exc, "problem_mark", None)
-    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-    problem = getattr(exc, "problem", None) or "invalid YAML"
-    return f"{path}: YAML syntax error{where}: {problem}"
-
-
 def resolve_skill_path(ref: str | Path, base_dir: Path | None = None) -> Path:
     """Path of a skill given as a path or a bare name (``approach`` → ``library/skills/…``).
 
@@ -1043,16 +1036,11 @@ class _Loader:
         self.cache: dict[tuple[str, tuple[tuple[str, str], ...]], Skill | None] = {}
 
     def read(self, path: Path, prefix: str) -> dict[str, Any] | None:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise InputFileError(f"{path}: no such file") from None
-        except OSError as exc:
-            raise InputFileError(f"{path}: cannot read ({exc.strerror})") from None
+        text = read_text(path)
         try:
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
-            msg = _yaml_error(path.name, exc)
+            msg = yaml_error_message(path.name, exc)
             self.issues.error(prefix.rstrip(": "), msg if prefix else msg.split(": ", 1)[1])
             return None
         if not isinstance(data, dict):
