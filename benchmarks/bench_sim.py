@@ -11,6 +11,11 @@ Usage::
     .venv/bin/python benchmarks/bench_sim.py            # both parts, 30 trials per cell
     .venv/bin/python benchmarks/bench_sim.py --rtf      # only the real-time factor
     .venv/bin/python benchmarks/bench_sim.py --trials 10 --json /tmp/bench_sim.json
+    .venv/bin/python benchmarks/bench_sim.py --no-rtf --sweep   # comparison + notice sweep
+
+3. ``--sweep``: direct-control open_drawer with the user noticing a lateral strain at
+   10 N, 20 N (default), 30 N or never (``DirectUser.notice_force``), the sensitivity of the
+   drawer baseline to that one behavioural assumption.
 """
 
 from __future__ import annotations
@@ -89,6 +94,11 @@ def comparison(trials: int, seed: int = 100) -> list[dict]:
                         "median_spill_ml": float(np.median([t.spill_ml for t in rep.trials])),
                         "median_switches": float(np.median([t.mode_switches for t in rep.trials])),
                         "safety_stops": int(sum(t.safety_stops for t in rep.trials)),
+                        "safety_mode_trials": int(
+                            sum(bool(t.outcome.get("safety_mode")) for t in rep.trials)
+                        ),
+                        "median_max_force_n": float(np.median([t.max_force_n for t in rep.trials])),
+                        "max_force_n": float(max(t.max_force_n for t in rep.trials)),
                         "median_time_all_s": float(np.median([t.time_s for t in rep.trials])),
                         "n_success": len(ok),
                         "wall_s": time.perf_counter() - t0,
@@ -98,14 +108,47 @@ def comparison(trials: int, seed: int = 100) -> list[dict]:
     return rows
 
 
+def notice_sweep(trials: int, seed: int = 100) -> list[dict]:
+    """Direct-control open_drawer vs the force at which the user notices a lateral strain."""
+    rows = []
+    for user in ("spacemouse", "emg"):
+        for nf in (10.0, 20.0, 30.0, float("inf")):
+            rep = run_trials(
+                "open_drawer",
+                "kitchen",
+                user,
+                trials,
+                seed=seed,
+                control="direct",
+                notice_force=nf,
+            )
+            rows.append(
+                {
+                    "user": user,
+                    "notice_force_n": nf if np.isfinite(nf) else "never",
+                    "success_rate": rep.success_rate,
+                    "median_time_s": rep.median_time_s,
+                    "safety_mode_trials": int(
+                        sum(bool(t.outcome.get("safety_mode")) for t in rep.trials)
+                    ),
+                    "median_max_force_n": float(np.median([t.max_force_n for t in rep.trials])),
+                    "max_force_n": float(max(t.max_force_n for t in rep.trials)),
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--trials", type=int, default=30)
     ap.add_argument("--rtf", action="store_true", help="only the real-time factor")
+    ap.add_argument("--no-rtf", action="store_true", help="skip the real-time factor")
+    ap.add_argument("--sweep", action="store_true", help="also the direct notice-force sweep")
     ap.add_argument("--json", default=None, help="write all figures to this file")
     args = ap.parse_args()
     out: dict = {"rtf": []}
-    for hz in (30.0, 1000.0):
+    for hz in () if args.no_rtf else (30.0, 1000.0):
         r = rtf_chain(hz)
         r["what"] = "chain only"
         out["rtf"].append(r)
@@ -116,6 +159,8 @@ def main() -> None:
         print(json.dumps(r), flush=True)
     if not args.rtf:
         out["comparison"] = comparison(args.trials)
+    if args.sweep:
+        out["notice_sweep"] = notice_sweep(args.trials)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

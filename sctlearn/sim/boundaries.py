@@ -118,6 +118,8 @@ class Boundaries:
     def project_out(self, points: npt.ArrayLike, sweeps: int = 20) -> NDArray[np.float64]:
         """Push points ``(..., 3)`` out of all zones (a few alternating sweeps)."""
         p = np.asarray(points, dtype=np.float64).copy()
+        if p.shape == (3,) and self._clear1(p):
+            return p  # scalar fast path (the controller's one point per 1 kHz sample)
         if not self.zones or np.all(self.signed_distance(p) >= 0):
             return p  # fast path: nothing inside
         for _ in range(sweeps):
@@ -130,6 +132,28 @@ class Boundaries:
                 sd = z.signed_distance(p)
                 p = p + np.where(sd < 0, 1e-3 - sd, 0.0)[..., None] * z.gradient(p)
         return p
+
+    def _clear1(self, p: NDArray[np.float64], eps: float = 1e-9) -> bool:
+        """True when the point ``(3,)`` is outside every zone by more than ``eps`` (plain
+        float arithmetic; a point within ``eps`` of a surface goes the exact way)."""
+        x, y, z = float(p[0]), float(p[1]), float(p[2])
+        for zone in self.zones:
+            c = zone.center
+            if zone.kind == "sphere":
+                dx, dy, dz = x - c[0], y - c[1], z - c[2]
+                if dx * dx + dy * dy + dz * dz <= (zone.radius + eps) ** 2:
+                    return False
+            elif zone.kind == "plane":
+                n = zone.normal
+                if (x - c[0]) * n[0] + (y - c[1]) * n[1] + (z - c[2]) * n[2] <= eps:
+                    return False
+            else:
+                dx, dy = x - c[0], y - c[1]
+                radial_out = dx * dx + dy * dy > (zone.radius + eps) ** 2
+                axial_out = z < zone.z[0] - eps or z > zone.z[1] + eps
+                if not (radial_out or axial_out):
+                    return False
+        return True
 
     def force(self, point: npt.ArrayLike, margin: float = 1e-3) -> NDArray[np.float64]:
         """Boundary force ``f_V`` ``(3,)`` at a point touching (within ``margin``) any zone.

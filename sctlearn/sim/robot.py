@@ -34,6 +34,7 @@ __all__ = [
     "chain_transforms",
     "chain_transforms1",
     "jacobian1",
+    "jacobians1",
     "forward_kinematics",
     "jacobian",
     "chair_pose",
@@ -179,6 +180,34 @@ def jacobian1(frames: NDArray[np.float64], point_index: int = 9) -> NDArray[np.f
     return J
 
 
+def jacobians1(frames: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """End-effector Jacobian ``(6, 8)`` and elbow position Jacobian ``(3, 8)`` in one pass.
+
+    Equal to ``jacobian1(frames)`` and ``jacobian1(frames, ELBOW_INDEX)[:3]`` (the joint axes
+    and origins are shared; the controller needs both every iteration).
+    """
+    axes = np.empty((8, 3))
+    origins = np.empty((8, 3))
+    axes[0] = frames[0, :3, 1]
+    origins[0] = frames[0, :3, 3]
+    axes[1:] = frames[0:7, :3, 2]
+    origins[1:] = frames[0:7, :3, 3]
+    J = np.empty((6, 8))
+    d = frames[9, :3, 3] - origins
+    J[0] = axes[:, 1] * d[:, 2] - axes[:, 2] * d[:, 1]
+    J[1] = axes[:, 2] * d[:, 0] - axes[:, 0] * d[:, 2]
+    J[2] = axes[:, 0] * d[:, 1] - axes[:, 1] * d[:, 0]
+    J[3:] = axes.T
+    Je = np.zeros((3, 8))
+    n = ELBOW_INDEX + 1
+    a = axes[:n]
+    d = frames[ELBOW_INDEX, :3, 3] - origins[:n]
+    Je[0, :n] = a[:, 1] * d[:, 2] - a[:, 2] * d[:, 1]
+    Je[1, :n] = a[:, 2] * d[:, 0] - a[:, 0] * d[:, 2]
+    Je[2, :n] = a[:, 0] * d[:, 1] - a[:, 1] * d[:, 0]
+    return J, Je
+
+
 def forward_kinematics(q: npt.ArrayLike) -> NDArray[np.float64]:
     """End-effector poses ``ee2chair`` ``(..., 4, 4)`` of joint vectors ``(..., 8)``."""
     return chain_transforms(q)[..., 9, :, :]
@@ -269,10 +298,38 @@ class WholeBodyController:
         self.q = np.asarray(self.q, dtype=np.float64).copy()
         self.chair_velocity = np.zeros(2)
         self._driving = False
+        # caches (exact: recomputed whenever the joints / the wheelchair pose change)
+        self._fk_q: NDArray[np.float64] | None = None
+        self._fk: NDArray[np.float64] | None = None
+        self._chair_key: tuple[float, float, float] | None = None
+        self._chair_H = np.eye(4)
+        self._chair_inv = np.eye(4)
+        self._base_p = np.zeros(3)
+
+    def _frames(self) -> NDArray[np.float64]:
+        """:func:`chain_transforms1` of the current joints (cached while they are unchanged).
+
+        The returned array is shared with the cache: read it, don't modify it.
+        """
+        if self._fk_q is None or not (self._fk_q == self.q).all():
+            self._fk = chain_transforms1(self.q)
+            self._fk_q = self.q.copy()
+        return self._fk  # type: ignore[return-value]
+
+    def _chair(self) -> None:
+        key = (float(self.chair[0]), float(self.chair[1]), float(self.chair[2]))
+        if key != self._chair_key:
+            self._chair_H = chair_pose(*key)
+            self._chair_inv = se3.inv(self._chair_H)
+            mount = np.eye(4)
+            mount[:3, 3] = MOUNT_XYZ
+            self._base_p = (self._chair_H @ mount)[:3, 3].copy()
+            self._chair_key = key
 
     def chair2world(self) -> NDArray[np.float64]:
         """Current wheelchair pose in the world ``(4, 4)``."""
-        return chair_pose(*self.chair)
+        self._chair()
+        return self._chair_H.copy()
 
     def ee2world(self) -> NDArray[np.float64]:
         """End-effector pose from the current joints and wheelchair ``(4, 4)``."""
@@ -290,7 +347,8 @@ class WholeBodyController:
 
     def move_chair(self, ee_target2world: NDArray[np.float64], dt: float) -> None:
         """Drive the wheelchair so the target stays inside the reach band (§3.5.2)."""
-        base = self.base2world()[:3, 3]
+        self._chair()
+        base = self._base_p
         d = ee_target2world[:3, 3] - base
         dh = d[:2]
         r = float(np.linalg.norm(d))
@@ -322,10 +380,11 @@ class WholeBodyController:
         null space ``N = I − J⁺J``; joints are clipped to :data:`JOINT_LIMITS`.
         """
         self.move_chair(ee_target2world, dt)
-        target = se3.inv(self.chair2world()) @ ee_target2world
+        self._chair()
+        target = self._chair_inv @ ee_target2world
         lam2 = self.damping**2
-        eye6 = np.eye(6)
-        frames = chain_transforms1(self.q)
+        eye6 = _EYE6
+        frames = self._frames()
         for it in range(self.max_iterations):
             ee = frames[9]
             e = np.empty(6)
@@ -337,20 +396,23 @@ class WholeBodyController:
                 and float(e[3:] @ e[3:]) < 1e-4
             ):
                 break  # converged (1 mm, 0.01 rad) after the minimum number of iterations
-            J = jacobian1(frames)
+            J, Je = jacobians1(frames)
             JJt = J @ J.T + lam2 * eye6
             J_pinv = J.T @ np.linalg.solve(JJt, eye6)
             dq = J_pinv @ e
             # elbow null-space task: elbow towards a point above/outside the shoulder
             elbow = frames[ELBOW_INDEX, :3, 3]
             elbow_goal = MOUNT_XYZ + ELBOW_GOAL
-            Je = jacobian1(frames, ELBOW_INDEX)[:3]
             dq_null = self.elbow_gain * Je.T @ (elbow_goal - elbow)
             dq_null += self.posture_gain * (HOME_Q - self.q)
-            dq += (np.eye(8) - J_pinv @ J) @ dq_null
+            dq += (_EYE8 - J_pinv @ J) @ dq_null
             self.q = np.clip(self.q + dq, -JOINT_LIMITS, JOINT_LIMITS)
-            frames = chain_transforms1(self.q)
-        return self.chair2world() @ frames[9]
+            frames = self._frames()
+        return self._chair_H @ frames[9]
+
+
+_EYE6 = np.eye(6)
+_EYE8 = np.eye(8)
 
 
 #: Home configuration (rad): arm folded in front of the mount, hand pointing forward.

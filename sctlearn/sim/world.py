@@ -481,6 +481,15 @@ class SimWorld:
             H = o.pose()
             R = H[:3, :3]
             local = R.T @ (p - H[:3, 3])
+            lo_hi = o.__dict__.get("_box_arrays")
+            if lo_hi is None:
+                lo_hi = (
+                    np.array([b[0] for b in boxes], float),
+                    np.array([b[1] for b in boxes], float),
+                )
+                o.__dict__["_box_arrays"] = lo_hi
+            if not ((local > lo_hi[0]) & (local < lo_hi[1])).all(axis=1).any():
+                continue  # outside every box (the same test as _box_push_out, all at once)
             moved = local
             for box in boxes:
                 face = box[2] if len(box) > 2 else None

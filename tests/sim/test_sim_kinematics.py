@@ -198,3 +198,23 @@ def test_fast_single_configuration_kinematics_match_batched(rng):
             np.testing.assert_allclose(
                 robot.jacobian1(F, idx), robot.jacobian(q, point_index=idx), atol=1e-13
             )
+        J, Je = robot.jacobians1(F)
+        np.testing.assert_array_equal(J, robot.jacobian1(F))
+        np.testing.assert_array_equal(Je, robot.jacobian1(F, robot.ELBOW_INDEX)[:3])
+
+
+def test_controller_caches_follow_joint_and_chair_changes():
+    ctrl = robot.WholeBodyController(q=robot.HOME_Q.copy())
+    F0 = ctrl._frames()
+    ctrl.q[2] += 0.3  # an in-place change must not reuse stale kinematics
+    np.testing.assert_allclose(ctrl._frames(), robot.chain_transforms1(ctrl.q), atol=0)
+    assert not np.allclose(F0[9], ctrl._frames()[9])
+    ctrl.chair[:] = (0.4, -0.2, 0.7)
+    np.testing.assert_allclose(ctrl.chair2world(), robot.chair_pose(0.4, -0.2, 0.7), atol=0)
+    np.testing.assert_allclose(
+        ctrl.ee2world(), robot.chair_pose(0.4, -0.2, 0.7) @ robot.forward_kinematics(ctrl.q)
+    )
+    target = ctrl.ee2world()
+    target[:3, 3] += [0.01, 0.0, -0.01]
+    reached = ctrl.track(target, 0.001)
+    np.testing.assert_allclose(reached, ctrl.chair2world() @ robot.forward_kinematics(ctrl.q))
