@@ -7,22 +7,12 @@ from __future__ import annotations
 import json
 
 import pytest
+from cli_checks import one_error
 from typer.testing import CliRunner
 
 from sctlearn.cli import app
 
 runner = CliRunner()
-
-
-def one_error(res, fragment: str) -> str:
-    """Assert a failed command printed exactly one ``error:`` line containing ``fragment``."""
-    assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
-    assert "Traceback" not in res.output and "Traceback" not in res.stderr
-    assert res.exception is None or isinstance(res.exception, SystemExit)
-    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("error:")]
-    assert len(lines) == 1, res.stderr
-    assert fragment in lines[0], lines[0]
-    return lines[0]
 
 
 def _table(tmp_path, name, rows):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from cli_checks import one_error
 from test_sct_skill_errors import BASE
 from typer.testing import CliRunner
 
@@ -30,17 +31,6 @@ def _set(d: dict, keys: tuple, value) -> None:
     for k in keys[:-1]:
         d = d[k]
     d[keys[-1]] = value
-
-
-def one_error(res, fragment: str) -> str:
-    """Assert a failed command printed exactly one ``error:`` line containing ``fragment``."""
-    assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
-    assert "Traceback" not in res.output and "Traceback" not in res.stderr
-    assert res.exception is None or isinstance(res.exception, SystemExit)
-    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("error:")]
-    assert len(lines) == 1, res.stderr
-    assert fragment in lines[0], lines[0]
-    return lines[0]
 
 
 def _orphan(d):

@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from cli_checks import one_error
 from segment_generator import drawer_task, make_demos, random_task
 from typer.testing import CliRunner
 
@@ -16,17 +17,6 @@ from sctlearn.cli import app
 from sctlearn.io.mcap_write import write_demonstration
 
 runner = CliRunner()
-
-
-def one_error(res, fragment: str) -> str:
-    """Assert a failed command printed exactly one ``error:`` line containing ``fragment``."""
-    assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
-    assert "Traceback" not in res.output and "Traceback" not in res.stderr
-    assert res.exception is None or isinstance(res.exception, SystemExit)
-    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("error:")]
-    assert len(lines) == 1, res.stderr
-    assert fragment in lines[0], lines[0]
-    return lines[0]
 
 
 def warning_lines(res) -> list[str]:
