@@ -155,6 +155,10 @@ def segment(
 
     if method not in METHODS:
         raise ArgumentError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+    if plot is not None:
+        from sctlearn.viz.segment import image_format
+
+        image_format(plot)  # fail before the work, not after it
     kw = io_opt.load_kwargs(
         pose_topic=pose_topic,
         wrench_topic=wrench_topic,
@@ -188,6 +192,7 @@ def segment(
             progress=on_progress,
         )
     if out is not None:
+        doc = doc.relocated(Path(out).parent)  # demo paths relative to the document
         write_segments(doc, out)
     if plot is not None:
         from sctlearn.viz.segment import plot_segments

@@ -254,6 +254,26 @@ class SegmentDocument:
             _check_count(i, rec, d)
         return replace(self, _demos=list(demos))
 
+    def relocated(self, out_dir: str | os.PathLike[str]) -> SegmentDocument:
+        """A copy whose relative demo paths are relative to ``out_dir`` instead of the
+        current directory, for a document written into ``out_dir`` (it then reloads its
+        demos from wherever it is read: relative paths are tried from the current directory,
+        then from the document's directory). Absolute and unresolvable paths are kept."""
+        target = Path(out_dir).resolve()
+        if target == Path.cwd().resolve():
+            return self
+        recs = []
+        for rec in self.demo_records:
+            rec = dict(rec)
+            p = Path(rec["path"]) if rec.get("path") else None
+            if p is not None and not p.is_absolute() and p.exists():
+                try:
+                    rec["path"] = Path(os.path.relpath(p.resolve(), target)).as_posix()
+                except ValueError:  # another drive (Windows)
+                    rec["path"] = str(p.resolve())
+            recs.append(rec)
+        return replace(self, demo_records=recs)
+
     def segment_poses(self, k: int) -> list[NDArray[np.float64]]:
         """Poses of segment ``k`` in every demonstration.
 

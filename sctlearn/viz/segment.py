@@ -12,11 +12,32 @@ from pathlib import Path
 
 import numpy as np
 
+from sctlearn.errors import ArgumentError
 from sctlearn.io.atomic import atomic_path
 from sctlearn.segment.candidates import path_curvature, path_speed
 from sctlearn.segment.document import SegmentDocument
 
-__all__ = ["plot_segments"]
+__all__ = ["plot_segments", "image_format"]
+
+
+def image_format(path: str | os.PathLike[str]) -> str:
+    """The matplotlib format named by ``path``'s suffix (``png`` without one).
+
+    Raises
+    ------
+    ArgumentError
+        If matplotlib cannot write that format (the message lists the ones it can).
+    """
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    known = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in known:
+        raise ArgumentError(
+            f"{path}: unsupported image format '.{fmt}' (use one of "
+            f"{', '.join('.' + k for k in sorted(known))})"
+        )
+    return fmt
 
 
 def plot_segments(doc: SegmentDocument, path: str | os.PathLike[str], dpi: int = 110) -> None:
@@ -90,6 +111,6 @@ def plot_segments(doc: SegmentDocument, path: str | os.PathLike[str], dpi: int =
         ax.set_xlim(0, 1)
         ax.grid(alpha=0.3)
     out = Path(path)
-    fmt = out.suffix.lstrip(".").lower() or "png"
+    fmt = image_format(out)
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format=fmt, dpi=dpi)

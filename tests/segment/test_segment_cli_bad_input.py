@@ -106,3 +106,39 @@ def test_segment_cli_bad_different_frames(files):
 )
 def test_segment_cli_bad_options(files, args, fragment):
     one_error(runner.invoke(app, ["segment", *map(str, files["good"][:2]), *args]), fragment)
+
+
+def test_segment_cli_bad_plot_format_fails_before_the_work(files, tmp_path):
+    out = tmp_path / "s.json"
+    line = one_error(
+        runner.invoke(
+            app,
+            ["segment", *map(str, files["good"][:2]), "--plot", "seg.xyz", "--out", str(out)],
+        ),
+        "seg.xyz: unsupported image format '.xyz' (use one of ",
+    )
+    assert ".png" in line and ".svg" in line
+    assert not out.exists()
+
+
+def test_segment_cli_document_elsewhere_reloads_from_any_directory(files, tmp_path, monkeypatch):
+    """Relative demo paths are written relative to the document, so ``fit`` (or any reader)
+    finds the demos whether it runs in the segmenting directory or next to the document."""
+    from sctlearn.segment.document import read_segments
+
+    work = files["good"][0].parent
+    monkeypatch.chdir(work)
+    out = tmp_path / "deep" / "segments.json"
+    names = [p.name for p in files["good"][:2]]
+    res = runner.invoke(app, ["segment", *names, "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.stderr
+    rec_paths = [d["path"] for d in json.loads(out.read_text())["demos"]]
+    assert [d["path"] for d in json.loads(res.stdout)["demos"]] == rec_paths  # same document
+    assert all(
+        not p.startswith("/") and p.endswith(n) for p, n in zip(rec_paths, names, strict=True)
+    )
+    for cwd in (work, out.parent, tmp_path):
+        monkeypatch.chdir(cwd)
+        assert [d.n for d in read_segments(out).demos] == [
+            d["n_poses"] for d in json.loads(out.read_text())["demos"]
+        ]
