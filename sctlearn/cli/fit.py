@@ -157,7 +157,7 @@ def fit(
         for k, v in io_opt.load_kwargs(
             rate=rate, columns=columns, format=fmt, pose_topic=pose_topic
         ).items()
-        if v not in (None, False, "header")
+        if v is not None and v is not False and v != "header"  # keep --rate 0 (an error)
     }
     segments = load_segments(source, **kw)
     with progress(not json_out and sys.stderr.isatty()) as bar:

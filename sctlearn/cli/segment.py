@@ -27,7 +27,7 @@ def _load(
     task = bar.add_task("loading", total=len(paths))
     demos: list[Demonstration] = []
     records: list[dict[str, Any]] = []
-    opts = {k: v for k, v in kw.items() if v not in (None, False)}
+    opts = {k: v for k, v in kw.items() if v is not None and v is not False}  # keep rate=0
     opts["time_base"] = kw["time_base"]
     for p in paths:
         loaded = load_demonstrations([p], **({**opts, "object": obj} if obj else opts))

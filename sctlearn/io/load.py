@@ -284,7 +284,7 @@ class _Loader:
         )
         for note in self.notes:
             log.info("%s", note)
-        return demo.resample(rate) if rate else demo
+        return demo.resample(rate) if rate is not None else demo
 
     # ------------------------------------------------------------------ roles
     def _poses(self, topic: str, rows: list[tuple]):

@@ -248,7 +248,7 @@ def demo_from_columns(
         has_orientation=has_orientation,
         source=src,
     )
-    if has_time and rate:
+    if has_time and rate is not None:
         demo = demo.resample(rate)
     return demo
 

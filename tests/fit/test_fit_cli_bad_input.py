@@ -86,3 +86,9 @@ def test_fit_cli_bad_segments_file(tmp_path, content, fragment):
     f = tmp_path / "segs.json"
     f.write_text(content)
     one_error(_fit(f, tmp_path), fragment)
+
+
+def test_fit_cli_bad_resampling_rate(repo_dir, tmp_path):
+    """``--rate 0`` used to be dropped silently (0 compared equal to False)."""
+    mcap = repo_dir / "demos" / "open_drawer" / "open_drawer_00.mcap"
+    one_error(_fit(mcap, tmp_path, "--rate", "0"), "resample: rate must be positive, got 0")

@@ -170,3 +170,13 @@ def test_io_cli_bad_unreachable_frame_and_object(tmp_path):
         w.write_tf(t, "camera", "mug", se3.identity(n))
     one_error(segment(path, "--object", "mug"), "missing link between 'camera'")
     one_error(segment(path, "--frame", "tool0"), "frame 'tool0' does not appear in the tf tree")
+
+
+@pytest.mark.parametrize("rate", ["0", "-3"])
+def test_io_cli_bad_resampling_rate(repo_dir, tmp_path, rate):
+    """``--rate 0`` used to be ignored silently (treated as "no resampling")."""
+    mcap = repo_dir / "demos" / "open_drawer" / "open_drawer_00.mcap"
+    one_error(segment(mcap, "--rate", rate), f"resample: rate must be positive, got {rate}")
+    table = tmp_path / "track.txt"
+    table.write_text("t x y z\n" + "".join(f"{0.1 * i:g} {0.01 * i} 0 0\n" for i in range(20)))
+    one_error(segment(table, "--rate", rate), "rate must be positive")
