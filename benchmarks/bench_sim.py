@@ -1,8 +1,10 @@
 """Simulated EDAN benchmarks (run by hand; results go to docs/benchmarks.md).
 
-1. Real-time factor of the full chain (30 Hz SCT → 1 kHz interpolator → whole-body
-   controller → world) for 60 s of open-drawer trials on one core, with the controller at
-   30 Hz (default) and at 1 kHz, with and without the simulated user / SCT runtime.
+1. Real-time factor (simulated s per wall s, and per CPU s of this process — the CPU
+   figure is the one to compare on a shared machine) of the full chain (30 Hz SCT → 1 kHz
+   interpolator → whole-body controller → world) for 60 s of open-drawer trials on one
+   core, with the controller at 30 Hz (default) and at 1 kHz, with and without the
+   simulated user / SCT runtime.
 2. The thesis' Table 5.1-style comparison: pour and open_drawer with the spacemouse and EMG
    users, N seeded trials each, shared control (library skills) vs direct control.
 
@@ -34,13 +36,14 @@ from sctlearn.sim.world import SimWorld
 
 def rtf_session(controller_hz: float, seconds: float = 60.0) -> dict:
     """Open-drawer trials back to back until ``seconds`` of simulated time."""
-    sim_t, wall, k = 0.0, 0.0, 0
+    sim_t, wall, cpu, k = 0.0, 0.0, 0.0, 0
     while sim_t < seconds:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         rep = run_trials(
             "open_drawer", "kitchen", "spacemouse", 1, seed=k, controller_hz=controller_hz
         )
         wall += time.perf_counter() - t0
+        cpu += time.process_time() - c0
         sim_t += rep.trials[0].time_s
         k += 1
     return {
@@ -48,6 +51,8 @@ def rtf_session(controller_hz: float, seconds: float = 60.0) -> dict:
         "sim_s": sim_t,
         "wall_s": wall,
         "rtf": sim_t / wall,
+        "cpu_s": cpu,
+        "rtf_cpu": sim_t / cpu,
         "trials": k,
     }
 
@@ -58,19 +63,21 @@ def rtf_chain(controller_hz: float, seconds: float = 60.0) -> dict:
     sim = EdanSim(w, seed=0, controller_hz=controller_hz)
     H0 = sim.status.ee_frame
     n = int(seconds * 30)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(n):
         s = k / 30.0
         T = H0.copy()
         T[:3, 3] += [0.08 * np.sin(0.4 * s), 0.1 * np.sin(0.2 * s), 0.05 * np.sin(0.3 * s)]
         T[:3, :3] = se3.so3_exp([0.0, 0.0, 0.3 * np.sin(0.25 * s)]) @ H0[:3, :3]
         sim.step_shared(T)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {
         "controller_hz": controller_hz,
         "sim_s": n / 30.0,
         "wall_s": wall,
         "rtf": n / 30.0 / wall,
+        "cpu_s": cpu,
+        "rtf_cpu": n / 30.0 / cpu,
     }
 
 
