@@ -307,11 +307,21 @@ def align(
             if callback is not None:
                 callback(done, total)
 
+    tiny = 1e-12 * max(float(costs.max()), 1e-12)
+    for i, j in zip(*np.nonzero(np.triu(costs <= tiny, k=1)), strict=True):
+        warnings.warn(
+            f"{_name(demos[int(j)], int(j))} aligns exactly onto "
+            f"{_name(demos[int(i)], int(i))} (DTW cost 0: the same recording given twice?)",
+            DataWarning,
+            stacklevel=2,
+        )
     outliers: list[int] = []
     if h >= 3:
         others = np.sort(costs + np.diag(np.full(h, np.inf)), axis=1)[:, : h - 1]
         typical = others[:, (h - 2) // 2]  # lower median of the costs to the other demos
-        level = float(np.median(typical))
+        # identical demos (cost 0) would make every other demo look like an outlier
+        distinct = typical[typical > tiny]
+        level = float(np.median(distinct)) if distinct.size else 0.0
         outliers = [int(i) for i in np.flatnonzero(typical > outlier_factor * max(level, 1e-12))]
         for i in outliers:
             warnings.warn(

@@ -142,3 +142,17 @@ def test_segment_cli_document_elsewhere_reloads_from_any_directory(files, tmp_pa
         assert [d.n for d in read_segments(out).demos] == [
             d["n_poses"] for d in json.loads(out.read_text())["demos"]
         ]
+
+
+def test_segment_cli_same_demo_twice_warns_and_flags_no_outlier(files):
+    """Two identical demos made the typical DTW cost 0, so the third (related) demo was
+    reported as unrelated with a ratio of ~1e11; now the duplicate is named instead."""
+    g = [str(p) for p in files["good"]]
+    res = runner.invoke(app, ["segment", g[0], g[0], g[1], "--json"])
+    ws = warning_lines(res)
+    assert any("demo 1" in w and "aligns exactly onto demo 0" in w for w in ws), ws
+    assert not any("looks unrelated" in w for w in ws), ws
+    assert json.loads(res.stdout)["alignment"]["outliers"] == []
+    # a genuinely unrelated demo is still named beside a duplicate pair
+    res = runner.invoke(app, ["segment", g[0], g[0], g[1], g[2], str(files["unrelated"])])
+    assert any("unrelated.mcap" in w and "looks unrelated" in w for w in warning_lines(res))
