@@ -97,12 +97,12 @@ def _boundary_errors(run, truth, k: int) -> list[float]:
             marks=pytest.mark.xfail(
                 strict=True,
                 reason=(
-                    "push_forward -> push_down: the segmenter puts the boundary at the "
-                    "contact_on edge (palm touches the drawer front, ~6 % of the duration "
-                    "before the true phase change); the true change is the start of the "
-                    "8 mm downward press after a 0.2-0.5 s hold, which the curvature "
-                    "candidates merge with the press -> pull turn (turns closer than "
-                    "min_distance = 3 cm of arc are one) and no signal detects"
+                    "push_forward -> push_down: the boundary is found at the contact_on edge "
+                    "(within 0.12 s of |F| first exceeding 5 N, where open_drawer.yaml's own "
+                    "push_forward -> push_down transition fires), but truth.json starts "
+                    "push_down after the simulated user's 0.2-0.5 s hold in contact, 0.8-1.2 s "
+                    "(5.6-7.1 % of the duration) later; the 8 mm press that follows is shorter "
+                    "than the curvature min_distance (3 cm of arc), so no candidate marks it"
                 ),
             ),
         ),
