@@ -18,6 +18,8 @@ from numpy.typing import NDArray
 
 from sctlearn import se3
 from sctlearn.constraints import (
+    FIT_SURFACES,
+    FIT_VOLUMES,
     ArcCircle,
     AxialRotation,
     Cone,
@@ -36,17 +38,8 @@ Array = NDArray[np.float64]
 
 __all__ = ["SyntheticSegment", "make_segment", "parameter_errors", "GENERATED"]
 
-GENERATED = (
-    "Plane",
-    "Planar",
-    "Line",
-    "Prismatic",
-    "ArcCircle",
-    "AxialRotation",
-    "Cone",
-    "CurvedFunnel",
-    "Cylinder",
-)
+#: the models the generator can make segments for: the nine fitted ones
+GENERATED = FIT_SURFACES + FIT_VOLUMES
 
 
 @dataclass(frozen=True)
