@@ -236,6 +236,10 @@ def curvature_candidates(
         of the local range above its minimum) between the two nodes around the turn
         (± ``step``), so a pause at a corner puts the boundary in the middle of the pause.
     """
+    if not (0 < min_turn_deg < 180):
+        raise SegmentationError(
+            f"curvature: min_turn_deg (--min-turn) must be in (0, 180) degrees, got {min_turn_deg}"
+        )
     pc = path_curvature(demo, step=step, chord=chord, time_smooth=time_smooth)
     if pc.turn.size < 3:
         return []

@@ -102,6 +102,8 @@ def test_segment_cli_bad_different_frames(files):
         (["--min-length", "0"], "min_length must be positive"),
         (["--window", "-1"], "window must be positive"),
         (["--method", "magic"], "--method must be one of"),
+        (["--min-turn", "-5"], "min_turn_deg (--min-turn) must be in (0, 180) degrees, got -5"),
+        (["--force-on", "5", "--force-off", "10"], "off (10.0) must not exceed on (5.0)"),
     ],
 )
 def test_segment_cli_bad_options(files, args, fragment):
