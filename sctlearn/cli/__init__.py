@@ -7,8 +7,14 @@ through a ``register(app)`` function; the modules are listed in :data:`COMMAND_M
 from __future__ import annotations
 
 import importlib
+import sys
 
 import typer
+
+try:  # typer >= 0.22 vendors click; older releases depend on it
+    from typer._click import exceptions as click_exceptions
+except ImportError:  # pragma: no cover - depends on the installed typer
+    from click import exceptions as click_exceptions
 
 from sctlearn import __version__
 
@@ -60,9 +66,31 @@ for _name in COMMAND_MODULES:
     importlib.import_module(f"sctlearn.cli.{_name}").register(app)
 
 
-def main() -> None:
-    """Console-script entry point."""
-    app()
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point.
+
+    Usage mistakes (unknown option, missing argument, bad value) are printed like every other
+    error: one ``error: …`` line on stderr naming the command's ``--help``, exit code 2.
+    """
+    args = sys.argv[1:] if argv is None else list(argv)
+    try:
+        code = app(args=args, prog_name="sctlearn", standalone_mode=False)
+    except click_exceptions.NoArgsIsHelpError as exc:
+        # `sctlearn` or `sctlearn CMD` alone: show the help, as click would
+        print(exc.format_message(), file=sys.stderr)
+        sys.exit(exc.exit_code)
+    except click_exceptions.UsageError as exc:
+        where = exc.ctx.command_path if exc.ctx is not None else "sctlearn"
+        message = " ".join(exc.format_message().split())
+        print(f"error: {message} (see '{where} --help')", file=sys.stderr)
+        sys.exit(exc.exit_code)
+    except (typer.Abort, KeyboardInterrupt):
+        print("error: aborted", file=sys.stderr)
+        sys.exit(130)
+    except click_exceptions.ClickException as exc:
+        print(f"error: {' '.join(exc.format_message().split())}", file=sys.stderr)
+        sys.exit(exc.exit_code)
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 __all__ = ["app", "main", "COMMAND_MODULES"]
