@@ -44,7 +44,12 @@ def run(
         ),
     ] = "spacemouse",
     trials: Annotated[int, typer.Option("--trials", "-n", help="Number of trials.")] = 1,
-    seed: Annotated[int, typer.Option("--seed", help="Seed; trial k uses [seed, k].")] = 0,
+    seed: Annotated[
+        int,
+        typer.Option(
+            "--seed", help="Seed; trial k draws from the pair (seed, k), so results repeat exactly."
+        ),
+    ] = 0,
     control: Annotated[
         str | None,
         typer.Option(
