@@ -6,7 +6,7 @@ listed with its input mappings, active constraints and the predicates of its tra
 
 from __future__ import annotations
 
-from sctlearn.sct.skill import Skill, State, Transition
+from sctlearn.sct.model import Skill, State, Transition
 
 __all__ = ["render_text", "render_mermaid", "render_dot", "render_yaml", "render", "FORMATS"]
 

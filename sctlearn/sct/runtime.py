@@ -44,16 +44,9 @@ from sctlearn.sct._fast import (
 )
 from sctlearn.sct.expr import parse_mapping_row
 from sctlearn.sct.frames import EE_VARIANTS, FrameContext, FrameSpec, split_name
+from sctlearn.sct.model import ActiveConstraint, InputMapping, Predicate, Skill, Transition
 from sctlearn.sct.odb import WorldModel
-from sctlearn.sct.skill import (
-    ActiveConstraint,
-    InputMapping,
-    Predicate,
-    Skill,
-    Transition,
-    load_skill,
-    model_kwargs_names,
-)
+from sctlearn.sct.validate import load_skill, model_kwargs_names
 
 __all__ = ["RobotStatus", "StepResult", "SkillInstance"]
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from sctlearn.sct.skill import (
+from sctlearn.sct.model import (
     DISTANCE_FUNCTIONS,
     FUNCTIONAL_CONSTRAINTS,
     FUNCTIONAL_MAPPINGS,
