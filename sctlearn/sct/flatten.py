@@ -24,9 +24,7 @@ from typing import Any
 
 import yaml
 
-from sctlearn.errors import (
-    InputFileError,
-)
+from sctlearn.errors import InputFileError
 from sctlearn.sct._issues import Issues
 from sctlearn.sct.expr import ExpressionError, parse_mapping_row
 from sctlearn.sct.frames import split_name

@@ -15,9 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sctlearn.errors import (
-    SkillError,
-)
+from sctlearn.errors import SkillError
 from sctlearn.sct._issues import Issue
 from sctlearn.sct.frames import EE_VARIANTS, WORLD_NAMES, FrameSpec, split_name
 

@@ -10,9 +10,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from sctlearn.errors import (
-    InputFileError,
-)
+from sctlearn.errors import InputFileError
 from sctlearn.sct._issues import Issues
 from sctlearn.sct.expr import ExpressionError, parse_mapping_row
 from sctlearn.sct.frames import FrameSpec, parse_frame

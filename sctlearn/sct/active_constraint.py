@@ -1,0 +1,265 @@
+"""Compiled active constraints (thesis §4.3, Algorithm 2, eq. 4.4): DOF fixes, explicit
+constraint models bound to world frames, and the functional ``tilt_towards`` constraint.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sctlearn import se3
+from sctlearn.errors import ModelError, SkillError
+from sctlearn.sct._fast import euler_to_matrix, inv1, matrix_to_euler, rot_exp, rot_log
+from sctlearn.sct.feature import _Feature, _interp, _reattach
+from sctlearn.sct.frames import EE_VARIANTS, FrameContext, FrameSpec, split_name
+from sctlearn.sct.model import ActiveConstraint, Skill
+from sctlearn.sct.validate import model_kwargs_names
+
+
+def _resolve_kwarg(v: Any, ctx: FrameContext, attrs: dict[str, dict[str, Any]]) -> Any:
+    if isinstance(v, FrameSpec):
+        return ctx.value(v)
+    if isinstance(v, tuple) and v and isinstance(v[0], str):
+        tag = v[0]
+        if tag == "origin_position":
+            return ctx.pose(v[1])[:3, 3].copy()
+        if tag == "origin_axis":
+            from sctlearn.sct.frames import AXES
+
+            H = ctx.pose(v[1])
+            ax = str(v[2]).upper()
+            if ax not in AXES:
+                raise SkillError(f"Prismatic: unknown axis {v[2]!r} (valid: X, Y, Z, -X, -Y, -Z)")
+            i, s = AXES[ax]
+            return s * H[:3, i]
+        if tag == "origin_quaternion":
+            return se3.quaternions_from_matrices(ctx.pose(v[1])[:3, :3])
+        if tag == "attribute":
+            ent, attr = split_name(v[1])
+            return attrs[ent][attr]
+    if isinstance(v, tuple):
+        return np.asarray(v, dtype=np.float64)
+    return v
+
+
+def _to_local(spec: Any, value: Any, world2ref: NDArray[np.float64], ctx: FrameContext) -> Any:
+    """Express a frame-valued keyword (resolved in the world) in the model's reference frame."""
+    kind = None
+    if isinstance(spec, FrameSpec):
+        kind = "pose" if spec.axis is None else ("point" if spec.axis == "position" else "dir")
+    elif isinstance(spec, tuple) and spec and isinstance(spec[0], str):
+        kind = {"origin_position": "point", "origin_axis": "dir", "origin_quaternion": "quat"}.get(
+            spec[0]
+        )
+    if kind == "point":
+        return world2ref[:3, :3] @ value + world2ref[:3, 3]
+    if kind == "dir":
+        return world2ref[:3, :3] @ value
+    if kind == "pose":
+        return world2ref @ value
+    if kind == "quat":
+        return se3.quaternions_from_matrices(world2ref[:3, :3] @ ctx.pose(spec[1])[:3, :3])
+    return value
+
+
+def _kwarg_dynamic(v: Any, skill: Skill) -> bool:
+    specs = []
+    if isinstance(v, FrameSpec):
+        specs = [v]
+    elif isinstance(v, tuple) and len(v) > 1 and isinstance(v[1], FrameSpec):
+        specs = [v[1]]
+    for s in specs:
+        for n in s.names():
+            ent, _ = split_name(n)
+            if n == "EE.START_OF_STATE":
+                continue  # constant within a state; the cache key includes the state entry
+            if (
+                n in EE_VARIANTS
+                or ent == "EE"
+                or (ent in skill.entities and skill.entities[ent].attached)
+            ):
+                return True
+    return False
+
+
+class _Constraint:
+    """Common interface: ``apply(H) -> H`` and ``distance(H) -> float``."""
+
+    def __init__(self, ac: ActiveConstraint, ctx: FrameContext) -> None:
+        self.ac = ac
+        self.ctx = ctx
+        self.feature = _Feature(ac.frame, ctx)
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
+        raise NotImplementedError
+
+    def distance(self, H: NDArray[np.float64]) -> float:  # pragma: no cover
+        raise NotImplementedError
+
+
+class _DofFix(_Constraint):
+    """DoF fixing in a reference frame (§4.3.2): fixed values or [lo, hi] ranges per DoF."""
+
+    def __init__(self, ac: ActiveConstraint, ctx: FrameContext) -> None:
+        super().__init__(ac, ctx)
+        self.pos = [(i, v) for i, v in enumerate(ac.fixed[:3]) if v is not None]
+        self.rot = [(i, v) for i, v in enumerate(ac.fixed[3:]) if v is not None]
+        self.R_fixed = None
+        if len(self.rot) == 3 and all(not isinstance(v, tuple) for _, v in self.rot):
+            self.R_fixed = euler_to_matrix(np.array([v for _, v in self.rot], dtype=np.float64))
+
+    def _target(self, F_ref: NDArray[np.float64]) -> NDArray[np.float64]:
+        out = F_ref.copy()
+        for i, v in self.pos:
+            if isinstance(v, tuple):
+                out[i, 3] = min(max(out[i, 3], v[0]), v[1])
+            else:
+                out[i, 3] = v
+        if self.R_fixed is not None:
+            out[:3, :3] = self.R_fixed
+        elif self.rot:
+            rpy = matrix_to_euler(F_ref[:3, :3])
+            for i, v in self.rot:
+                if isinstance(v, tuple):
+                    rpy[i] = min(max(rpy[i], v[0]), v[1])
+                else:
+                    rpy[i] = v
+            out[:3, :3] = euler_to_matrix(rpy)
+        return out
+
+    def _ref(self) -> NDArray[np.float64] | None:
+        return None if self.ac.reference is None else self.ctx.pose(self.ac.reference)
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of(H)
+        ref = self._ref()
+        if ref is None:
+            F_new = self._target(F)
+        else:
+            F_new = ref @ self._target(inv1(ref) @ F)
+        return _reattach(H, F, F_new)
+
+    def distance(self, H: NDArray[np.float64]) -> float:
+        F = self.feature.of(H)
+        ref = self._ref()
+        F_ref = F if ref is None else inv1(ref) @ F
+        T = self._target(F_ref)
+        return float(
+            np.linalg.norm(T[:3, 3] - F_ref[:3, 3])
+            + se3.ALPHA * np.linalg.norm(rot_log(T[:3, :3] @ F_ref[:3, :3].T))
+        )
+
+
+class _Model(_Constraint):
+    """An explicit model of :mod:`sctlearn.constraints` applied to a feature frame (Algorithm 2)."""
+
+    def __init__(
+        self,
+        ac: ActiveConstraint,
+        ctx: FrameContext,
+        skill: Skill,
+        attrs: dict[str, dict[str, Any]],
+        version_of,
+    ) -> None:
+        super().__init__(ac, ctx)
+        from sctlearn.constraints import get_model_class
+
+        self.cls = get_model_class(ac.model)
+        self.kwargs = model_kwargs_names(self.cls.name, ac.kwargs)
+        self.dynamic = any(_kwarg_dynamic(v, skill) for v in self.kwargs.values()) or (
+            ac.reference is not None and _kwarg_dynamic(ac.reference, skill)
+        )
+        self.attrs = attrs
+        self.version_of = version_of
+        self._key: Any = None
+        self._model: Any = None
+
+    def _ref(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """(ref2world, world2ref) of the model's reference frame, or None (world)."""
+        if self.ac.reference is None:
+            return None
+        R = self.ctx.pose(self.ac.reference)
+        return R, inv1(R)
+
+    def model(self) -> Any:
+        key = self.version_of()
+        if self._model is None or self.dynamic or key != self._key:
+            kw = {k: _resolve_kwarg(v, self.ctx, self.attrs) for k, v in self.kwargs.items()}
+            ref = self._ref()
+            if ref is not None:
+                kw = {k: _to_local(self.kwargs[k], kw[k], ref[1], self.ctx) for k in kw}
+            if self.ac.projection is not None:
+                kw["projection"] = self.ac.projection
+            ori = kw.get("orientation")
+            if isinstance(ori, np.ndarray) and ori.shape == (4, 4):
+                if hasattr(self.cls, "orientation_from_pose"):
+                    kw["orientation"] = None
+                    kw["orientation"] = self.cls(**kw).orientation_from_pose(ori)
+                else:
+                    kw["orientation"] = se3.quaternions_from_matrices(ori[:3, :3])
+            try:
+                self._model = self.cls(**kw)
+            except ModelError:
+                raise
+            except (TypeError, ValueError) as exc:
+                raise ModelError(f"{self.cls.name}: bad parameters ({exc})") from None
+            self._key = key
+        return self._model
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of(H)
+        m = self.model()
+        ref = self._ref()
+        if ref is None:
+            F_new = np.asarray(m.project(F[None]))[0]
+        else:
+            F_new = ref[0] @ np.asarray(m.project((ref[1] @ F)[None]))[0]
+        return _reattach(H, F, F_new)
+
+    def distance(self, H: NDArray[np.float64]) -> float:
+        F = self.feature.of(H)
+        ref = self._ref()
+        F_loc = F if ref is None else ref[1] @ F
+        return float(np.asarray(self.model().distance(F_loc[None]))[0])
+
+
+class _TiltTowards(_Constraint):
+    """Orientation of the feature frame tilted towards a target by an angle that is a function of
+    the horizontal distance (pour skill, Fig. 4.1 'Tilt towards target')."""
+
+    def _target(self, F: NDArray[np.float64]) -> NDArray[np.float64]:
+        T = self.ctx.pose(self.ac.target)
+        d = T[:3, 3] - F[:3, 3]
+        d[2] = 0.0
+        dist = float(np.linalg.norm(d))
+        up = np.array([0.0, 0.0, 1.0])
+        z = F[:3, 2]
+        w = np.cross(z, up)
+        sn = float(np.linalg.norm(w))
+        cz = float(z @ up)
+        if sn > 1e-12:
+            R_up = rot_exp(w * (math.atan2(sn, cz) / sn)) @ F[:3, :3]
+        elif cz > 0:
+            R_up = F[:3, :3]
+        else:
+            R_up = rot_exp(np.array([math.pi, 0.0, 0.0])) @ F[:3, :3]
+        out = F.copy()
+        if dist < 1e-9:
+            out[:3, :3] = R_up
+            return out
+        alpha = _interp(dist, self.ac.distance, self.ac.angle)
+        h = np.cross(up, d / dist)
+        out[:3, :3] = rot_exp(h * alpha) @ R_up
+        return out
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of(H)
+        return _reattach(H, F, self._target(F))
+
+    def distance(self, H: NDArray[np.float64]) -> float:
+        F = self.feature.of(H)
+        T = self._target(F)
+        return float(se3.ALPHA * np.linalg.norm(rot_log(T[:3, :3] @ F[:3, :3].T)))

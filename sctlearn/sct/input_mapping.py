@@ -1,0 +1,100 @@
+"""Compiled input mappings (thesis §4.2, Algorithm 1, eq. 4.1–4.3): user command u (3,) →
+displacement of the feature frame, including the functional ``pour`` mapping.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sctlearn.sct._fast import euler_to_matrix, rot_exp
+from sctlearn.sct.feature import _Feature, _interp, _reattach
+from sctlearn.sct.frames import FrameContext, FrameSpec
+from sctlearn.sct.model import InputMapping
+
+
+def _deadzone(u: NDArray[np.float64], dz: float) -> NDArray[np.float64]:
+    if dz <= 0:
+        return u
+    a = np.maximum(np.abs(u) - dz, 0.0) / (1.0 - dz)
+    return np.sign(u) * a
+
+
+class _Mapping:
+    """One compiled input mapping (Algorithm 1): feature frame, displacement, re-attachment."""
+
+    def __init__(self, im: InputMapping, ctx: FrameContext) -> None:
+        self.im = im
+        self.ctx = ctx
+        self.feature = _Feature(im.frame, ctx)
+        self.M = np.asarray(im.matrix, dtype=np.float64)
+
+    def apply(
+        self, H: NDArray[np.float64], u: NDArray[np.float64], k_t: float, k_r: float, dt: float
+    ) -> NDArray[np.float64]:
+        im = self.im
+        u = _deadzone(u, im.deadzone)
+        if not u.any():
+            return H
+        F = self.feature.of(H)
+        scale = im.scale
+        if im.distance_scaling is not None:
+            ds = im.distance_scaling
+            ref = self.ctx.pose(ds.reference)
+            d = float(np.linalg.norm(F[:3, 3] - ref[:3, 3]))
+            scale *= _interp(d, ds.distance, ds.scale)
+        if scale == 0.0:
+            return H
+        if im.kind == "pour":
+            return self._pour(H, F, u, scale * im.gain * k_r * dt)
+        v = (self.M @ u) * scale
+        t = v[:3] * (k_t * dt)
+        r = v[3:] * (k_r * dt)
+        dR = euler_to_matrix(r) if r.any() else None
+        F_new = F.copy()
+        if im.reference == "local":
+            if dR is not None:
+                F_new[:3, :3] = F[:3, :3] @ dR
+            F_new[:3, 3] = F[:3, 3] + F[:3, :3] @ t
+        else:
+            R_u = self.ctx.world.user2world[:3, :3] if im.reference == "user" else np.eye(3)
+            if dR is not None:
+                F_new[:3, :3] = (R_u @ dR @ R_u.T) @ F[:3, :3]
+            F_new[:3, 3] = F[:3, 3] + R_u @ t
+        return _reattach(H, F, F_new)
+
+    def _pour(
+        self, H: NDArray[np.float64], F: NDArray[np.float64], u: NDArray[np.float64], k: float
+    ) -> NDArray[np.float64]:
+        """Pour mapping (§4.2.2): rotate about the feature frame's origin, about the horizontal
+        axis ``up × x`` where x points at the target, by ``k · ([u1, u2, 0] · x)`` (user frame)."""
+        x = _pour_axis(self.ctx, F, self.im.target)
+        if x is None:
+            return H
+        R_u = self.ctx.world.user2world[:3, :3]
+        s = float((R_u[:, :2] @ u[:2]) @ x)
+        if s == 0.0:
+            return H
+        axis = np.array([-x[1], x[0], 0.0])  # up × x
+        dR = rot_exp(axis * (k * s))
+        F_new = F.copy()
+        F_new[:3, :3] = dR @ F[:3, :3]
+        return _reattach(H, F, F_new)
+
+
+def _pour_axis(
+    self_ctx: FrameContext, F: NDArray[np.float64], target: FrameSpec | None
+) -> NDArray[np.float64] | None:
+    """Horizontal unit axis pointing at the target (§4.2.2), or the container's tilt direction."""
+    cands = []
+    if target is not None:
+        d = self_ctx.pose(target)[:3, 3] - F[:3, 3]
+        cands.append((d, 0.01))
+    cands.append((F[:3, 2], 1e-3))
+    cands.append((F[:3, 0], 1e-6))
+    for d, tol in cands:
+        h = np.array([d[0], d[1], 0.0])
+        n = float(np.linalg.norm(h))
+        if n > tol:
+            return h / n
+    return None
