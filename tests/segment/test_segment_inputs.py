@@ -60,7 +60,9 @@ def test_time_warp_recovered(drawer):
     # a demo and its copy played 1.5x slower align onto the identity phase
     d = drawer.demos[0]
     slow = replace(d, t=d.t * 1.5)
-    al = align([d, slow], time_weight=0.0)
+    # an exact time-warped copy has DTW cost 0, which align() rightly reports as a duplicate
+    with pytest.warns(DataWarning, match="aligns exactly onto demo 0"):
+        al = align([d, slow], time_weight=0.0)
     np.testing.assert_allclose(al.phase[1], al.phase[0], atol=0.02)
 
 
