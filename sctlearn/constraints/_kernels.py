@@ -11,6 +11,8 @@ by mutually exclusive masks and never produce NaN.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -183,3 +185,22 @@ def project_revolution(
     h_out = np.where(lo, 0.0, np.where(hi, length, h_b))
     r_out = np.where(lat, profile_h, r_b)
     return h_out, r_out
+
+
+def project_revolution_points(
+    p: Array,
+    origin: Array,
+    d: Array,
+    length: Array,
+    profile: Callable[[Array], Array],
+    mode: str,
+) -> Array:
+    """:func:`project_revolution` applied to points ``p`` ``(..., 3)``; returns ``(..., 3)``.
+
+    The solid's axis starts at ``origin`` along unit ``d``; ``profile(h)`` gives its radius at
+    the (unclipped) axial coordinates ``h`` of the points, i.e. ``profile(clip(h, 0, length))``.
+    Points on the axis move along the :func:`axial_decompose` fallback direction.
+    """
+    h, r, u = axial_decompose(p, origin, d)
+    h2, r2 = project_revolution(h, r, length, profile(h), mode)
+    return origin + h2[..., None] * d + r2[..., None] * u

@@ -102,8 +102,13 @@ class GeometricModel(ConstraintModel):
     n_params: ClassVar[int] = 0
 
     # -- kernel interface (also used by sctlearn.fit on whole populations)
-    def _arrays(self) -> dict[str, Any]:  # pragma: no cover - abstract
-        raise NotImplementedError
+    def _arrays(self) -> dict[str, Any]:
+        """Kernel keyword arguments; by default each of :attr:`param_names` as its attribute.
+
+        Models that store a parameter under another name (a rotation matrix for a quaternion,
+        ``lo``/``hi`` for a range) override this.
+        """
+        return {k: getattr(self, k) for k in self.param_names}
 
     @staticmethod
     def _kernel(p: Array, R: Array, **arrays: Any) -> tuple[Array, Array | None]:
@@ -137,8 +142,14 @@ class GeometricModel(ConstraintModel):
     def get_params(self) -> dict[str, Any]:
         return {k: self._param_value(k) for k in self.param_names}
 
-    def _param_value(self, key: str) -> Any:  # pragma: no cover - overridden
-        return getattr(self, key)
+    def _param_value(self, key: str) -> Any:
+        """JSON value of parameter ``key``: a float for a scalar, a list of floats otherwise.
+
+        Models override this for parameters stored under another form (quaternions, ranges)
+        and defer to it for the rest.
+        """
+        v = getattr(self, key)
+        return float(v) if np.ndim(v) == 0 else [float(x) for x in v]
 
     def fit(self, poses: npt.ArrayLike, **options: Any) -> GeometricModel:
         """Fit the model to demonstrated poses ``(N, 4, 4)`` (thesis §6.3.3).

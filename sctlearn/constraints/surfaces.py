@@ -64,12 +64,6 @@ class Plane(GeometricModel):
         self.point = vec3(point, "point", self.name)
         self.normal = unit3(normal, "normal", self.name)
 
-    def _param_value(self, key: str) -> Any:
-        return [float(v) for v in getattr(self, key)]
-
-    def _arrays(self) -> dict[str, Any]:
-        return {"point": self.point, "normal": self.normal}
-
     @staticmethod
     def _kernel(p: Array, R: Array, *, point: Array, normal: Array) -> tuple[Array, None]:
         return K.project_plane(p, point, normal), None
@@ -109,7 +103,7 @@ class Planar(GeometricModel):
     def _param_value(self, key: str) -> Any:
         if key == "orientation":
             return _opt_quat_out(self.R_ref)
-        return [float(v) for v in getattr(self, key)]
+        return super()._param_value(key)
 
     def _arrays(self) -> dict[str, Any]:
         return {"point": self.point, "normal": self.normal, "R_ref": self.R_ref}
@@ -158,7 +152,7 @@ class Line(GeometricModel):
     def _param_value(self, key: str) -> Any:
         if key == "range":
             return jsonable_interval(self.lo, self.hi)
-        return [float(v) for v in getattr(self, key)]
+        return super()._param_value(key)
 
     def _arrays(self) -> dict[str, Any]:
         return {"point": self.point, "direction": self.direction, "lo": self.lo, "hi": self.hi}
@@ -207,7 +201,7 @@ class Prismatic(GeometricModel):
             return jsonable_interval(self.lo, self.hi)
         if key == "orientation":
             return _opt_quat_out(self.R_ref)
-        return [float(v) for v in getattr(self, key)]
+        return super()._param_value(key)
 
     def _arrays(self) -> dict[str, Any]:
         return {
@@ -270,14 +264,6 @@ class ArcCircle(GeometricModel):
         self.normal = unit3(normal, "normal", self.name)
         self.radius = scalar(radius, "radius", self.name)
 
-    def _param_value(self, key: str) -> Any:
-        if key == "radius":
-            return float(self.radius)
-        return [float(v) for v in getattr(self, key)]
-
-    def _arrays(self) -> dict[str, Any]:
-        return {"center": self.center, "normal": self.normal, "radius": self.radius}
-
     @staticmethod
     def _kernel(
         p: Array, R: Array, *, center: Array, normal: Array, radius: Any
@@ -330,11 +316,9 @@ class AxialRotation(GeometricModel):
         self.R_local = _opt_quat(orientation, "orientation", self.name)
 
     def _param_value(self, key: str) -> Any:
-        if key == "radius":
-            return float(self.radius)
         if key == "orientation":
             return _opt_quat_out(self.R_local)
-        return [float(v) for v in getattr(self, key)]
+        return super()._param_value(key)
 
     def _arrays(self) -> dict[str, Any]:
         return {

@@ -36,21 +36,6 @@ Array = NDArray[np.float64]
 __all__ = ["Cone", "Cylinder", "CurvedFunnel", "Sphere", "Box"]
 
 
-def _revolution(
-    p: Array,
-    origin: Array,
-    d: Array,
-    length: Any,
-    radius_at: Array,
-    mode: str,
-    h: Array,
-    r: Array,
-    u: Array,
-) -> Array:
-    h2, r2 = K.project_revolution(h, r, length, radius_at, mode)
-    return origin + h2[..., None] * d + r2[..., None] * u
-
-
 @register
 class Cone(VolumeModel):
     """A solid cone with its tip at ``apex`` opening along ``direction``.
@@ -92,21 +77,9 @@ class Cone(VolumeModel):
         self.length = scalar(length, "length", self.name)
         self._set_projection(projection)
 
-    def _param_value(self, key: str) -> Any:
-        v = getattr(self, key)
-        return float(v) if np.ndim(v) == 0 else [float(x) for x in v]
-
-    def _arrays(self) -> dict[str, Any]:
-        return {
-            "apex": self.apex,
-            "direction": self.direction,
-            "aperture_angle": self.aperture_angle,
-            "length": self.length,
-        }
-
     def volume(self) -> float:
         """``π L³ tan²θ / 3``, m³."""
-        return float(np.pi * self.length**3 * np.tan(self.aperture_angle) ** 2 / 3.0)
+        return float(self._volume(self.aperture_angle, self.length))
 
     @staticmethod
     def _volume(aperture_angle: Array, length: Array) -> Array:
@@ -123,9 +96,10 @@ class Cone(VolumeModel):
         length: Any,
         mode: str,
     ) -> tuple[Array, None]:
-        h, r, u = K.axial_decompose(p, apex, direction)
-        rad = np.clip(h, 0.0, length) * np.tan(aperture_angle)
-        return _revolution(p, apex, direction, length, rad, mode, h, r, u), None
+        def profile(h: Array) -> Array:
+            return np.clip(h, 0.0, length) * np.tan(aperture_angle)
+
+        return K.project_revolution_points(p, apex, direction, length, profile, mode), None
 
 
 @register
@@ -165,21 +139,9 @@ class Cylinder(VolumeModel):
         self.length = scalar(length, "length", self.name)
         self._set_projection(projection)
 
-    def _param_value(self, key: str) -> Any:
-        v = getattr(self, key)
-        return float(v) if np.ndim(v) == 0 else [float(x) for x in v]
-
-    def _arrays(self) -> dict[str, Any]:
-        return {
-            "point": self.point,
-            "direction": self.direction,
-            "radius": self.radius,
-            "length": self.length,
-        }
-
     def volume(self) -> float:
         """``π r² L``, m³."""
-        return float(np.pi * self.radius**2 * self.length)
+        return float(self._volume(self.radius, self.length))
 
     @staticmethod
     def _volume(radius: Array, length: Array) -> Array:
@@ -196,9 +158,10 @@ class Cylinder(VolumeModel):
         length: Any,
         mode: str,
     ) -> tuple[Array, None]:
-        h, r, u = K.axial_decompose(p, point, direction)
-        rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), np.shape(h))
-        return _revolution(p, point, direction, length, rad, mode, h, r, u), None
+        def profile(h: Array) -> Array:
+            return np.broadcast_to(np.asarray(radius, dtype=np.float64), np.shape(h))
+
+        return K.project_revolution_points(p, point, direction, length, profile, mode), None
 
 
 @register
@@ -253,13 +216,6 @@ class CurvedFunnel(VolumeModel):
         self.exponent = scalar(exponent, "exponent", self.name)
         self._set_projection(projection)
 
-    def _param_value(self, key: str) -> Any:
-        v = getattr(self, key)
-        return float(v) if np.ndim(v) == 0 else [float(x) for x in v]
-
-    def _arrays(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in self.param_names}
-
     def volume(self) -> float:
         """``π L (a² + 2ab/(k+1) + b²/(2k+1))`` with a = neck, b = mouth − neck, k = exponent."""
         return float(self._volume(self.length, self.mouth_radius, self.neck_radius, self.exponent))
@@ -284,10 +240,11 @@ class CurvedFunnel(VolumeModel):
         exponent: Any,
         mode: str,
     ) -> tuple[Array, None]:
-        h, r, u = K.axial_decompose(p, apex, direction)
-        s = np.clip(h / length, 0.0, 1.0)
-        rad = neck_radius + (mouth_radius - neck_radius) * s**exponent
-        return _revolution(p, apex, direction, length, rad, mode, h, r, u), None
+        def profile(h: Array) -> Array:
+            s = np.clip(h / length, 0.0, 1.0)
+            return neck_radius + (mouth_radius - neck_radius) * s**exponent
+
+        return K.project_revolution_points(p, apex, direction, length, profile, mode), None
 
 
 @register
@@ -317,15 +274,8 @@ class Sphere(VolumeModel):
         self.radius = scalar(radius, "radius", self.name)
         self._set_projection(projection)
 
-    def _param_value(self, key: str) -> Any:
-        v = getattr(self, key)
-        return float(v) if np.ndim(v) == 0 else [float(x) for x in v]
-
-    def _arrays(self) -> dict[str, Any]:
-        return {"center": self.center, "radius": self.radius}
-
     def volume(self) -> float:
-        return float(4.0 / 3.0 * np.pi * self.radius**3)
+        return float(self._volume(self.radius))
 
     @staticmethod
     def _volume(radius: Array) -> Array:
