@@ -398,6 +398,21 @@ class _RevolutionSpec(ModelSpec):
     """Shared starts of the solids of revolution: axis, narrow end, extent."""
 
     planar = False
+    #: Scalar parameters of the solid, as named by its model's ``_volume``; ``volume`` passes
+    #: them to it and ``finalize`` makes them plain floats.
+    scalars: ClassVar[tuple[str, ...]] = ()
+
+    def volume(self, a: dict[str, Any]) -> Array:
+        """Model volume ``(P,)`` of a decoded population ``a`` (the β term of eq. 6.3)."""
+        from sctlearn.constraints import get_model_class
+
+        cls = get_model_class(self.name)
+        return cls._volume(**{k: a[k] for k in self.scalars})[:, 0]  # type: ignore[attr-defined]
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        for key in self.scalars:
+            kw[key] = float(kw[key])
+        return kw
 
     def _axis_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         if k == 0:
@@ -427,6 +442,7 @@ class _RevolutionSpec(ModelSpec):
 class ConeSpec(_RevolutionSpec):
     name = "Cone"
     dim = 8
+    scalars = ("aperture_angle", "length")
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         apex, u = self._axis_start(d, rng, k)
@@ -446,20 +462,11 @@ class ConeSpec(_RevolutionSpec):
             "length": d.s * np.maximum(np.abs(X[:, None, 7]), 1e-3),
         }
 
-    def volume(self, a: dict[str, Any]) -> Array:
-        from sctlearn.constraints import Cone
-
-        return Cone._volume(a["aperture_angle"], a["length"])[:, 0]
-
-    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
-        kw["aperture_angle"] = float(kw["aperture_angle"])
-        kw["length"] = float(kw["length"])
-        return kw
-
 
 class CylinderSpec(_RevolutionSpec):
     name = "Cylinder"
     dim = 8
+    scalars = ("radius", "length")
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         if k == 0:
@@ -486,20 +493,11 @@ class CylinderSpec(_RevolutionSpec):
             "length": d.s * np.maximum(np.abs(X[:, None, 7]), 1e-3),
         }
 
-    def volume(self, a: dict[str, Any]) -> Array:
-        from sctlearn.constraints import Cylinder
-
-        return Cylinder._volume(a["radius"], a["length"])[:, 0]
-
-    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
-        kw["radius"] = float(kw["radius"])
-        kw["length"] = float(kw["length"])
-        return kw
-
 
 class CurvedFunnelSpec(ConeSpec):
     name = "CurvedFunnel"
     dim = 10
+    scalars = ("length", "mouth_radius", "neck_radius", "exponent")
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         x, s = super().start(d, rng, k)
@@ -520,16 +518,8 @@ class CurvedFunnelSpec(ConeSpec):
             "exponent": np.exp(np.clip(X[:, None, 9], -2.0, 2.0)),
         }
 
-    def volume(self, a: dict[str, Any]) -> Array:
-        from sctlearn.constraints import CurvedFunnel
-
-        return CurvedFunnel._volume(
-            a["length"], a["mouth_radius"], a["neck_radius"], a["exponent"]
-        )[:, 0]
-
     def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
-        for key in ("length", "mouth_radius", "neck_radius", "exponent"):
-            kw[key] = float(kw[key])
+        kw = super().finalize(kw, d)
         kw["neck_radius"] = min(kw["neck_radius"], kw["mouth_radius"])
         return kw
 
