@@ -11,6 +11,7 @@ restarts k > 0 start from random minimal point sets (three points for a plane or
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -206,21 +207,38 @@ def _rot_dec(W: Array, R0: Array) -> Array:
     return (se3.so3_exp(W) @ R0)[:, None]
 
 
+def _point_vector_start(
+    d: FitData,
+    rng: np.random.Generator,
+    k: int,
+    axis: int,
+    n_points: int,
+    vector: Callable[[Array], Array],
+) -> tuple[Array, Array]:
+    """Start ``[point, unit vector]`` ``(6,)`` and its steps for a plane or a line.
+
+    Restart 0: the centroid and principal axis ``axis`` of the data. Restart k > 0: the mean
+    of ``n_points`` random positions ``P`` and ``vector(P)`` normalised; a degenerate
+    (near-zero) vector is replaced by the principal axis plus noise.
+    """
+    if k == 0:
+        c, v = d.c0, d.axes[axis]
+    else:
+        P = _sample(d, rng, n_points)
+        v = vector(P)
+        c = P.mean(axis=0)
+        if np.linalg.norm(v) < 1e-9:
+            v = d.axes[axis] + 0.3 * rng.standard_normal(3)
+        v = v / np.linalg.norm(v)
+    return np.concatenate([_pos_enc(c, d), v]), np.array([0.1] * 3 + [0.1] * 3)
+
+
 class PlaneSpec(ModelSpec):
     name = "Plane"
     dim = 6
 
     def _plane_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
-        if k == 0:
-            c, n = d.c0, d.axes[2]
-        else:
-            P = _sample(d, rng, 3)
-            n = np.cross(P[1] - P[0], P[2] - P[0])
-            c = P.mean(axis=0)
-            if np.linalg.norm(n) < 1e-9:
-                n = d.axes[2] + 0.3 * rng.standard_normal(3)
-            n = n / np.linalg.norm(n)
-        return np.concatenate([_pos_enc(c, d), n]), np.array([0.1] * 3 + [0.1] * 3)
+        return _point_vector_start(d, rng, k, 2, 3, lambda P: np.cross(P[1] - P[0], P[2] - P[0]))
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         return self._plane_start(d, rng, k)
@@ -257,16 +275,7 @@ class LineSpec(ModelSpec):
     planar = False
 
     def _line_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
-        if k == 0:
-            c, u = d.c0, d.axes[0]
-        else:
-            P = _sample(d, rng, 2)
-            u = P[1] - P[0]
-            c = P.mean(axis=0)
-            if np.linalg.norm(u) < 1e-9:
-                u = d.axes[0] + 0.3 * rng.standard_normal(3)
-            u = u / np.linalg.norm(u)
-        return np.concatenate([_pos_enc(c, d), u]), np.array([0.1] * 3 + [0.1] * 3)
+        return _point_vector_start(d, rng, k, 0, 2, lambda P: P[1] - P[0])
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         return self._line_start(d, rng, k)
