@@ -233,6 +233,33 @@ def _point_vector_start(
     return np.concatenate([_pos_enc(c, d), v]), np.array([0.1] * 3 + [0.1] * 3)
 
 
+class _ReferenceOrientation(ModelSpec):
+    """Mixin of the position models with a fixed reference orientation (Planar, Prismatic).
+
+    Three coordinates after the base model's six: the rotation vector of ``R_ref`` relative to
+    the data's mean rotation. ``finalize`` turns ``R_ref`` into the ``orientation`` quaternion.
+    """
+
+    @staticmethod
+    def _orientation_start(
+        x: Array, s: Array, rng: np.random.Generator, k: int
+    ) -> tuple[Array, Array]:
+        """Append the rotation-vector start (zero at restart 0, random otherwise) and steps."""
+        w = np.zeros(3) if k == 0 else 0.2 * rng.standard_normal(3)
+        return np.concatenate([x, w]), np.concatenate([s, [0.05] * 3])
+
+    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        out = super().decode(X, d)
+        out["R_ref"] = _rot_dec(X[:, 6:9], d.mean_rotation())
+        return out
+
+    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
+        R = kw.pop("R_ref")
+        kw = super().finalize(kw, d)
+        kw["orientation"] = se3.quaternions_from_matrices(R)
+        return kw
+
+
 class PlaneSpec(ModelSpec):
     name = "Plane"
     dim = 6
@@ -247,7 +274,7 @@ class PlaneSpec(ModelSpec):
         return {"point": _pos_dec(X[:, None, 0:3], d), "normal": _dir(X[:, None, 3:6])}
 
 
-class PlanarSpec(PlaneSpec):
+class PlanarSpec(_ReferenceOrientation, PlaneSpec):
     name = "Planar"
     dim = 9
 
@@ -255,18 +282,7 @@ class PlanarSpec(PlaneSpec):
         x, s = self._plane_start(d, rng, k)
         if k == 0 and (ax := screw_axis(d.R)) is not None:
             x[3:6] = ax[0]
-        w = np.zeros(3) if k == 0 else 0.2 * rng.standard_normal(3)
-        return np.concatenate([x, w]), np.concatenate([s, [0.05] * 3])
-
-    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
-        out = super().decode(X, d)
-        out["R_ref"] = _rot_dec(X[:, 6:9], d.mean_rotation())
-        return out
-
-    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
-        R = kw.pop("R_ref")
-        kw["orientation"] = se3.quaternions_from_matrices(R)
-        return kw
+        return self._orientation_start(x, s, rng, k)
 
 
 class LineSpec(ModelSpec):
@@ -306,25 +322,13 @@ class LineSpec(ModelSpec):
         return kw
 
 
-class PrismaticSpec(LineSpec):
+class PrismaticSpec(_ReferenceOrientation, LineSpec):
     name = "Prismatic"
     dim = 9
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         x, s = self._line_start(d, rng, k)
-        w = np.zeros(3) if k == 0 else 0.2 * rng.standard_normal(3)
-        return np.concatenate([x, w]), np.concatenate([s, [0.05] * 3])
-
-    def decode(self, X: Array, d: FitData) -> dict[str, Any]:
-        out = super().decode(X, d)
-        out["R_ref"] = _rot_dec(X[:, 6:9], d.mean_rotation())
-        return out
-
-    def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
-        R = kw.pop("R_ref")
-        kw = super().finalize(kw, d)
-        kw["orientation"] = se3.quaternions_from_matrices(R)
-        return kw
+        return self._orientation_start(x, s, rng, k)
 
 
 class ArcCircleSpec(ModelSpec):
