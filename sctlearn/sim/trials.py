@@ -70,6 +70,33 @@ def _grasped_entity(sk: Any, b: dict[str, str]) -> str | None:
     return None
 
 
+def _trial_result(
+    sim: EdanSim,
+    tseed: int,
+    ok: bool,
+    t: float,
+    visited: list[str],
+    outcome: dict[str, Any],
+    mode_switches: int = 0,
+) -> TrialResult:
+    """The :class:`TrialResult` of a finished trial (``trial`` is set by the caller).
+
+    Time is rounded to 0.1 ms; spill, peak force and safety stops are read off ``sim``.
+    """
+    return TrialResult(
+        trial=0,
+        seed=tseed,
+        success=ok,
+        time_s=round(t, 4),
+        spill_ml=float(sim.world.spilled_ml),
+        max_force_n=float(sim.max_force),
+        safety_stops=int(sim.safety_stops),
+        mode_switches=int(mode_switches),
+        states_visited=visited,
+        outcome=outcome,
+    )
+
+
 def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, rec) -> TrialResult:
     from sctlearn.sct import RobotStatus, SkillInstance
 
@@ -128,18 +155,7 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
     ok, outcome = _success(ctx, done)
     ok = ok and not safety_mode
     outcome["safety_mode"] = safety_mode
-    return TrialResult(
-        trial=0,
-        seed=tseed,
-        success=ok,
-        time_s=round(t, 4),
-        spill_ml=float(sim.world.spilled_ml),
-        max_force_n=float(sim.max_force),
-        safety_stops=int(sim.safety_stops),
-        mode_switches=0,
-        states_visited=visited,
-        outcome=outcome,
-    )
+    return _trial_result(sim, tseed, ok, t, visited, outcome)
 
 
 def _in_safety_mode(sim: EdanSim) -> bool:
@@ -225,15 +241,4 @@ def _direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec)
     ok = ok and not safety_mode
     outcome["safety_mode"] = safety_mode
     outcome["strain_corrections"] = user.corrections
-    return TrialResult(
-        trial=0,
-        seed=tseed,
-        success=ok,
-        time_s=round(t, 4),
-        spill_ml=float(sim.world.spilled_ml),
-        max_force_n=float(sim.max_force),
-        safety_stops=int(sim.safety_stops),
-        mode_switches=int(user.mode_switches),
-        states_visited=visited,
-        outcome=outcome,
-    )
+    return _trial_result(sim, tseed, ok, t, visited, outcome, user.mode_switches)
