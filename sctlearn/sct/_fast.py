@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
+from sctlearn._rotations import rot_exp  # shared with the simulator (re-exported here)
 
 __all__ = [
     "renormalize1",
@@ -69,17 +70,6 @@ def rot_log(R: NDArray[np.float64]) -> NDArray[np.float64]:
     if angle > math.pi - 1e-3:
         return se3.so3_log(R)
     return ax * (angle / (2.0 * s))
-
-
-def rot_exp(w: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation ``(3, 3)`` of one rotation vector ``(3,)`` (Rodrigues)."""
-    th = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if th < 1e-8:
-        return np.eye(3) + K + 0.5 * (K @ K)
-    a = math.sin(th) / th
-    b = (1.0 - math.cos(th)) / (th * th)
-    return np.eye(3) + a * K + b * (K @ K)
 
 
 def limit_velocity1(

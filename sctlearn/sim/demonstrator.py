@@ -26,10 +26,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
+from sctlearn._rotations import rot_log1
 from sctlearn.errors import ArgumentError
 from sctlearn.io.atomic import write_json
 from sctlearn.io.demonstration import Demonstration, Provenance
-from sctlearn.sim._fast import rot_log1
 from sctlearn.sim.engine import WRENCH_SIGN
 from sctlearn.sim.robot import HOME_Q, chair_pose, forward_kinematics
 from sctlearn.sim.world import SimWorld

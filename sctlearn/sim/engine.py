@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from scipy.special import erf
 
 from sctlearn import se3
-from sctlearn.sim._fast import rot_log1
+from sctlearn._rotations import rot_log1
 from sctlearn.sim.interpolator import FrameInterpolator
 from sctlearn.sim.robot import HOME_Q, WholeBodyController, forward_kinematics
 from sctlearn.sim.world import SimWorld

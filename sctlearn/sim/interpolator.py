@@ -21,8 +21,8 @@ from numpy.typing import NDArray
 from scipy.signal import lfilter
 
 from sctlearn import se3
+from sctlearn._rotations import rot_exp, rot_log, rot_log1
 from sctlearn.errors import ArgumentError
-from sctlearn.sim._fast import rot_exp, rot_log, rot_log1
 
 __all__ = ["FrameInterpolator"]
 

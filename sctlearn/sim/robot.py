@@ -21,7 +21,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn.sim._fast import rot_log1
+from sctlearn._rotations import rot_log1
 
 __all__ = [
     "DH_D",

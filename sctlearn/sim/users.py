@@ -22,8 +22,8 @@ from collections import deque
 import numpy as np
 from numpy.typing import NDArray
 
+from sctlearn._rotations import rot_exp
 from sctlearn.errors import ArgumentError
-from sctlearn.sim._fast import rot_exp
 
 __all__ = ["USER_MODELS", "UserModel", "SpaceMouseUser", "EmgUser", "DirectUser", "make_user"]
 

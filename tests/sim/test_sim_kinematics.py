@@ -168,7 +168,7 @@ def test_bad_boundary_type_names_the_entry():
 
 
 def test_fast_rotation_maps_match_se3(rng):
-    from sctlearn.sim._fast import rot_exp, rot_log, rot_log1
+    from sctlearn._rotations import rot_exp, rot_log, rot_log1
 
     axes = rng.normal(size=(200, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)

@@ -1,9 +1,10 @@
-"""Small-array rotation helpers for the simulator's inner loops.
+"""Small-array rotation maps for the inner loops of the SCT runtime and the simulator.
 
-``sctlearn.se3`` goes through scipy, whose per-call overhead (~0.1 ms) dominates when the
-controller converts one 3×3 matrix at a time. These are the same maps written with plain
-numpy for one rotation (``rot_log1``) or a batch (``rot_exp``); ``tests/sim`` checks them
-against ``se3.so3_log`` / ``se3.so3_exp`` (including angles near 0 and π).
+``sctlearn.se3`` goes through scipy, whose per-call overhead (~0.1 ms) dominates when a loop
+converts one 3×3 matrix at a time. These are the same maps written with plain numpy for one
+rotation (``rot_log1``) or a batch (``rot_exp``, ``rot_log``); ``tests/sim`` and
+``tests/sct`` check them against ``se3.so3_log`` / ``se3.so3_exp`` (including angles near 0
+and π).
 """
 
 from __future__ import annotations
