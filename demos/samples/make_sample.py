@@ -2,7 +2,9 @@
 
 The end-effector approaches the drawer handle, pushes against it (contact, trigger pressed,
 gripper closes), then pulls the drawer 0.25 m open along a straight line and releases.
-Written with sctlearn's own ROS 2 MCAP writer; seeded, so reruns give the same data.
+Written with sctlearn's own ROS 2 MCAP writer; seeded, so reruns give the same data
+on the same machine and library versions (another CPU may differ in the last bit of a float;
+``tests/io/test_io_reproducible.py`` compares the decoded values with tolerances).
 
 Topics: ``/ee_pose`` (PoseStamped, world), ``/ee_wrench`` (WrenchStamped), ``/trigger``
 (Bool), ``/gripper/joint_states`` (JointState), ``/tf`` (world → drawer_handle).

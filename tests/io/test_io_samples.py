@@ -96,15 +96,3 @@ def test_io_bundled_sample(repo_dir):
     rel = d.to_object_frame(h0).positions
     assert rel[-1, 0] == pytest.approx(-0.25, abs=0.005)
     assert np.abs(rel[-1, 1:]).max() < 0.005
-
-
-def test_io_bundled_sample_is_reproducible(repo_dir, tmp_path):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "make_sample", repo_dir / "demos" / "samples" / "make_sample.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    out = mod.main(str(tmp_path / "again.mcap"))
-    assert out.read_bytes() == (repo_dir / "demos" / "samples" / "drawer_demo.mcap").read_bytes()
