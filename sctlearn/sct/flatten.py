@@ -157,6 +157,11 @@ class _Loader:
         skill = Skill(
             name, str(data.get("description", "")), entities, params, start, {}, corr, path
         )
+        task = data.get("task")
+        if task is not None and (not isinstance(task, str) or not task):
+            iss.error("task", f"expected a task name (a non-empty string), got {task!r}")
+        elif task is not None:
+            skill.task = task
         base_dir = path.parent if path else None
         self.flatten(skill, raw_states, stack, prefix, base_dir)
         return skill

@@ -327,6 +327,8 @@ class Skill:
         In file order, imported states expanded in place; ``exit`` is implicit.
     path : Path or None
     warnings : list of Issue
+    task : str or None
+        Top-level ``task:`` key: what the skill does, for the simulator's task registry.
     """
 
     name: str
@@ -339,6 +341,9 @@ class Skill:
     path: Path | None = None
     schema_version: int = SCHEMA_VERSION
     warnings: list[Issue] = field(default_factory=list)
+    #: The task the skill performs (a key of the simulator's task registry, ``sim.tasks``);
+    #: learned skills carry it, library skills may leave it to their name.
+    task: str | None = None
 
     def state(self, name: str) -> State:
         try:

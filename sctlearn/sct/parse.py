@@ -42,6 +42,7 @@ _SKILL_KEYS = {
     "start",
     "states",
     "correction",
+    "task",
 }
 _STATE_KEYS = {
     "parameters",

@@ -290,6 +290,7 @@ def skill_schema() -> dict[str, Any]:
         "properties": {
             "schema_version": {"const": SCHEMA_VERSION},
             "name": {"type": "string"},
+            "task": {"type": "string", "minLength": 1},
             "description": {"type": "string"},
             "entities": {
                 "type": "object",
