@@ -30,6 +30,7 @@ __all__ = [
     "Columns",
     "Format",
     "AllowTruncated",
+    "Bag",
     "load_kwargs",
 ]
 
@@ -130,6 +131,17 @@ AllowTruncated = Annotated[
     ),
 ]
 
+Bag = Annotated[
+    bool,
+    typer.Option(
+        "--bag",
+        help="Read each folder given as ONE rosbag2 recording (its .mcap files are the "
+        "splits), e.g. a bag whose metadata.yaml was lost. Default: only a folder with "
+        "metadata.yaml is a rosbag2; in other folders every file is its own demonstration.",
+        rich_help_panel=_PANEL,
+    ),
+]
+
 
 def load_kwargs(
     *,
@@ -144,6 +156,7 @@ def load_kwargs(
     columns: str | None = None,
     format: str | None = None,  # noqa: A002
     allow_truncated: bool = False,
+    bag: bool = False,
 ) -> dict[str, Any]:
     """Keyword arguments for :func:`sctlearn.io.load_demonstration(s)` from option values."""
     return {
@@ -158,4 +171,5 @@ def load_kwargs(
         "columns": columns,
         "format": format,
         "allow_truncated": allow_truncated,
+        "bag": bag,
     }

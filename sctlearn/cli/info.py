@@ -41,6 +41,7 @@ def info(
     format: io_opt.Format = None,  # noqa: A002
     columns: io_opt.Columns = None,
     rate: io_opt.Rate = None,
+    bag: io_opt.Bag = False,
 ) -> None:
     """Show duration, topics (schema, encoding, count) and detected topics of each recording.
 
@@ -58,8 +59,9 @@ def info(
             format=format,
             columns=columns,
             rate=rate,
+            bag=bag,
         )
-        for f in expand_paths(files)
+        for f in expand_paths(files, bag=bag)
     ]
     for r in reports:
         for note in r["warnings"]:
@@ -85,7 +87,7 @@ def info(
             )
             continue
         extra = ", truncated" if r["truncated"] else ""
-        split = f", {r['n_files']} splits" if r["n_files"] > 1 else ""
+        split = f", rosbag2 of {r['n_files']} split files" if r["n_files"] > 1 else ""
         con.print(
             f"[bold]{r['path']}[/bold] — {r['duration_s']:.3f} s, "
             f"{len(r['topics'])} topics{split}{extra}"

@@ -23,8 +23,11 @@ def inspect_recording(
     format: str | None = None,  # noqa: A002 - mirrors --format
     columns: str | None = None,
     rate: float | None = None,
+    bag: bool = False,
 ) -> dict[str, Any]:
     """Summarise one recording (MCAP file, rosbag2 directory, or table file).
+
+    ``bag=True`` reads a directory without ``metadata.yaml`` as one rosbag2 recording.
 
     Returns
     -------
@@ -41,7 +44,7 @@ def inspect_recording(
         return _inspect_table(p, format=format, columns=columns, rate=rate)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        index = scan_recording(p, allow_truncated=allow_truncated)
+        index = scan_recording(p, allow_truncated=allow_truncated, bag=bag)
     found = detect_topics(index, pose_topic)
     notes = list(dict.fromkeys([*index.notes, *found["notes"], *(str(w.message) for w in caught)]))
     pose = found["pose"]

@@ -66,14 +66,16 @@ def load_demonstration(
     columns: str | Sequence[str] | None = None,
     allow_truncated: bool = False,
     format: str | None = None,  # noqa: A002 - mirrors the --format flag
+    bag: bool = False,
 ) -> Demonstration:
     """Read one demonstration from an MCAP file, a rosbag2 directory or a table.
 
     Parameters
     ----------
     path
-        ``.mcap`` file, rosbag2 directory (``metadata.yaml`` + ``*_N.mcap`` splits), or a
-        table (``.csv``, ``.txt``, ``.log``, ``.npz``, ``.npy``, ``.mat``; see
+        ``.mcap`` file, rosbag2 directory (``metadata.yaml`` + ``*_N.mcap`` splits; without
+        ``metadata.yaml`` only with ``bag=True``), or a table (``.csv``, ``.txt``, ``.log``,
+        ``.npz``, ``.npy``, ``.mat``; see
         :func:`sctlearn.io.tabular.load_table`).
     pose_topic
         End-effector pose topic (``PoseStamped`` or ``foxglove.PoseInFrame``). Default:
@@ -104,6 +106,10 @@ def load_demonstration(
     allow_truncated
         Recover the messages before the cut of a truncated MCAP (with a warning) instead of
         raising :class:`TruncatedFileError`.
+    bag
+        Read a directory without ``metadata.yaml`` as one rosbag2 recording whose ``.mcap``
+        files are its splits (the ``--bag`` flag). Default: such a directory is refused
+        (it is a folder of separate recordings; see :func:`load_demonstrations`).
 
     Returns
     -------
@@ -122,7 +128,7 @@ def load_demonstration(
         raise ArgumentError(f"time base must be 'header' or 'log', got {time_base!r}")
     if pose_topic is not None and frame is not None:
         raise ArgumentError("give either a pose topic or --frame (end-effector from /tf), not both")
-    index = scan_recording(p, allow_truncated=allow_truncated)
+    index = scan_recording(p, allow_truncated=allow_truncated, bag=bag)
     return _Loader(index, time_base).load(
         pose_topic=pose_topic,
         wrench_topic=wrench_topic,
@@ -416,17 +422,20 @@ class _Loader:
         return tl[rising] * 1e-9 + offset
 
 
-def expand_paths(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
-    """Folders → their recordings (``.mcap`` files, rosbag2 sub-directories, tables), sorted;
-    a rosbag2 directory (``metadata.yaml``, or only ``<dirname>_<N>.mcap`` splits) counts as
-    one recording. Documentation files
-    (``README*``, ``SOURCE*``, ``LICENSE*``…) are skipped."""
+def expand_paths(paths: Iterable[str | os.PathLike[str]], *, bag: bool = False) -> list[Path]:
+    """Folders → their recordings (``.mcap`` files, rosbag2 sub-directories, tables), sorted.
+
+    A directory is one rosbag2 recording only when it has ``metadata.yaml``, or when it is
+    given directly with ``bag=True``; otherwise every file in a folder is its own recording,
+    whatever it is called. Documentation files (``README*``, ``SOURCE*``, ``LICENSE*``…) are
+    skipped.
+    """
     out: list[Path] = []
     for raw in paths:
         p = Path(raw)
         if not p.exists():
             raise InputFileError(f"{p}: no such file or directory")
-        if p.is_file() or is_rosbag2_dir(p):
+        if p.is_file() or is_rosbag2_dir(p, bag=bag):
             out.append(p)
             continue
         found = sorted(
@@ -451,7 +460,9 @@ def load_demonstrations(
     """Load several demonstrations; folders expand to their recordings (sorted).
 
     Keyword arguments are those of :func:`load_demonstration` (plus ``key`` for ``.npz``
-    tables). Table files holding several demonstrations (``format="lasa"``, ``"figueroa"``,
+    tables). A folder without ``metadata.yaml`` gives one demonstration per file; with
+    ``bag=True`` each folder given is read as one rosbag2 recording. Table files holding
+    several demonstrations (``format="lasa"``, ``"figueroa"``,
     ``"andps"``) contribute all of them, in file order.
     """
     if isinstance(paths, (str, os.PathLike)):
@@ -460,7 +471,7 @@ def load_demonstrations(
 
     table_kw = {k: kw[k] for k in ("columns", "rate", "format", "key") if kw.get(k) is not None}
     out: list[Demonstration] = []
-    for p in expand_paths(paths):
+    for p in expand_paths(paths, bag=bool(kw.get("bag"))):
         if p.is_file() and p.suffix.lower() in TABLE_SUFFIXES:
             out.extend(load_tables(p, **table_kw))  # a table may hold several demos
         else:

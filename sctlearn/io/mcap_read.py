@@ -2,7 +2,8 @@
 per-channel decoding that never lets one undecodable channel stop a read.
 
 A *recording* is one ``.mcap`` file or a rosbag2 directory (``metadata.yaml`` plus one or
-more ``*_N.mcap`` splits, read in order). Files without a Summary or Statistics record are
+more ``*_N.mcap`` splits, read in order; a directory without ``metadata.yaml`` only when the
+caller says so with ``bag=True``). Files without a Summary or Statistics record are
 read linearly; truncated files (no closing magic, e.g. a crashed recorder) raise
 :class:`~sctlearn.errors.TruncatedFileError` unless ``allow_truncated`` is set, in which case
 they are read in file order up to the cut with a :class:`~sctlearn.errors.DataWarning`.
@@ -94,32 +95,44 @@ def _split_key(p: Path) -> tuple[int, str]:
     return (int(m.group(1)) if m else -1, p.name)
 
 
-def is_rosbag2_dir(path: Path) -> bool:
-    """True for a rosbag2 directory: it has ``metadata.yaml``, or (a recorder that crashed
-    before writing it) every ``.mcap`` inside is a split named ``<dirname>_<N>.mcap``."""
+def is_rosbag2_dir(path: Path, *, bag: bool = False) -> bool:
+    """True for a rosbag2 directory: it has ``metadata.yaml``, or ``bag`` is True (the user
+    says it is one, e.g. the splits a crashed recorder left without ``metadata.yaml``) and it
+    holds ``.mcap`` files.
+
+    A folder of ``.mcap`` files without ``metadata.yaml`` is otherwise a folder of separate
+    recordings, whatever the files are called (``sctlearn record`` writes
+    ``<folder>_NN.mcap``, which looks like split names)."""
     if not path.is_dir():
         return False
     if (path / "metadata.yaml").is_file():
         return True
-    mcaps = list(path.glob("*.mcap"))
-    pat = re.compile(rf"^{re.escape(path.name)}_\d+\.mcap$")
-    return bool(mcaps) and all(pat.match(m.name) for m in mcaps)
+    return bag and any(path.glob("*.mcap"))
 
 
-def is_recording(path: Path) -> bool:
-    """True for an ``.mcap`` file or a rosbag2 directory."""
+def is_recording(path: Path, *, bag: bool = False) -> bool:
+    """True for an ``.mcap`` file or a rosbag2 directory (see :func:`is_rosbag2_dir`)."""
     if path.is_dir():
-        return is_rosbag2_dir(path)
+        return is_rosbag2_dir(path, bag=bag)
     return path.suffix.lower() == ".mcap"
 
 
-def recording_files(path: str | Path) -> list[Path]:
+def recording_files(path: str | Path, *, bag: bool = False) -> list[Path]:
     """The ``.mcap`` files of a recording, in reading order.
+
+    Parameters
+    ----------
+    path
+        ``.mcap`` file or rosbag2 directory.
+    bag
+        Read a directory without ``metadata.yaml`` as one rosbag2 recording (its ``.mcap``
+        files are splits, ordered by the ``_<N>`` suffix).
 
     Raises
     ------
     InputFileError
-        Missing path, or a directory without ``.mcap`` files.
+        Missing path, a directory without ``.mcap`` files, or a folder of recordings
+        (no ``metadata.yaml`` and ``bag`` False).
     """
     p = Path(path)
     if not p.exists():
@@ -135,14 +148,15 @@ def recording_files(path: str | Path) -> list[Path]:
             files = [p / r for r in rel if (p / r).is_file()]
         except (yaml.YAMLError, AttributeError, OSError) as exc:
             log.info("%s: unreadable metadata.yaml (%s); using the .mcap files", meta, exc)
-    if not files and is_rosbag2_dir(p):
+    if not files and is_rosbag2_dir(p, bag=bag):
         files = sorted(p.glob("*.mcap"), key=_split_key)
     if not files:
         n = len(list(p.glob("*.mcap")))
         if n:
             raise InputFileError(
-                f"{p}: a folder of {n} recordings, not one rosbag2 recording (no metadata.yaml, "
-                "splits not named <folder>_<N>.mcap); load it with load_demonstrations"
+                f"{p}: a folder of {n} recordings, not one rosbag2 recording (no "
+                "metadata.yaml); load it with load_demonstrations, or pass --bag (bag=True) "
+                "to read its .mcap files as the splits of one recording"
             )
         raise InputFileError(f"{p}: directory holds no .mcap files (not a rosbag2 recording)")
     return files
@@ -245,18 +259,20 @@ def _span(index: RecordingIndex, start: int, end: int) -> None:
     index.end_ns = end if index.end_ns is None else max(index.end_ns, end)
 
 
-def scan_recording(path: str | Path, allow_truncated: bool = False) -> RecordingIndex:
+def scan_recording(
+    path: str | Path, allow_truncated: bool = False, *, bag: bool = False
+) -> RecordingIndex:
     """List the topics of a recording with message counts and the log-time span.
 
     Uses the Summary/Statistics records when present, otherwise reads the file once
-    (without decoding).
+    (without decoding). ``bag`` as in :func:`recording_files`.
 
     Raises
     ------
     InputFileError, TruncatedFileError
     """
     p = Path(path)
-    files = recording_files(p)
+    files = recording_files(p, bag=bag)
     index = RecordingIndex(path=p, files=files)
     for f in files:
         truncated = _check_file(f)

@@ -279,22 +279,28 @@ def test_io_header_stamps_differ_from_log_time(raw_mcap, rng, unit_quats, msgs):
 
 
 def test_io_rosbag2_without_metadata_and_folder_of_recordings(tmp_path):
-    """A crashed recorder leaves splits without metadata.yaml: still one recording. A plain
-    folder of demos is not one recording: load_demonstration says so, info expands it."""
+    """A folder without metadata.yaml is a folder of recordings, even when its files are
+    named like splits (``<folder>_<N>.mcap``, as ``sctlearn record`` writes them); only
+    ``bag=True`` / ``--bag`` reads it as one rosbag2 recording."""
     import json
 
     from typer.testing import CliRunner
 
     from sctlearn.cli import app
     from sctlearn.errors import InputFileError
-    from sctlearn.io import load_demonstrations
+    from sctlearn.io import expand_paths, load_demonstrations
 
     bag = tmp_path / "bag_x"
     bag.mkdir()
     for k in range(2):
         with Ros2McapWriter(bag / f"bag_x_{k}.mcap") as w:
             w.write_pose("/p", [k + 0.0, k + 0.5], se3.identity(2))
-    assert load_demonstration(bag).n == 4
+    with pytest.raises(InputFileError, match=r"a folder of 2 recordings, not one rosbag2.*--bag"):
+        load_demonstration(bag)
+    assert [d.n for d in load_demonstrations(bag)] == [2, 2]
+    assert load_demonstration(bag, bag=True).n == 4
+    assert [d.n for d in load_demonstrations(bag, bag=True)] == [4]
+    assert expand_paths([bag], bag=True) == [bag]
     demos = tmp_path / "demos"
     demos.mkdir()
     for name in ("demo_1.mcap", "demo_2.mcap"):
@@ -302,12 +308,43 @@ def test_io_rosbag2_without_metadata_and_folder_of_recordings(tmp_path):
             w.write_pose("/p", [0.0, 1.0], se3.identity(2))
     with pytest.raises(InputFileError, match=r"a folder of 2 recordings, not one rosbag2"):
         load_demonstration(demos)
-    assert len(load_demonstrations([demos, bag])) == 3
+    assert len(load_demonstrations([demos, bag])) == 4
     res = CliRunner().invoke(app, ["info", "--json", str(demos)])
     assert [f["path"].rsplit("/", 1)[-1] for f in json.loads(res.stdout)["files"]] == [
         "demo_1.mcap",
         "demo_2.mcap",
     ]
+    res = CliRunner().invoke(app, ["info", "--json", "--bag", str(bag)])
+    files = json.loads(res.stdout)["files"]
+    assert len(files) == 1 and files[0]["n_files"] == 2 and files[0]["n_poses"] == 4
+    # with metadata.yaml the folder is a rosbag2 without being told
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    assert [d.n for d in load_demonstrations(bag)] == [4]
+
+
+def test_io_recorded_folder_is_six_demonstrations(repo_dir):
+    """``demos/open_drawer`` (written by ``sctlearn record``: ``open_drawer_NN.mcap``, no
+    metadata.yaml) is six demonstrations, not one split rosbag2."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from sctlearn.cli import app
+    from sctlearn.io import load_demonstrations
+
+    folder = repo_dir / "demos" / "open_drawer"
+    demos = load_demonstrations(folder)
+    assert len(demos) == 6
+    assert [d.source.path.rsplit("/", 1)[-1] for d in demos] == [
+        f"open_drawer_{k:02d}.mcap" for k in range(6)
+    ]
+    assert all(np.all(np.diff(d.t) > 0) for d in demos)
+    res = CliRunner().invoke(app, ["info", str(folder)])
+    assert res.exit_code == 0, res.output
+    assert "splits" not in res.output
+    assert sum(f"open_drawer_{k:02d}.mcap" in res.output for k in range(6)) == 6
+    doc = json.loads(CliRunner().invoke(app, ["info", "--json", str(folder)]).stdout)
+    assert len(doc["files"]) == 6 and all(f["n_files"] == 1 for f in doc["files"])
 
 
 def test_io_tf_frame_with_parent(raw_mcap, msgs):
