@@ -22,14 +22,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from sctlearn.errors import InputFileError
+from sctlearn.errors import InputFileError, SkillError
 from sctlearn.sct._issues import Issues
 from sctlearn.sct.expr import ExpressionError, parse_mapping_row
 from sctlearn.sct.frames import split_name
 from sctlearn.sct.model import SCHEMA_VERSION, EntitySpec, Skill, State
-from sctlearn.sct.odb import read_text, yaml_error_message
+from sctlearn.sct.odb import read_text
 from sctlearn.sct.parse import (
     _SKILL_KEYS,
     _parse_parameters,
@@ -37,6 +35,7 @@ from sctlearn.sct.parse import (
     _unknown_keys,
     resolve_skill_path,
 )
+from sctlearn.textfiles import load_yaml
 
 
 def _rename_entities(obj: Any, mapping: dict[str, str], key: str | None = None) -> Any:
@@ -72,10 +71,10 @@ class _Loader:
 
     def read(self, path: Path, prefix: str) -> dict[str, Any] | None:
         text = read_text(path)
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            msg = yaml_error_message(path.name, exc)
+        try:  # bounded: alias bombs and absurd nesting are one issue, not a hang
+            data = load_yaml(text, path.name, SkillError)
+        except SkillError as exc:
+            msg = str(exc)
             self.issues.error(prefix.rstrip(": "), msg if prefix else msg.split(": ", 1)[1])
             return None
         if not isinstance(data, dict):

@@ -23,8 +23,8 @@ import numpy.typing as npt
 import yaml
 from numpy.typing import NDArray
 
-from sctlearn import se3
-from sctlearn.errors import InputFileError, ObjectDatabaseError, WorldError
+from sctlearn import se3, textfiles
+from sctlearn.errors import InputFileError, ObjectDatabaseError, SctlearnError, WorldError
 from sctlearn.sct._fast import euler_to_matrix
 
 __all__ = [
@@ -65,19 +65,14 @@ def library_dir() -> Path:
 
 
 def read_text(path: Path) -> str:
-    """The UTF-8 text of a skill / object / world file.
+    """The UTF-8 text of a skill / object / world file (:func:`sctlearn.textfiles.read_text`).
 
     Raises
     ------
     InputFileError
-        ``PATH: no such file`` or ``PATH: cannot read (REASON)``.
+        ``PATH: no such file``, ``PATH: cannot read (REASON)``, ``PATH: not UTF-8 text (…)``.
     """
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise InputFileError(f"{path}: cannot read ({exc.strerror})") from None
+    return textfiles.read_text(path)
 
 
 def yaml_error_message(where: str | Path, exc: yaml.YAMLError) -> str:
@@ -88,12 +83,9 @@ def yaml_error_message(where: str | Path, exc: yaml.YAMLError) -> str:
     return f"{where}: YAML syntax error{at}: {problem}"
 
 
-def _load_yaml(path: Path, error: type[Exception]) -> Any:
-    text = read_text(path)
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise error(yaml_error_message(path, exc)) from None
+def _load_yaml(path: Path, error: type[SctlearnError]) -> Any:
+    # bounded: an alias bomb or 3 000-deep nesting is one error line, not a hang
+    return textfiles.load_yaml(read_text(path), path, error)
 
 
 def pose_from_yaml(
