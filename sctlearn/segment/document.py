@@ -15,7 +15,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 from dataclasses import dataclass, field, replace
@@ -25,9 +24,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sctlearn.errors import InputFileError, SegmentationError
+from sctlearn.errors import SegmentationError
 from sctlearn.io.atomic import write_json
 from sctlearn.io.demonstration import Demonstration
+from sctlearn.textfiles import read_json
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -463,16 +463,7 @@ def read_segments(
         If the content is not a valid segments document.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{p}: no such file") from None
-    except OSError as exc:
-        raise InputFileError(f"{p}: cannot read ({exc.strerror})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputFileError(f"{p}: not JSON (line {exc.lineno}: {exc.msg})") from None
+    data = read_json(p)  # UTF-8, bounded nesting, no NaN literals
     doc = SegmentDocument.from_dict(data, where=str(p))
     doc.base_dir = p.resolve().parent
     if demos is not None:
