@@ -29,6 +29,7 @@ __all__ = [
     "ArgumentError",
     "SctlearnWarning",
     "DataWarning",
+    "UninformativeWrenchWarning",
     "SkillWarning",
 ]
 
@@ -110,6 +111,12 @@ class SctlearnWarning(UserWarning):
 
 class DataWarning(SctlearnWarning):
     """Data was repaired on load (normalised quaternion, sorted or de-duplicated stamps)."""
+
+
+class UninformativeWrenchWarning(DataWarning):
+    """A demonstration's wrench channel cannot show contact: missing, all zero, constant, or
+    held at one value for most samples (a sensor dropout); see
+    :func:`sctlearn.io.check_wrench`."""
 
 
 class SkillWarning(SctlearnWarning):

@@ -2,9 +2,11 @@
 
 Public API: :func:`load_demonstration`, :func:`load_demonstrations`, :func:`load_table`,
 :func:`write_demonstration`, :class:`Ros2McapWriter`, :func:`inspect_recording`, and the
-:class:`Demonstration` model. See ``docs/io.md``.
+:class:`Demonstration` model, and :func:`check_wrench` / :func:`wrench_is_informative` (can
+the wrench show contact?). See ``docs/io.md``.
 """
 
+from sctlearn.io.checks import WrenchCheck, check_wrench, wrench_is_informative
 from sctlearn.io.demonstration import Demonstration, Provenance, clean_samples
 from sctlearn.io.inspect import inspect_recording
 from sctlearn.io.load import expand_paths, load_demonstration, load_demonstrations
@@ -23,4 +25,7 @@ __all__ = [
     "load_table",
     "load_tables",
     "inspect_recording",
+    "WrenchCheck",
+    "check_wrench",
+    "wrench_is_informative",
 ]

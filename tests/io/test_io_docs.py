@@ -43,3 +43,14 @@ def test_io_docs_writer_example(repo_dir, tmp_path, monkeypatch):
     }
     d = load_demonstration(tmp_path / "out.mcap")
     assert d.n == n and sorted(d.objects) == ["drawer", "table"]
+
+
+def test_io_docs_check_wrench_example(repo_dir, monkeypatch):
+    text = (repo_dir / "docs" / "io.md").read_text(encoding="utf-8")
+    block = next(
+        b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "check_wrench(demo)" in b
+    )
+    monkeypatch.chdir(repo_dir)
+    ns: dict = {}
+    exec(compile(block, "docs/io.md", "exec"), ns)  # noqa: S102 - our own documentation
+    assert ns["res"].informative and ns["res"].held_fraction < 0.01
