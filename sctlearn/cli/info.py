@@ -49,6 +49,9 @@ def info(
 
     Several candidates are listed in a warning; other commands choose with --pose-topic.
 
+    The /tf frames are listed (parent → child, samples); without a pose topic, info says
+    which --frame gives end-effector poses.
+
     Example: sctlearn info demos/samples/drawer_demo.mcap
     """
     reports = [
@@ -108,9 +111,30 @@ def info(
                     tp["name"], tp["schema"], tp["encoding"], count, roles.get(tp["name"], "")
                 )
             con.print(table)
+        if r["tf_frames"]:
+            con.print("  tf frames (parent → child, samples):")
+            for e in r["tf_frames"]:
+                count = "static" if e["static"] else str(e["count"])
+                con.print(f"    {e['parent']} → {e['child']}  {count}", highlight=False)
         detected = "  ".join(f"{name}: {r[k] or '—'}" for k, name in _ROLES)
         n = "—" if r["n_poses"] is None else r["n_poses"]
         con.print(f"  {detected}  poses: {n}")
+        hint = _frame_hint(r)
+        if hint:
+            con.print(f"  {hint}", highlight=False)
+
+
+def _frame_hint(r: dict) -> str:
+    """For a recording without a pose topic: which --frame gives end-effector poses."""
+    if r["pose_topic"] is not None or not r["tf_frames"]:
+        return ""
+    if r["suggested_frame"]:
+        f = r["suggested_frame"]
+        return f"no pose topic; the end-effector is likely tf frame {f!r}: pass --frame {f}"
+    leaves = sorted({e["child"] for e in r["tf_frames"]} - {e["parent"] for e in r["tf_frames"]})
+    return "no pose topic; pass --frame with the end-effector's tf frame (leaves: " + (
+        ", ".join(leaves) + ")"
+    )
 
 
 def register(app: typer.Typer) -> None:

@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from sctlearn.io.load import TABLE_SUFFIXES
-from sctlearn.io.mcap_read import scan_recording
+from sctlearn.io.mcap_read import RecordingIndex, scan_recording
+from sctlearn.io.tf_tree import suggest_ee_frame
 from sctlearn.io.topics import candidates, detect_topics
 
 __all__ = ["inspect_recording"]
@@ -34,7 +35,11 @@ def inspect_recording(
     dict
         ``{"path", "duration_s", "topics": [{"name", "schema", "encoding",
         "schema_encoding", "count"}], "pose_topic", "wrench_topic", "trigger_topic",
-        "gripper_topic", "tf_topics", "n_poses", "truncated", "n_files", "warnings"}``.
+        "gripper_topic", "tf_topics", "tf_frames": [{"parent", "child", "count", "static"}],
+        "suggested_frame", "n_poses", "truncated", "n_files", "warnings"}``.
+        ``tf_frames`` lists the ``/tf`` edges (``count`` = distinct stamps);
+        ``suggested_frame`` is, for a recording without a pose topic, the ``--frame`` that
+        likely gives end-effector poses (:func:`~sctlearn.io.tf_tree.suggest_ee_frame`).
         ``count`` is None only when unknown; ambiguous roles are None with a warning. For a
         table file ``topics`` is empty and ``n_demos``, ``has_orientation``, ``has_wrench``
         and ``notes`` describe its demonstrations.
@@ -48,6 +53,9 @@ def inspect_recording(
     found = detect_topics(index, pose_topic)
     notes = list(dict.fromkeys([*index.notes, *found["notes"], *(str(w.message) for w in caught)]))
     pose = found["pose"]
+    tf_topics = [c.topic for c in candidates(index, "tf")]
+    tf_frames, suggested, tf_notes = _tf_summary(index, tf_topics, want_hint=pose is None)
+    notes = list(dict.fromkeys([*notes, *tf_notes]))
     return {
         "path": str(p),
         "duration_s": index.duration_s,
@@ -65,12 +73,32 @@ def inspect_recording(
         "wrench_topic": found["wrench"],
         "trigger_topic": found["bool"],
         "gripper_topic": found["joint_state"],
-        "tf_topics": [c.topic for c in candidates(index, "tf")],
+        "tf_topics": tf_topics,
+        "tf_frames": tf_frames,
+        "suggested_frame": suggested,
         "n_poses": index.channels[pose].count if pose else None,
         "truncated": index.truncated,
         "n_files": len(index.files),
         "warnings": notes,
     }
+
+
+def _tf_summary(
+    index: RecordingIndex, tf_topics: list[str], *, want_hint: bool
+) -> tuple[list[dict[str, Any]], str | None, list[str]]:
+    """The ``/tf`` edges (parent, child, sample count, static) and the ``--frame`` hint."""
+    if not tf_topics:
+        return [], None, []
+    from sctlearn.io.load import _Loader
+
+    loader = _Loader(index, "log")
+    tree = loader._tree(loader._read(tf_topics, set()), tf_topics)
+    frames = [
+        {"parent": e.parent, "child": e.child, "count": int(e.t.shape[0]), "static": e.static}
+        for e in sorted(tree.edges.values(), key=lambda e: (e.parent, e.child))
+    ]
+    suggested = suggest_ee_frame(tree)[0] if want_hint else None
+    return frames, suggested, [*loader.notes, *tree.notes]
 
 
 def _inspect_table(p: Path, **kw: Any) -> dict[str, Any]:
@@ -88,6 +116,8 @@ def _inspect_table(p: Path, **kw: Any) -> dict[str, Any]:
         "trigger_topic": None,
         "gripper_topic": None,
         "tf_topics": [],
+        "tf_frames": [],
+        "suggested_frame": None,
         "n_poses": int(sum(d.n for d in demos)),
         "n_demos": len(demos),
         "has_orientation": all(d.has_orientation for d in demos),

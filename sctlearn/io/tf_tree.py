@@ -8,6 +8,7 @@ static edges (``/tf_static``) as constants.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,11 @@ from numpy.typing import NDArray
 from sctlearn import se3
 from sctlearn.errors import FrameError
 
-__all__ = ["TfEdge", "TfTree"]
+__all__ = ["TfEdge", "TfTree", "EE_NAME_HINTS", "suggest_ee_frame"]
+
+#: Name parts (letters only) that mark an end-effector frame: ``tool0``, ``panda_hand``,
+#: ``ee_link``, ``tcp``, ``end_effector`` (but not ``drawer_handle``).
+EE_NAME_HINTS = ("tool", "tcp", "ee", "eef", "effector", "gripper", "hand", "flange", "grasp")
 
 
 @dataclass
@@ -174,3 +179,41 @@ class TfTree:
         for f in reversed(down[: down.index(common)]):  # common → target: parent2child
             H = se3.compose(H, se3.inv(self.edges[f].at(t_arr)))
         return H
+
+
+def _name_parts(frame: str) -> list[str]:
+    return [w for w in re.split(r"[^a-z]+", frame.lower()) if w]
+
+
+def suggest_ee_frame(tree: TfTree) -> tuple[str | None, list[str]]:
+    """The ``/tf`` frame most likely to be the end-effector, for the ``--frame`` hint.
+
+    Candidates are the leaves of the tree (frames with no child) that move (a dynamic edge
+    on their chain to the root). Among them the frame named like an end-effector
+    (:data:`EE_NAME_HINTS`, e.g. ``tool0``, ``panda_hand``) wins if it is the only one; else
+    the only leaf with the longest chain (an arm's tool sits deeper than an object under the
+    world frame).
+
+    Returns
+    -------
+    frame : str or None
+        The suggestion, or None when the candidates give no single answer.
+    candidates : list of str
+        The moving leaves, sorted (what to choose from when ``frame`` is None).
+    """
+    parents = {e.parent for e in tree.edges.values()}
+    leaves = sorted(c for c in tree.edges if c not in parents)
+
+    def moves(frame: str) -> bool:
+        return any(not tree.edges[f].static for f in tree.ancestors(frame)[:-1])
+
+    moving = [f for f in leaves if moves(f)]
+    named = [f for f in moving if any(p in EE_NAME_HINTS for p in _name_parts(f))]
+    if len(named) == 1:
+        return named[0], moving
+    pool = named or moving
+    if not pool:
+        return None, moving
+    depth = {f: len(tree.ancestors(f)) for f in pool}
+    deepest = [f for f in pool if depth[f] == max(depth.values())]
+    return (deepest[0] if len(deepest) == 1 else None), moving
