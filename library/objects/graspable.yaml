@@ -4,7 +4,10 @@
 # is the approach direction (out of the palm), so a skill can fix the EE orientation to them.
 _graspable:
   description: Anything the hand can grasp; concrete classes give the frames.
-  attributes: {mass: 0.2}
+  attributes:
+    mass: 0.2                    # kg (simulator)
+    grip_friction: 1.0           # finger-object friction coefficient (MuJoCo backend)
+    physics: {kind: graspable}   # a free body with a liquid model (docs/sim.md)
   frames:
     grasp_frame: {xyz: [-0.05, 0.0, 0.05], rpy: [-1.5708, 0.0, -1.5708]}
     pre_grasp_frame: {xyz: [-0.15, 0.0, 0.05], rpy: [-1.5708, 0.0, -1.5708]}

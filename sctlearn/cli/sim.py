@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -9,9 +11,35 @@ import typer
 from rich.table import Table
 
 from sctlearn.cli._common import console, emit_json, handle_errors, progress
-from sctlearn.errors import ArgumentError
+from sctlearn.errors import ArgumentError, SctlearnError
 
 __all__ = ["register", "run", "record"]
+
+#: Library parameter → the CLI option that sets it (library errors name the parameter; the CLI
+#: names its option instead).
+_FLAGS = {
+    "trials": "--trials",
+    "user": "--user",
+    "control": "--control",
+    "bindings": "--bind",
+    "task": "--task",
+    "rate": "--rate",
+    "n_demos": "--demos",
+    "controller_hz": "--controller-hz",
+    "physics": "--physics",
+}
+
+
+@contextmanager
+def _as_options() -> Iterator[None]:
+    """Re-raise a library error ``PARAM: …`` as ``--OPTION: …`` (same type)."""
+    try:
+        yield
+    except SctlearnError as exc:
+        head, sep, rest = str(exc).partition(": ")
+        if sep and head in _FLAGS:
+            raise type(exc)(f"{_FLAGS[head]}{' ' if head == 'bindings' else ': '}{rest}") from None
+        raise
 
 
 def _parse_bindings(bind: list[str] | None) -> dict[str, str]:
@@ -89,7 +117,7 @@ def run(
 
     if trials < 1:
         raise ArgumentError(f"--trials: need at least 1 trial, got {trials}")
-    with progress(enabled=not json_out and trials > 1) as bar:
+    with _as_options(), progress(enabled=not json_out and trials > 1) as bar:
         task = bar.add_task(f"{skill} ({user})", total=trials)
         report = run_trials(
             skill,
@@ -162,7 +190,7 @@ def record(
     """
     from sctlearn.sim.demonstrator import record_demonstrations
 
-    with progress(enabled=not json_out and demos > 1) as bar:
+    with _as_options(), progress(enabled=not json_out and demos > 1) as bar:
         t = bar.add_task(f"record {task}", total=max(demos, 1))
         doc = record_demonstrations(
             task,

@@ -26,11 +26,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn._rotations import rot_log1
 from sctlearn.errors import ArgumentError
 from sctlearn.io.atomic import write_json
 from sctlearn.io.demonstration import Demonstration, Provenance
-from sctlearn.sim.engine import WRENCH_SIGN
+from sctlearn.sim.config import impedance_wrench
 from sctlearn.sim.robot import HOME_Q, chair_pose, forward_kinematics
 from sctlearn.sim.world import SimWorld
 
@@ -87,14 +86,11 @@ class _Script:
     def _step(self, D: NDArray[np.float64]) -> None:
         dt = 1.0 / PHYSICS_HZ
         M = self.world.constrain(D, dt)
-        K = self.world.stiffness
-        dev = np.r_[D[:3, 3] - M[:3, 3], rot_log1(D[:3, :3] @ M[:3, :3].T)]
-        w = K * dev
-        w[2] += self.world.held_weight()
+        w = impedance_wrench(D, M, self.world.stiffness, self.world.held_weight())
         self.world.flow(dt)
         self.desired.append(D)
         self.measured.append(M)
-        self.wrench.append(WRENCH_SIGN * w)
+        self.wrench.append(w)
         self.gripper.append(self.grip)
 
     def hold(self, seconds: float) -> None:
@@ -433,9 +429,9 @@ def demonstrate(task: str, world: SimWorld, seed: int, rate: float = 50.0) -> De
         constraint parameters).
     """
     if task not in _TASK_FUNCS:
-        raise ArgumentError(f"--task: unknown task {task!r} (choose from {', '.join(TASKS)})")
+        raise ArgumentError(f"task: unknown task {task!r} (choose from {', '.join(TASKS)})")
     if rate <= 0 or rate > PHYSICS_HZ:
-        raise ArgumentError(f"--rate: must be in (0, {PHYSICS_HZ:g}] Hz, got {rate}")
+        raise ArgumentError(f"rate: must be in (0, {PHYSICS_HZ:g}] Hz, got {rate}")
     world.reset()
     rng = np.random.default_rng(seed)
     speed = rng.uniform(0.7, 1.3)
@@ -513,17 +509,6 @@ def demonstrate(task: str, world: SimWorld, seed: int, rate: float = 50.0) -> De
     return DemoResult(demo, truth)
 
 
-def _load_odb() -> Any:
-    """The bundled object database (frames as the skills see them), if it loads."""
-    try:
-        from sctlearn.sct import ObjectDatabase
-
-        return ObjectDatabase.load()
-    except Exception as exc:  # noqa: BLE001 - fall back to the simulator's own frames
-        log.warning("object database not usable (%s); using default frames", exc)
-        return None
-
-
 def record_demonstrations(
     task: str,
     n_demos: int,
@@ -540,10 +525,10 @@ def record_demonstrations(
     from sctlearn.io.mcap_write import write_demonstration
 
     if n_demos < 1:
-        raise ArgumentError(f"--demos: need at least 1 demonstration, got {n_demos}")
+        raise ArgumentError(f"n_demos: need at least 1 demonstration, got {n_demos}")
     if task not in _TASK_FUNCS:
-        raise ArgumentError(f"--task: unknown task {task!r} (choose from {', '.join(TASKS)})")
-    w = SimWorld.from_yaml(world, _load_odb())
+        raise ArgumentError(f"task: unknown task {task!r} (choose from {', '.join(TASKS)})")
+    w = SimWorld.from_yaml(world)  # the bundled object database; load errors propagate
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc: dict[str, Any] = {

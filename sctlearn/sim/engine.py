@@ -26,20 +26,16 @@ from numpy.typing import NDArray
 from scipy.special import erf
 
 from sctlearn import se3
-from sctlearn._rotations import rot_log1
+from sctlearn.sim.config import SAFETY, WRENCH_NOISE, WRENCH_SIGN, SafetyLevels, impedance_wrench
 from sctlearn.sim.interpolator import FrameInterpolator
 from sctlearn.sim.robot import HOME_Q, WholeBodyController, forward_kinematics
 from sctlearn.sim.world import SimWorld
 
 __all__ = ["EdanSim", "SimStatus", "SAFETY_LEVELS", "WRENCH_SIGN"]
 
-#: Force thresholds (N) of the safety stop (§3.4.3): default and ``torque_safety_level: high``.
-SAFETY_LEVELS = {"default": 40.0, "normal": 40.0, "low": 25.0, "high": 60.0}
-#: The reported wrench is ``WRENCH_SIGN · (K·(x_desired − x_measured) + carried weight)``.
-#: With −1 it is the wrench the environment exerts ON the end-effector (docs/conventions.md,
-#: ``sctlearn.sct.RobotStatus.wrench``): pressing down on a table gives ``fz > 0``, holding a
-#: 0.5 kg bottle in free air gives ``fz ≈ −4.9 N``.
-WRENCH_SIGN = -1.0
+#: Force thresholds (N) of the safety stop (§3.4.3) by ``torque_safety_level``
+#: (:class:`~sctlearn.sim.config.SafetyLevels`).
+SAFETY_LEVELS = {k: SAFETY.threshold(k) for k in ("default", "normal", "low", "high")}
 
 
 @dataclass
@@ -94,6 +90,10 @@ class EdanSim:
         Half-width of the uniform force noise, N (torque noise is a tenth, N·m).
     noise_tau : float
         Correlation time of the wrench noise, s.
+    home_q : (8,) array, optional
+        Start configuration of the arm (default :data:`~sctlearn.sim.robot.HOME_Q`).
+    safety : SafetyLevels
+        Safety-stop thresholds (§3.4.3).
     """
 
     sct_rate = 30.0
@@ -106,10 +106,12 @@ class EdanSim:
         v_max: float = 0.1,
         w_max: float = 0.5,
         controller_hz: float = 30.0,
-        noise: float = 3.0,
-        noise_tau: float = 5.0,
+        noise: float = WRENCH_NOISE.force,
+        noise_tau: float = WRENCH_NOISE.tau,
         home_q: NDArray[np.float64] | None = None,
+        safety: SafetyLevels = SAFETY,
     ) -> None:
+        self.safety = safety
         self.world = world
         self.seed = int(seed)
         self.v_max, self.w_max = float(v_max), float(w_max)
@@ -195,16 +197,12 @@ class EdanSim:
                 A[:3, 3] = self.world.boundaries.project_out(A[:3, 3])
             measured = A
             # the impedance spring is stretched by the contact (D → M); tracking errors of the
-            # arm itself (reach, joint limits) are not external forces
-            dev = np.empty(6)
-            dev[:3] = D[:3, 3] - M[:3, 3]
-            dev[3:] = rot_log1(D[:3, :3] @ M[:3, :3].T)
-            wrench = K * dev
-            wrench[2] += self.world.held_weight()  # the hand also carries the held object
-            wrench *= WRENCH_SIGN
+            # arm itself (reach, joint limits) are not external forces; the hand also carries
+            # the held object
+            wrench = impedance_wrench(D, M, K, self.world.held_weight())
             f = float(np.linalg.norm(wrench[:3]))
             self.max_force = max(self.max_force, f)
-            if f > SAFETY_LEVELS.get(self.safety_level, 40.0):
+            if f > self.safety.threshold(self.safety_level):
                 stop = True
                 self.safety_stops += 1
                 self.interp.reset(A)  # maximally compliant: the desired pose yields

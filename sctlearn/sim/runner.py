@@ -26,47 +26,15 @@ from typing import Any
 import numpy as np
 
 from sctlearn.errors import ArgumentError, WorldError
-from sctlearn.sim.direct_plan import _direct_plan as _direct_plan
-from sctlearn.sim.direct_plan import _toward as _toward
 from sctlearn.sim.engine import EdanSim
 from sctlearn.sim.results import RunReport, TrialResult
-from sctlearn.sim.shared_user import _closes_fingers as _closes_fingers
-from sctlearn.sim.shared_user import _forward_transition as _forward_transition
-from sctlearn.sim.shared_user import _probe as _probe
-from sctlearn.sim.shared_user import _shared_intention as _shared_intention
-from sctlearn.sim.success import _success as _success
-from sctlearn.sim.tasks import DIRECT_TASKS, TASK_INTENTIONS, _task_of
-from sctlearn.sim.tasks import DT as DT
-from sctlearn.sim.tasks import POUR_ML as POUR_ML
-from sctlearn.sim.tasks import USER_UPDATE as USER_UPDATE
-from sctlearn.sim.tasks import _Ctx as _Ctx
-from sctlearn.sim.tasks import _held_tilt as _held_tilt
-from sctlearn.sim.tasks import _intention as _intention
-from sctlearn.sim.tasks import _receiver_of as _receiver_of
+from sctlearn.sim.tasks import DIRECT_TASKS, TASKS, task_for
 from sctlearn.sim.trace import Recorder
-from sctlearn.sim.trace import _scene as _scene
-from sctlearn.sim.trials import _check_target as _check_target
-from sctlearn.sim.trials import _direct_trial, _shared_trial
-from sctlearn.sim.trials import _drink_point as _drink_point
-from sctlearn.sim.trials import _grasped_entity as _grasped_entity
-from sctlearn.sim.trials import _hold_start as _hold_start
-from sctlearn.sim.trials import _in_safety_mode as _in_safety_mode
-from sctlearn.sim.trials import _track_drink as _track_drink
+from sctlearn.sim.trials import direct_trial, shared_trial
 from sctlearn.sim.users import USER_MODELS, DirectUser, make_user
 from sctlearn.sim.world import SimWorld, resolve_world
 
-# The pieces of a run live in their own modules (docs/sim.md); this module keeps every name it
-# has always exported: tasks (intentions), success (tests), shared_user / direct_plan (the
-# simulated user per control scheme), trials (one trial), results, trace (MCAP recording).
-
-__all__ = [
-    "TrialResult",
-    "RunReport",
-    "run_trials",
-    "TASK_INTENTIONS",
-    "DIRECT_TASKS",
-    "Recorder",
-]
+__all__ = ["TrialResult", "RunReport", "run_trials", "TASKS", "DIRECT_TASKS", "Recorder"]
 
 log = logging.getLogger(__name__)
 
@@ -111,16 +79,16 @@ def _prepare(skill: str | Path, world: str | Path, bindings: dict[str, str] | No
     for en, iid in (bindings or {}).items():
         if en not in sk.entities:
             raise WorldError(
-                f"--bind {en}={iid}: skill {sk.name!r} has no entity {en!r} "
+                f"bindings: {en}={iid}: skill {sk.name!r} has no entity {en!r} "
                 f"(entities: {', '.join(sk.entities) or 'none'})"
             )
         if iid not in wm.instances:
             raise WorldError(
-                f"--bind {en}={iid}: unknown world object {iid!r} for entity {en!r} in {wpath} "
+                f"bindings: {en}={iid}: unknown world object {iid!r} for entity {en!r} in {wpath} "
                 f"(objects: {', '.join(sorted(wm.instances))})"
             )
     b = _auto_bind(sk, wm, bindings or {})
-    sw = SimWorld.from_yaml(wpath, odb)
+    sw = SimWorld.from_world_model(wm, str(wpath))
     return sk, wm, sw, b, wpath
 
 
@@ -173,23 +141,23 @@ def run_trials(
         Unknown objects or entities, frames the bound objects lack (named in the message).
     """
     if trials < 1:
-        raise ArgumentError(f"--trials: need at least 1 trial, got {trials}")
+        raise ArgumentError(f"trials: need at least 1 trial, got {trials}")
     if user not in USER_MODELS:
         raise ArgumentError(
-            f"--user: unknown user model {user!r} (choose from {', '.join(USER_MODELS)})"
+            f"user: unknown user model {user!r} (choose from {', '.join(USER_MODELS)})"
         )
     control = control or ("direct" if user == "direct" else "shared")
     if control not in ("shared", "direct"):
-        raise ArgumentError(f"control must be 'shared' or 'direct', got {control!r}")
+        raise ArgumentError(f"control: must be 'shared' or 'direct', got {control!r}")
     sk, wm, sw, b, wpath = _prepare(skill, world, bindings)
     from sctlearn.sct import SkillInstance
 
     # validate bindings and frames once, before any trial (raises WorldError naming both)
     SkillInstance(sk, wm, b, np.eye(4))
-    task = _task_of(sk.name)
-    if control == "direct" and task not in DIRECT_TASKS:
+    task = task_for(sk)
+    if control == "direct" and not task.direct:
         raise ArgumentError(
-            f"--user direct: no direct-control baseline for skill {sk.name!r} "
+            f"control: no direct-control baseline for skill {sk.name!r} "
             f"(available for: {', '.join(DIRECT_TASKS)})"
         )
     sim = EdanSim(sw, seed=seed, controller_hz=controller_hz)
@@ -199,7 +167,7 @@ def run_trials(
         tseed = int(np.random.SeedSequence([seed, k]).generate_state(1)[0])
         iface = make_user("spacemouse" if user == "direct" else user, tseed)
         if control == "direct":
-            res = _direct_trial(
+            res = direct_trial(
                 sk,
                 sim,
                 b,
@@ -210,7 +178,7 @@ def run_trials(
                 rec,
             )
         else:
-            res = _shared_trial(sk, wm, sim, b, task, iface, tseed, max_time, rec)
+            res = shared_trial(sk, wm, sim, b, task, iface, tseed, max_time, rec)
         res.trial = k
         results.append(res)
         if rec is not None:

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn.errors import SctlearnError
-from sctlearn.sim.tasks import DT, _Ctx, _intention
+from sctlearn.sim.tasks import DT, TaskContext
 
 
 def _forward_transition(inst: Any, visited: list[str]) -> Any:
@@ -54,15 +54,15 @@ def _probe(inst: Any, fn: Callable[[NDArray], float], excess: float) -> NDArray[
     return np.clip(u / max(1.0, float(np.abs(u).max())), -1.0, 1.0)
 
 
-def _shared_intention(inst: Any, ctx: _Ctx, visited: list[str], wrench: NDArray) -> tuple:
+def _shared_intention(inst: Any, ctx: TaskContext, visited: list[str], wrench: NDArray) -> tuple:
     """Ideal command ``u*`` and trigger wish for the active state (probing the pipeline)."""
     tr = _forward_transition(inst, visited)
     H0 = inst.ee_target
     objectives: list[tuple[Callable[[NDArray], float], float]] = []
     want_trigger = False
-    task_obj, met = _intention(ctx)
+    task_obj, met = ctx.task.intention(ctx)
     state = inst.state
-    if ctx.task == "pour" and ctx.phase == "go" and "pour" in state and task_obj is not None:
+    if ctx.task.name == "pour" and ctx.phase == "go" and "pour" in state and task_obj is not None:
         excess = task_obj(H0)
         if excess > 0.02:  # keep the stream going until the requested volume is in
             objectives.append((task_obj, excess))

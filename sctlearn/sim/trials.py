@@ -8,14 +8,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn.errors import DataError
-from sctlearn.sim.direct_plan import _direct_plan
 from sctlearn.sim.engine import EdanSim
 from sctlearn.sim.results import TrialResult
 from sctlearn.sim.shared_user import _shared_intention
-from sctlearn.sim.success import _success
-from sctlearn.sim.tasks import DT, POUR_ML, USER_UPDATE, _Ctx, _held_tilt, _receiver_of
+from sctlearn.sim.tasks import DT, USER_UPDATE, TaskContext
 from sctlearn.sim.users import DirectUser, UserModel
 from sctlearn.sim.world import SimWorld
+
+__all__ = ["shared_trial", "direct_trial"]
 
 
 def _hold_start(sim: EdanSim, oid: str, lift: float = 0.08) -> NDArray[np.float64]:
@@ -42,12 +42,12 @@ def _drink_point(wm: Any, b: dict[str, str], w: SimWorld) -> NDArray[np.float64]
     return None if w.mouth is None else w.mouth[:3, 3].copy()
 
 
-def _track_drink(ctx: _Ctx, state: str) -> None:
+def _track_drink(ctx: TaskContext, state: str) -> None:
     """Record the held object's tilt on the way (not while sipping) and the rim distance."""
     if ctx.grasped is None:
         return
     if "sip" not in state:
-        ctx.max_tilt = max(ctx.max_tilt, _held_tilt(ctx))
+        ctx.max_tilt = max(ctx.max_tilt, ctx.held_tilt())
     if ctx.drink_point is not None:
         rim = ctx.sim.world.get(ctx.grasped).opening2world()
         ctx.min_rim = min(ctx.min_rim, float(np.linalg.norm(rim - ctx.drink_point)))
@@ -97,7 +97,7 @@ def _trial_result(
     )
 
 
-def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, rec) -> TrialResult:
+def shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, rec) -> TrialResult:
     from sctlearn.sct import RobotStatus, SkillInstance
 
     sim.reset(tseed)
@@ -112,7 +112,7 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
         wm.update_pose(grasped, sim.world.get(grasped).pose())
     wm.set_user2world(sim.user2world())
     inst = SkillInstance(sk, wm, b, sim.status.ee_frame, t0=0.0)
-    ctx = _Ctx(sim, b, task, target if target != grasped else None, grasped, start_pose)
+    ctx = TaskContext(sim, b, task, target if target != grasped else None, grasped, start_pose)
     ctx.drink_point = _drink_point(wm, b, sim.world)
     visited = [inst.state]
     t = 0.0
@@ -152,7 +152,7 @@ def _shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, 
         if res.done:
             done = True
             break
-    ok, outcome = _success(ctx, done)
+    ok, outcome = ctx.task.success(ctx, done)
     ok = ok and not safety_mode
     outcome["safety_mode"] = safety_mode
     return _trial_result(sim, tseed, ok, t, visited, outcome)
@@ -171,15 +171,15 @@ def _in_safety_mode(sim: EdanSim) -> bool:
     return sim.world.get(sim.world.attached).kind in ("prismatic", "revolute")
 
 
-def _direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec) -> TrialResult:
+def direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec) -> TrialResult:
     sim.reset(tseed)
     grasped = _grasped_entity(sk, b)
     target = b.get("target")
     start_pose = {oid: o.pose().copy() for oid, o in sim.world.objects.items()}
     if grasped is not None:
         _hold_start(sim, grasped)
-    ctx = _Ctx(sim, b, task, target if target != grasped else None, grasped, start_pose)
-    plan = _direct_plan(ctx, user)
+    ctx = TaskContext(sim, b, task, target if target != grasped else None, grasped, start_pose)
+    plan = task.direct_plan(ctx, user)
     names = [p[0] for p in plan]
     k_trans, k_rot = 0.1, 0.5
     visited: list[str] = []
@@ -220,7 +220,7 @@ def _direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec)
                 ang = k_rot * (R_user @ u)
             advance = finished and ready
         sim.step_direct(vel, ang)
-        ctx.max_tilt = max(ctx.max_tilt, _held_tilt(ctx))
+        ctx.max_tilt = max(ctx.max_tilt, ctx.held_tilt())
         t = sim.t
         if rec is not None:
             rec.add(t, sim, sim.desired, kind)
@@ -229,15 +229,13 @@ def _direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec)
             break
         if advance:
             step_i += 1
-            if kind == "stop_flow":
-                rec_o = _receiver_of(ctx)
-                if rec_o is not None and rec_o.received_ml < 0.97 * POUR_ML:
-                    step_i = names.index("correct")  # re-aim, then pour on
+            if kind == "stop_flow" and task.needs_more(ctx):
+                step_i = names.index("correct")  # re-aim, then pour on
             if kind == "close" and sim.world.attached is None:
                 sim.set_fingers(False)  # missed the handle: open and try again
                 step_i = names.index("to_grasp")
     done = step_i >= len(plan) and not safety_mode
-    ok, outcome = _success(ctx, done)
+    ok, outcome = ctx.task.success(ctx, done)
     ok = ok and not safety_mode
     outcome["safety_mode"] = safety_mode
     outcome["strain_corrections"] = user.corrections

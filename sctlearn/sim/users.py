@@ -215,6 +215,4 @@ def make_user(name: str, seed: int, dt: float = 1.0 / 30.0) -> UserModel:
         return SpaceMouseUser(seed, dt)
     if name == "emg":
         return EmgUser(seed, dt)
-    raise ArgumentError(
-        f"--user: unknown user model {name!r} (choose from {', '.join(USER_MODELS)})"
-    )
+    raise ArgumentError(f"user: unknown user model {name!r} (choose from {', '.join(USER_MODELS)})")

@@ -1,8 +1,10 @@
 """Kitchen worlds with articulated objects, contacts, grasping and liquid (SPEC "Simulated EDAN").
 
 A world file (``library/worlds/*.yaml``) names the wheelchair start, the user (mouth frame),
-the virtual workspace boundaries (§3.4.2) and object instances of object-database classes.
-Each class belongs to a physics *kind*:
+the virtual workspace boundaries (§3.4.2) and object instances of object-database classes. It
+is read once, by :class:`sctlearn.sct.WorldModel`; :meth:`SimWorld.from_world_model` builds the
+simulated world from it, with every object attribute taken from the object database
+(``library/objects``). Each class declares a physics *kind* (``attributes.physics.kind``):
 
 * ``fixed`` — tables: a top slab the end-effector and held objects rest on;
 * ``prismatic`` — drawers: the object origin is the handle (closed), the drawer opens along
@@ -31,15 +33,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from sctlearn import se3
 from sctlearn.errors import WorldError
 from sctlearn.sim.boundaries import Boundaries, boundaries_from_yaml
+from sctlearn.sim.config import IMPEDANCE
 
 __all__ = [
-    "CLASS_PHYSICS",
+    "PHYSICS_KINDS",
     "SimObject",
     "SimWorld",
     "WorldWarning",
@@ -62,76 +64,17 @@ class WorldWarning(UserWarning):
     """A suspicious but usable world file (e.g. overlapping fixed objects)."""
 
 
-#: Physics of the object-database classes (kind, geometry, joint parameters). A world entry's
-#: ``joint:`` / ``physics:`` keys override these; an object class's ``attributes.physics`` too.
-CLASS_PHYSICS: dict[str, dict[str, Any]] = {
-    "table": {"kind": "fixed", "size": [0.8, 1.2, 0.75], "top": 0.75},
-    # Handles (object-database convention): origin at the handle centre, X out of the front
-    # (towards the user), Z up; the hand's grasp frame sits 3 cm in front of and 2 cm above it.
-    # Obstacles for the end-effector point, in the object frame, as [lo, hi, exit face]:
-    "kitchen_drawer": {
-        "kind": "prismatic",
-        "travel": 0.35,
-        "friction": 8.0,
-        "boxes": [
-            [[-0.5, -0.25, -0.12], [0.02, 0.25, 0.12], "+x"],  # drawer front + handle (palm)
-            [[0.0, -0.08, -0.06], [0.06, 0.08, 0.012], "+z"],  # top of the handle (fingers)
-        ],
-        "footprint": [[-0.5, -0.25, -0.12], [0.0, 0.25, 0.12]],
-    },
-    # Doors: hinge at the object's ``hinge_frame`` (default y = -width), opening towards +X.
-    "cabinet_door": {
-        "kind": "revolute",
-        "width": 0.35,
-        "max_angle": 1.75,
-        "friction": 1.0,
-        "boxes": [[[-0.3, -0.36, -0.25], [0.02, 0.03, 0.25], "+x"]],
-        "footprint": [[-0.3, -0.35, -0.25], [0.0, 0.02, 0.25]],
-    },
-    "room_door": {
-        "kind": "revolute",
-        "width": 0.8,
-        "max_angle": 1.6,
-        "friction": 4.0,
-        "boxes": [[[-0.3, -0.81, -1.0], [0.02, 0.05, 1.0], "+x"]],
-        "footprint": [[-0.1, -0.8, -1.0], [0.0, 0.05, 1.0]],
-    },
-    "red_mug": {
-        "kind": "graspable",
-        "capacity_ml": 300,
-        "opening_radius": 0.04,
-        "height": 0.1,
-        "mass": 0.3,
-    },
-    "mug": {
-        "kind": "graspable",
-        "capacity_ml": 300,
-        "opening_radius": 0.04,
-        "height": 0.1,
-        "mass": 0.3,
-    },
-    "bottle": {
-        "kind": "graspable",
-        "capacity_ml": 500,
-        "opening_radius": 0.012,
-        "height": 0.25,
-        "mass": 0.35,
-    },
-    "_container": {
-        "kind": "graspable",
-        "capacity_ml": 300,
-        "opening_radius": 0.03,
-        "height": 0.12,
-        "mass": 0.3,
-    },
-    "thermos": {
-        "kind": "graspable",
-        "capacity_ml": 750,
-        "opening_radius": 0.02,
-        "height": 0.28,
-        "mass": 0.6,
-    },
+#: Physics kinds of ``attributes.physics.kind`` in the object database (``library/objects``)
+#: and the attributes each needs (besides ``physics``); ``none`` is a frame without a body.
+PHYSICS_KINDS: dict[str, tuple[str, ...]] = {
+    "fixed": ("size", "height"),
+    "prismatic": ("travel", "friction"),
+    "revolute": ("max_angle", "friction"),
+    "graspable": ("mass", "capacity_ml", "opening_radius", "height"),
+    "none": (),
 }
+_BOX_KINDS = ("prismatic", "revolute")
+
 
 #: Liquid model parameters: q = k·max(0, θ − θ₀)^1.5 (ml/s, θ rad); θ₀ falls linearly from
 #: ``theta_empty`` (empty) to ``theta_full`` (full).
@@ -175,7 +118,8 @@ class SimObject:
     q : float
         Joint value: drawer opening (m) or door angle (rad); 0 for others.
     params : dict
-        Physics parameters (see :data:`CLASS_PHYSICS`).
+        Physics parameters: the class's attributes in the object database with its
+        ``physics`` mapping merged in (:meth:`SimWorld.from_world_model`).
     fill_ml : float
         Liquid content, ml.
     frames : dict of str → (4, 4)
@@ -308,36 +252,52 @@ class SimWorld:
         self.obj_in_ee: NDArray[np.float64] | None = None
         self.spilled_ml = 0.0
         self.poured_ml = 0.0
-        self.stiffness = np.array([1000.0, 1000.0, 1000.0, 100.0, 100.0, 100.0])
+        self.stiffness = IMPEDANCE.stiffness
         self.supported = False
 
     # ------------------------------------------------------------------ loading
     @classmethod
     def from_yaml(cls, path: str | Path, odb: Any = None) -> SimWorld:
-        """Load a world file.
+        """Load a world file through :class:`sctlearn.sct.WorldModel` (:meth:`from_world_model`).
 
         Parameters
         ----------
         path : str or Path
             World YAML (or a library world name).
         odb : sctlearn.sct.ObjectDatabase, optional
-            Object database giving each class its frames, its ancestors (physics is looked
-            up along them in :data:`CLASS_PHYSICS`) and optional ``attributes.physics``
-            overrides. Without it, only the classes of :data:`CLASS_PHYSICS` are known and
-            grasp frames default to the object origin (articulated) or mid-height.
+            Object database (default: the bundled ``library/objects``).
 
         Raises
         ------
         WorldError
-            Unknown class, duplicate id, malformed entries.
+            Unknown class, duplicate id, malformed entries, a class without simulator physics.
+        ObjectDatabaseError
+            The object database does not load.
         """
+        from sctlearn.sct import ObjectDatabase, WorldModel
+
         p = resolve_world(path)
-        try:
-            raw = yaml.safe_load(p.read_text())
-        except yaml.YAMLError as exc:
-            raise WorldError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
-        if not isinstance(raw, dict):
-            raise WorldError(f"{p}: expected a mapping at the top level")
+        wm = WorldModel.from_yaml(p, odb if odb is not None else ObjectDatabase.load())
+        return cls.from_world_model(wm, str(p))
+
+    @classmethod
+    def from_world_model(cls, wm: Any, path: str = "") -> SimWorld:
+        """The simulated world of a :class:`sctlearn.sct.WorldModel` (one world model, §3.5.3).
+
+        Every object attribute comes from the object database (``library/objects``): the
+        physics kind (``attributes.physics.kind``, one of :data:`PHYSICS_KINDS`), dimensions,
+        masses, joint travel and friction; a world entry's ``joint:`` / ``physics:`` keys
+        override them per instance. The wheelchair start, the user's mouth and the workspace
+        boundaries are read from the world file's data (:attr:`WorldModel.data`).
+
+        Raises
+        ------
+        WorldError
+            A class without ``attributes.physics`` or with an unknown kind or missing
+            attributes (named with the object and class), ``fill_ml`` above the capacity.
+        """
+        raw = dict(wm.data or {})
+        where0 = path or "<world>"
         chair = raw.get("wheelchair", {}) or {}
         cp = chair.get("pose", {}) or {}
         xyz = list(cp.get("xyz", [0, 0, 0]))
@@ -345,66 +305,55 @@ class SimWorld:
         mouth = None
         user = raw.get("user", {}) or {}
         if "mouth" in user:
-            mouth = _pose_from_entry(user["mouth"], f"{p}: user.mouth")
-        boundaries = boundaries_from_yaml(raw.get("boundaries"), f"{p}: boundaries")
+            mouth = _pose_from_entry(user["mouth"], f"{where0}: user.mouth")
+        boundaries = boundaries_from_yaml(raw.get("boundaries"), f"{where0}: boundaries")
         objs: list[SimObject] = []
-        seen: set[str] = set()
-        entries = raw.get("objects", []) or []
-        if not isinstance(entries, list):
-            raise WorldError(f"{p}: objects: expected a list")
-        for i, e in enumerate(entries):
-            where = f"{p}: objects[{i}]"
-            if not isinstance(e, dict) or "id" not in e or "class" not in e:
-                raise WorldError(f"{where}: expected a mapping with 'id' and 'class'")
-            oid, ocls = str(e["id"]), str(e["class"])
-            if oid in seen:
-                raise WorldError(f"{where}: duplicate object id {oid!r}")
-            seen.add(oid)
-            ancestors: tuple[str, ...] = (ocls,)
-            ofr: dict[str, NDArray[np.float64]] = {}
-            cattr: dict[str, Any] = {}
-            if odb is not None:
-                if ocls not in odb:
-                    raise WorldError(f"{where}: unknown object class {ocls!r} for {oid!r}")
-                oc = odb.get(ocls)
-                ancestors = tuple(oc.ancestors)
-                ofr = {k: np.asarray(v, float) for k, v in oc.frames.items()}
-                cattr = dict(oc.attributes or {})
-            phys_cls = next((a for a in ancestors if a in CLASS_PHYSICS), None)
-            if phys_cls is None:
+        for inst in wm.instances.values():
+            where = f"{where0}: {inst.id} (class {inst.cls.name})"
+            attrs = dict(inst.cls.attributes or {})
+            phys = attrs.pop("physics", None)
+            if not isinstance(phys, dict) or phys.get("kind") not in PHYSICS_KINDS:
                 raise WorldError(
-                    f"{where}: unknown object class {ocls!r} for {oid!r} "
-                    f"(simulated classes: {sorted(CLASS_PHYSICS)})"
+                    f"{where}: the object database gives no simulator physics "
+                    f"(attributes.physics.kind, one of {', '.join(PHYSICS_KINDS)}; "
+                    f"got {phys!r})"
                 )
-            params = dict(CLASS_PHYSICS[phys_cls])
-            for key in ("capacity_ml", "opening_radius", "height", "mass"):
-                if isinstance(cattr.get(key), (int, float)) and cattr.get(key):
-                    params[key] = float(cattr[key])
-            params.update(cattr.get("physics", {}) or {})
-            params.update(e.get("joint", {}) or {})
-            params.update(e.get("physics", {}) or {})
-            base = _pose_from_entry(e, where)
+            kind = str(phys["kind"])
+            if kind == "none":
+                continue
+            params: dict[str, Any] = {**attrs, **phys}
+            params.update(inst.extra.get("joint", {}) or {})
+            params.update(inst.extra.get("physics", {}) or {})
+            missing = [k for k in PHYSICS_KINDS[kind] if k not in params]
+            if kind in _BOX_KINDS:
+                missing += [k for k in ("boxes", "footprint") if k not in params]
+            if missing:
+                raise WorldError(f"{where}: {kind} object without {', '.join(missing)}")
+            if kind == "fixed":
+                params["top"] = float(params["height"])
+            ofr = {k: np.asarray(v, float) for k, v in inst.cls.frames.items()}
             if "grasp_frame" not in ofr:
                 g = np.eye(4)
-                if params["kind"] == "graspable":
-                    g[2, 3] = 0.5 * float(params.get("height", 0.1))
+                if kind == "graspable":
+                    g[2, 3] = 0.5 * float(params["height"])
                 ofr["grasp_frame"] = g
             obj = SimObject(
-                id=oid,
-                cls=ocls,
-                kind=params["kind"],
-                base=base,
+                id=inst.id,
+                cls=inst.cls.name,
+                kind=kind,
+                base=np.array(inst.obj2world, float),
                 params=params,
-                q=float(e.get("q", 0.0)),
-                fill_ml=float(e.get("fill_ml", 0.0)),
+                q=float(inst.extra.get("q", 0.0)),
+                fill_ml=float(inst.extra.get("fill_ml", 0.0)),
                 frames=ofr,
             )
             if obj.kind == "graspable" and obj.fill_ml > obj.capacity_ml:
                 raise WorldError(
-                    f"{where}: fill_ml {obj.fill_ml} exceeds capacity {obj.capacity_ml} of {oid!r}"
+                    f"{where}: fill_ml {obj.fill_ml} exceeds capacity {obj.capacity_ml} "
+                    f"of {inst.id!r}"
                 )
             objs.append(obj)
-        world = cls(objs, boundaries, chair_start, mouth, str(p), raw)
+        world = cls(objs, boundaries, chair_start, mouth, where0, raw)
         world.check_overlaps()
         return world
 

@@ -63,7 +63,7 @@ def test_direct_control_baseline_counts_mode_switches():
 
 
 def test_trials_zero_is_an_argument_error():
-    with pytest.raises(ArgumentError, match="--trials: need at least 1 trial, got 0"):
+    with pytest.raises(ArgumentError, match="trials: need at least 1 trial, got 0"):
         run_trials("open_drawer", trials=0)
     res = _runner().invoke(app, ["run", "open_drawer", "--trials", "0"])
     assert res.exit_code == 2
@@ -268,13 +268,16 @@ def test_controller_rate_does_not_change_the_outcome():
 def test_sct_target_stays_a_rigid_transform_over_a_long_trial(skill, user):
     # the runner no longer re-orthonormalises E_SCT: the runtime must keep it rigid itself
     from sctlearn.sim.engine import EdanSim
-    from sctlearn.sim.runner import Recorder, _prepare, _shared_trial, _task_of
+    from sctlearn.sim.runner import _prepare
+    from sctlearn.sim.tasks import task_for
+    from sctlearn.sim.trace import Recorder
+    from sctlearn.sim.trials import shared_trial
     from sctlearn.sim.users import make_user
 
     sk, wm, sw, b, _ = _prepare(skill, "kitchen", None)
     sim = EdanSim(sw, seed=3)
     rec = Recorder()
-    res = _shared_trial(sk, wm, sim, b, _task_of(sk.name), make_user(user, 3), 3, 60.0, rec)
+    res = shared_trial(sk, wm, sim, b, task_for(sk), make_user(user, 3), 3, 60.0, rec)
     H = np.array(rec.sct)
     assert H.shape[0] > 200 and res.success
     R = H[:, :3, :3]
@@ -299,7 +302,9 @@ def test_library_worlds_follow_the_library_dir(tmp_path, monkeypatch):
 # ---------------------------------------------------------------- direct control per SPEC
 def _direct_drawer(inner, notice_force=float("inf"), seed=5):
     from sctlearn.sim.engine import EdanSim
-    from sctlearn.sim.runner import _direct_trial, _prepare, _task_of
+    from sctlearn.sim.runner import _prepare
+    from sctlearn.sim.tasks import task_for
+    from sctlearn.sim.trials import direct_trial
     from sctlearn.sim.users import DirectUser
 
     sk, _, sw, b, _ = _prepare("open_drawer", "kitchen", None)
@@ -307,7 +312,7 @@ def _direct_drawer(inner, notice_force=float("inf"), seed=5):
     if isinstance(inner, _Skewed):
         inner.world = sim.world
     user = DirectUser(seed, inner=inner, notice_force=notice_force)
-    return _direct_trial(sk, sim, b, _task_of(sk.name), user, seed, 60.0, None)
+    return direct_trial(sk, sim, b, task_for(sk), user, seed, 60.0, None)
 
 
 class _Skewed:
