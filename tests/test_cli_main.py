@@ -22,7 +22,7 @@ def run_main(capsys, *args: str) -> tuple[int, str, str]:
     ("args", "message"),
     [
         (("fit",), "error: Missing argument 'source'. (see 'sctlearn fit --help')"),
-        (("info", "--bogus"), "error: No such option: --bogus"),
+        (("info", "--bogus"), "error: no such option --bogus (see 'sctlearn info --help')"),
         (("nosuch",), "error: No such command 'nosuch'. (see 'sctlearn --help')"),
         (("run", "open_drawer", "--trials", "x"), "error: Invalid value for '--trials'"),
     ],
@@ -57,5 +57,110 @@ def test_python_dash_m(repo_dir):
         check=False,
     )
     assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: No such option")
+    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: no such option")
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "suggestion"),
+    [
+        (("fit", "--ouut", "x"), "did you mean --out?"),
+        (("fit", "--jbs", "2", "x"), "did you mean --jobs?"),
+        (("info", "--pose-tpic", "/p", "x"), "did you mean --pose-topic?"),
+        (("segment", "--objetc", "a", "x"), "did you mean --object?"),
+    ],
+)
+def test_typo_option_suggests_the_closest(capsys, args, suggestion):
+    code, out, err = run_main(capsys, *args)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1
+    assert err.startswith(f"error: no such option {args[1]}; {suggestion} (see 'sctlearn")
+
+
+def test_unrelated_option_gets_no_wild_guess(capsys):
+    code, _, err = run_main(capsys, "fit", "--bogus")
+    assert code == 2 and "did you mean" not in err and "Possible options" not in err
+    assert err.strip() == "error: no such option --bogus (see 'sctlearn fit --help')"
+
+
+def _help(*args: str) -> str:
+    from typer.testing import CliRunner
+
+    from sctlearn.cli import app
+
+    res = CliRunner().invoke(app, [*args, "--help"], env={"COLUMNS": "200", "NO_COLOR": "1"})
+    assert res.exit_code == 0, res.output
+    return res.output
+
+
+def _command_names() -> list[str]:
+    import typer
+
+    from sctlearn.cli import app
+
+    return list(typer.main.get_command(app).commands)
+
+
+def test_help_has_no_type_placeholders():
+    """typer writes ``<bool>`` for flags and ``<list[Path]>`` for arguments; we print click's
+    plain style (nothing for a flag, ``PATH``, ``INTEGER``) and ``SOURCE`` in the usage."""
+    import re
+
+    for cmd in ["", *_command_names()]:
+        text = _help(*([cmd] if cmd else []))
+        bad = re.findall(r"<(?:bool|int|float|str|path|list\[[^\]]*\])>|\{[a-z_]+\}", text)
+        assert not bad, (cmd, bad)
+    assert "Usage: sctlearn fit [OPTIONS] SOURCE" in _help("fit")
+
+
+def test_top_level_descriptions_end_at_a_sentence_end():
+    import typer
+
+    from sctlearn.cli import app
+
+    for name, cmd in typer.main.get_command(app).commands.items():
+        short = cmd.short_help
+        assert short and short.endswith((".", ")")) and "\n" not in short, (name, short)
+        assert short.rstrip(").").count(". ") == 0, (name, short)  # one sentence
+
+
+def test_every_command_help_has_an_example():
+    for cmd in _command_names():
+        assert "Example" in _help(cmd), cmd
+
+
+def test_json_commands_are_listed_in_the_top_level_help():
+    from sctlearn.cli import json_commands
+
+    names = json_commands()
+    assert {"info", "validate", "show", "segment", "fit"} <= set(names)
+    assert "schema" not in names  # prints JSON always; it has no --json switch
+    top = " ".join(_help().split())
+    assert f"Commands with --json (for scripts): {', '.join(names)}." in top
+
+
+def test_shell_completion_script_and_completions(repo_dir):
+    import os
+
+    exe = [sys.executable, "-m", "sctlearn"]
+    proc = subprocess.run(
+        [*exe, "--show-completion", "bash"], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0 and "complete -o default -F" in proc.stdout
+    env = {**os.environ, "_SCTLEARN_COMPLETE": "complete_bash", "COMP_CWORD": "1"}
+    done = subprocess.run(
+        [sys.executable, "-c", "from sctlearn.cli import main; main()"],
+        capture_output=True,
+        text=True,
+        check=False,
+        env={**env, "COMP_WORDS": "sctlearn se"},
+    )
+    assert done.stdout.split() == ["segment"], done.stderr
+    done = subprocess.run(
+        [sys.executable, "-c", "from sctlearn.cli import main; main()"],
+        capture_output=True,
+        text=True,
+        check=False,
+        env={**env, "COMP_WORDS": "sctlearn fit --ou", "COMP_CWORD": "2"},
+    )
+    assert "--out" in done.stdout.split()

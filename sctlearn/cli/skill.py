@@ -30,10 +30,14 @@ def validate(
     ),
     json_out: bool = typer.Option(False, "--json", help="Print a JSON report on stdout."),
 ) -> None:
-    """Check skill files: schema, expressions, state references, frames and entities against the
-    object database, constraint models and their kwargs, import cycles and name clashes after
-    flattening, reachability and a path to 'exit'; warns about transition pairs A->B, B->A that
-    can hold at once. Exit code 1 when any skill is invalid.
+    """Check skill files and report every error; exit code 1 when any skill is invalid.
+
+    Checked: schema, expressions, state references, frames and entities against the object
+    database, constraint models and their kwargs, import cycles and name clashes after
+    flattening, reachability and a path to 'exit'; warns about transition pairs A->B, B->A
+    that can hold at once.
+
+    Example: sctlearn validate open_drawer ./my_skill.yaml
 
     JSON: one report per skill, {"skill", "valid", "errors": [{"path", "message"}],
     "warnings": [...], "states": [...]} (a single report object when one skill is given).
@@ -87,7 +91,10 @@ def show(
         False, "--json", help="Print {skill, start, format, text} as JSON."
     ),
 ) -> None:
-    """Draw the flattened state machine of a skill (imports expanded as in thesis §4.4.3)."""
+    """Draw the flattened state machine of a skill (imports expanded as in thesis §4.4.3).
+
+    Example: sctlearn show open_drawer --format mermaid
+    """
     from sctlearn.sct import load_skill
     from sctlearn.sct.render import FORMATS, render
 
@@ -115,8 +122,13 @@ def schema(
         None, "--output", "-o", help="Write the schema to this file (atomically) instead of stdout."
     ),
 ) -> None:
-    """Print the JSON Schema (draft 2020-12) of skill files, for editor validation
-    (e.g. a yaml-language-server `# yaml-language-server: $schema=...` line)."""
+    """Print the JSON Schema (draft 2020-12) of skill files, for editor validation.
+
+    Point an editor at it, e.g. with a yaml-language-server line
+    `# yaml-language-server: $schema=skill.schema.json` at the top of a skill file.
+
+    Example: sctlearn schema --output skill.schema.json
+    """
     from sctlearn.io.atomic import write_json
     from sctlearn.sct import skill_schema
 
