@@ -26,6 +26,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from sctlearn.errors import DataWarning, InputFileError, TruncatedFileError, UnsupportedSchemaError
+from sctlearn.io.mcap_integrity import verify_mcap
 from sctlearn.io.ros2_msgs import normalize_type_name
 
 __all__ = [
@@ -282,6 +283,12 @@ def scan_recording(
             index.truncated = True
         summary = None
         if not truncated:
+            # the reader checks chunk CRCs only through a chunk index, and never the summary
+            # CRC: check every checksum here, and say when some message data has none
+            note = verify_mcap(f).note(f)
+            if note:
+                index.notes.append(note)
+                warnings.warn(note, DataWarning, stacklevel=2)
             try:
                 with open(f, "rb") as fh:
                     summary = make_reader(fh).get_summary()
