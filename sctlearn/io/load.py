@@ -38,7 +38,7 @@ from sctlearn.io.mcap_read import (
     scan_recording,
 )
 from sctlearn.io.tf_tree import TfTree
-from sctlearn.io.topics import candidates, select_topic
+from sctlearn.io.topics import candidates, pose_like_topics, select_topic
 
 __all__ = ["load_demonstration", "load_demonstrations", "TABLE_SUFFIXES", "expand_paths"]
 
@@ -223,11 +223,14 @@ class _Loader:
         pose = None if frame is not None else select_topic(idx, "pose", pose_topic)
         if pose is None and frame is None:
             tf_hint = (
-                " or --frame to take the end-effector from /tf" if candidates(idx, "tf") else ""
+                " or --frame to take the end-effector from /tf ('sctlearn info' lists its "
+                "frames and suggests one)"
+                if candidates(idx, "tf")
+                else ""
             )
             raise TopicError(
                 f"{self.where}: no pose topic (geometry_msgs/msg/PoseStamped or "
-                f"foxglove.PoseInFrame) found; topics found: {idx.topics_line()}; pass "
+                f"foxglove.PoseInFrame) found; {pose_like_topics(idx)}; pass "
                 f"--pose-topic{tf_hint}"
             )
         wrench = select_topic(idx, "wrench", wrench_topic)

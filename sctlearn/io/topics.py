@@ -12,7 +12,15 @@ from sctlearn.errors import TopicError, UnsupportedSchemaError
 from sctlearn.io.collect import role_of
 from sctlearn.io.mcap_read import ChannelInfo, RecordingIndex
 
-__all__ = ["ROLE_TYPES", "ROLE_FLAGS", "candidates", "select_topic", "detect_topics"]
+__all__ = [
+    "ROLE_TYPES",
+    "ROLE_FLAGS",
+    "candidates",
+    "select_topic",
+    "detect_topics",
+    "pose_like_topics",
+    "MAX_LISTED",
+]
 
 ROLE_TYPES = {
     "pose": "geometry_msgs/msg/PoseStamped or foxglove.PoseInFrame",
@@ -30,6 +38,46 @@ ROLE_FLAGS = {
 _ROLE_WORDS = {"pose": "pose", "wrench": "wrench", "bool": "trigger", "joint_state": "gripper"}
 #: Name hints used to pick one of several trigger / gripper candidates.
 _HINTS = {"bool": ("trigger", "button"), "joint_state": ("gripper", "finger", "hand")}
+
+
+#: Most topics named in one error message (the rest are counted).
+MAX_LISTED = 5
+#: Parts of schema names that look like poses, for the "no pose topic" message.
+_POSE_LIKE = ("pose", "transform", "odometry", "odom")
+
+
+def pose_like_topics(index: RecordingIndex, limit: int = MAX_LISTED) -> str:
+    """Topics whose schema looks like a pose (``PoseWithCovarianceStamped``, ``Odometry``,
+    ``TransformStamped``…) for an error message: at most ``limit`` named, the rest counted;
+    says so when none has one."""
+    chs = sorted(
+        (
+            c
+            for c in index.channels.values()
+            if any(w in (c.schema_name or "").lower() for w in _POSE_LIKE)
+        ),
+        key=lambda c: c.topic,
+    )
+    if not chs:
+        return f"none of the {len(index.channels)} topics has a pose-like schema"
+    more = f" and {len(chs) - limit} more" if len(chs) > limit else ""
+    return f"topics with a pose-like schema: {_line(chs[:limit])}{more}"
+
+
+def _closest_topics(index: RecordingIndex, name: str, role: str) -> str:
+    """For an unknown explicit topic: the closest names and the topics that fit the role."""
+    import difflib
+
+    close = difflib.get_close_matches(name, sorted(index.channels), n=3, cutoff=0.6)
+    fits = [c.topic for c in candidates(index, role)][:MAX_LISTED]
+    parts = []
+    if close:
+        parts.append("did you mean " + " or ".join(close) + "?")
+    if fits:
+        parts.append(f"{ROLE_TYPES[role]} topics: {', '.join(fits)}")
+    else:
+        parts.append(f"no topic has {ROLE_TYPES[role]}")
+    return "; ".join(parts)
 
 
 def _line(chs: list[ChannelInfo]) -> str:
@@ -68,7 +116,7 @@ def select_topic(index: RecordingIndex, role: str, explicit: str | None) -> str 
         if info is None:
             raise TopicError(
                 f"{where}no topic {explicit!r} for the {_ROLE_WORDS.get(role, role)}; "
-                f"topics found: {index.topics_line()}"
+                f"{_closest_topics(index, explicit, role)}"
             )
         if role_of(info) != role:
             what = (

@@ -103,14 +103,35 @@ def _chunk_count(data: bytes, chunk) -> int:
     return sum(isinstance(r, Message) for r in breakup_chunk(c))
 
 
-def test_io_bad_no_pose_topic_lists_topics(samples_mcap):
+def test_io_bad_no_pose_topic_says_none_is_pose_like(samples_mcap):
+    """32 sensor topics, none pose-like: the message says so instead of listing all 32."""
     path = samples_mcap / "rerun_rosbag2_humble_sensor_msgs.mcap"
-    with pytest.raises(
-        TopicError,
-        match=r"no pose topic .* topics found: /battery_state "
-        r"\(sensor_msgs/msg/BatteryState\), .*/joint_state",
-    ):
+    with pytest.raises(TopicError) as exc:
         load_demonstration(path)
+    text = str(exc.value)
+    assert "no pose topic" in text
+    assert "none of the 32 topics has a pose-like schema; pass --pose-topic" in text
+    assert "/battery_state" not in text and len(text) < 300
+
+
+def test_io_bad_no_pose_topic_lists_a_handful_of_pose_like(raw_mcap):
+    raw = raw_mcap()
+    for k in range(7):
+        raw.ros2_channel(f"/odom{k}", "nav_msgs/msg/Odometry", schema_text="")
+        raw.add(f"/odom{k}", 1, b"\x00\x01\x00\x00")
+    raw.ros2_channel("/pwc", "geometry_msgs/msg/PoseWithCovarianceStamped", schema_text="")
+    raw.add("/pwc", 1, b"\x00\x01\x00\x00")
+    raw.ros2_channel("/temp", "sensor_msgs/msg/Temperature", schema_text="")
+    raw.add("/temp", 1, b"\x00\x01\x00\x00")
+    with pytest.raises(TopicError) as exc:
+        load_demonstration(raw.close())
+    text = str(exc.value)
+    assert (
+        "topics with a pose-like schema: /odom0 (nav_msgs/msg/Odometry), /odom1 "
+        "(nav_msgs/msg/Odometry), /odom2 (nav_msgs/msg/Odometry), /odom3 (nav_msgs/msg/"
+        "Odometry), /odom4 (nav_msgs/msg/Odometry) and 3 more; pass --pose-topic"
+    ) in text
+    assert "/temp" not in text
 
 
 def test_io_bad_several_pose_candidates(raw_mcap, msgs, rng, unit_quats):
@@ -131,8 +152,14 @@ def test_io_bad_several_pose_candidates(raw_mcap, msgs, rng, unit_quats):
 
 def test_io_bad_unknown_topic(raw_mcap, msgs, rng, unit_quats):
     path = _poses_file(raw_mcap(), msgs, *_series(3, rng, unit_quats))
-    with pytest.raises(TopicError, match=r"no topic '/ee' for the pose; topics found: /pose"):
+    with pytest.raises(
+        TopicError,
+        match=r"no topic '/ee' for the pose; geometry_msgs/msg/PoseStamped or "
+        r"foxglove.PoseInFrame topics: /pose$",
+    ):
         load_demonstration(path, pose_topic="/ee")
+    with pytest.raises(TopicError, match=r"no topic '/poses' for the pose; did you mean /pose\?"):
+        load_demonstration(path, pose_topic="/poses")
 
 
 def test_io_bad_unsupported_schema_for_role(raw_mcap, msgs, rng, unit_quats):
