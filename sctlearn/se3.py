@@ -50,6 +50,7 @@ __all__ = [
     "limit_velocity",
     "translation_distance",
     "orthonormalize",
+    "renormalize",
 ]
 
 #: Weight of the rotation angle in :func:`dist` (thesis eq. 6.1), metres per radian.
@@ -373,12 +374,17 @@ def limit_velocity(
     v_max: float,
     w_max: float,
     dt: float,
+    synchronized: bool = False,
 ) -> NDArray[np.float64]:
     """Pull ``H_new`` towards ``H_prev`` so one step respects the velocity limits (eq. 3.7).
 
     Translation and rotation are limited independently: the position moves along the straight
     line from ``p_prev`` by at most ``v_max·dt``; the rotation moves along the geodesic from
     ``R_prev`` by at most ``w_max·dt``. Poses already within both limits are returned unchanged.
+    With ``synchronized=True`` both are scaled by one common fraction
+    ``s = min(1, v_max·dt/‖Δp‖, w_max·dt/‖Δθ‖)`` (``interpolate(H_prev, H_new, s)``), so a
+    rotation about a feature frame keeps that frame on its path (skill parameter
+    ``velocity_limit_mode: synchronized``).
 
     Parameters
     ----------
@@ -403,6 +409,19 @@ def limit_velocity(
     d = N[..., :3, 3] - P[..., :3, 3]
     dn = np.linalg.norm(d, axis=-1)
     max_t = v_max * dt
+    if synchronized:
+        w = so3_log(N[..., :3, :3] @ np.swapaxes(P[..., :3, :3], -1, -2))
+        wn = np.linalg.norm(w, axis=-1)
+        s = np.ones(dn.shape)
+        s = np.where(dn > max_t, max_t / np.maximum(dn, _EPS), s)
+        s = np.minimum(s, np.where(wn > w_max * dt, w_max * dt / np.maximum(wn, _EPS), 1.0))
+        lim = s < 1.0
+        if not np.any(lim):
+            return N.copy()
+        H_lim = make_pose(
+            so3_exp(w * s[..., None]) @ P[..., :3, :3], P[..., :3, 3] + s[..., None] * d
+        )
+        return np.where(lim[..., None, None], H_lim, N)
     scale_t = np.where(dn > max_t, max_t / np.maximum(dn, _EPS), 1.0)
     p = P[..., :3, 3] + scale_t[..., None] * d
 
@@ -427,3 +446,24 @@ def orthonormalize(R: npt.ArrayLike) -> NDArray[np.float64]:
     D = np.ones((*R_arr.shape[:-2], 3))
     D[..., 2] = np.sign(det)
     return (U * D[..., None, :]) @ Vt
+
+
+def renormalize(H: npt.ArrayLike, tol: float = 1e-13) -> NDArray[np.float64]:
+    """Remove floating-point drift from the rotations of poses ``(..., 4, 4)``.
+
+    Chained rigid products amplify a rotation's deviation from SO(3); where
+    ``‖RRᵀ − I‖_max > tol`` two Newton–Schulz iterations ``R ← R (3I − RᵀR) / 2`` pull it back
+    (the same result as :func:`orthonormalize` for small drift, much cheaper); poses within
+    ``tol`` are returned unchanged.
+    """
+    H_arr = np.asarray(H, dtype=np.float64)
+    R = H_arr[..., :3, :3]
+    E = R @ np.swapaxes(R, -1, -2) - np.eye(3)
+    bad = np.abs(E).max(axis=(-2, -1)) > tol
+    if not np.any(bad):
+        return H_arr
+    for _ in range(2):
+        R = R @ (3.0 * np.eye(3) - np.swapaxes(R, -1, -2) @ R) * 0.5
+    out = H_arr.copy()
+    out[..., :3, :3] = np.where(bad[..., None, None], R, H_arr[..., :3, :3])
+    return out

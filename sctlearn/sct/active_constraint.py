@@ -13,30 +13,32 @@ from numpy.typing import NDArray
 from sctlearn import se3
 from sctlearn.errors import ModelError, SkillError
 from sctlearn.sct._fast import euler_to_matrix, inv1, matrix_to_euler, rot_exp, rot_log
-from sctlearn.sct.feature import _Feature, _interp, _reattach
+from sctlearn.sct.feature import _Feature, _interp, _reattach, _reattach_batch
 from sctlearn.sct.frames import EE_VARIANTS, FrameContext, FrameSpec, split_name
 from sctlearn.sct.model import ActiveConstraint, Skill
 from sctlearn.sct.validate import model_kwargs_names
 
 
-def _resolve_kwarg(v: Any, ctx: FrameContext, attrs: dict[str, dict[str, Any]]) -> Any:
+def _resolve_kwarg(
+    v: Any, ctx: FrameContext, attrs: dict[str, dict[str, Any]], ee: NDArray[np.float64]
+) -> Any:
     if isinstance(v, FrameSpec):
-        return ctx.value(v)
+        return ctx.value(v, ee)
     if isinstance(v, tuple) and v and isinstance(v[0], str):
         tag = v[0]
         if tag == "origin_position":
-            return ctx.pose(v[1])[:3, 3].copy()
+            return ctx.pose(v[1], ee)[:3, 3].copy()
         if tag == "origin_axis":
             from sctlearn.sct.frames import AXES
 
-            H = ctx.pose(v[1])
+            H = ctx.pose(v[1], ee)
             ax = str(v[2]).upper()
             if ax not in AXES:
                 raise SkillError(f"Prismatic: unknown axis {v[2]!r} (valid: X, Y, Z, -X, -Y, -Z)")
             i, s = AXES[ax]
             return s * H[:3, i]
         if tag == "origin_quaternion":
-            return se3.quaternions_from_matrices(ctx.pose(v[1])[:3, :3])
+            return se3.quaternions_from_matrices(ctx.pose(v[1], ee)[:3, :3])
         if tag == "attribute":
             ent, attr = split_name(v[1])
             return attrs[ent][attr]
@@ -45,7 +47,13 @@ def _resolve_kwarg(v: Any, ctx: FrameContext, attrs: dict[str, dict[str, Any]]) 
     return v
 
 
-def _to_local(spec: Any, value: Any, world2ref: NDArray[np.float64], ctx: FrameContext) -> Any:
+def _to_local(
+    spec: Any,
+    value: Any,
+    world2ref: NDArray[np.float64],
+    ctx: FrameContext,
+    ee: NDArray[np.float64],
+) -> Any:
     """Express a frame-valued keyword (resolved in the world) in the model's reference frame."""
     kind = None
     if isinstance(spec, FrameSpec):
@@ -61,7 +69,7 @@ def _to_local(spec: Any, value: Any, world2ref: NDArray[np.float64], ctx: FrameC
     if kind == "pose":
         return world2ref @ value
     if kind == "quat":
-        return se3.quaternions_from_matrices(world2ref[:3, :3] @ ctx.pose(spec[1])[:3, :3])
+        return se3.quaternions_from_matrices(world2ref[:3, :3] @ ctx.pose(spec[1], ee)[:3, :3])
     return value
 
 
@@ -85,6 +93,15 @@ def _kwarg_dynamic(v: Any, skill: Skill) -> bool:
     return False
 
 
+def _kwarg_moves(v: Any, ctx: FrameContext) -> bool:
+    """True when a keyword value is a frame reference that moves with EE."""
+    if isinstance(v, FrameSpec):
+        return ctx.moves_with_ee(v)
+    if isinstance(v, tuple) and len(v) > 1 and isinstance(v[1], FrameSpec):
+        return ctx.moves_with_ee(v[1])
+    return False
+
+
 class _Constraint:
     """Common interface: ``apply(H) -> H`` and ``distance(H) -> float``."""
 
@@ -98,6 +115,10 @@ class _Constraint:
 
     def distance(self, H: NDArray[np.float64]) -> float:  # pragma: no cover
         raise NotImplementedError
+
+    def apply_batch(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`apply` for K poses (K, 4, 4); the one-pose path K times unless overridden."""
+        return np.stack([self.apply(h) for h in H])
 
 
 class _DofFix(_Constraint):
@@ -130,12 +151,40 @@ class _DofFix(_Constraint):
             out[:3, :3] = euler_to_matrix(rpy)
         return out
 
-    def _ref(self) -> NDArray[np.float64] | None:
-        return None if self.ac.reference is None else self.ctx.pose(self.ac.reference)
+    def _ref(self, H: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        return None if self.ac.reference is None else self.ctx.pose(self.ac.reference, H)
+
+    def _target_batch(self, F_ref: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`_target` for poses (K, 4, 4)."""
+        out = np.array(F_ref)
+        for i, v in self.pos:
+            if isinstance(v, tuple):
+                out[:, i, 3] = np.clip(out[:, i, 3], v[0], v[1])
+            else:
+                out[:, i, 3] = v
+        if self.R_fixed is not None:
+            out[:, :3, :3] = self.R_fixed
+        elif self.rot:
+            rpy = se3.euler_xyz_from_matrices(F_ref[:, :3, :3])
+            for i, v in self.rot:
+                if isinstance(v, tuple):
+                    rpy[:, i] = np.clip(rpy[:, i], v[0], v[1])
+                else:
+                    rpy[:, i] = v
+            out[:, :3, :3] = se3.matrices_from_euler_xyz(rpy)
+        return out
+
+    def apply_batch(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of_batch(H)
+        if self.ac.reference is None:
+            return _reattach_batch(H, F, self._target_batch(F))
+        ref = self.ctx.pose_batch(self.ac.reference, H)
+        F_new = ref @ self._target_batch(se3.inv(ref) @ F)
+        return _reattach_batch(H, F, F_new)
 
     def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
         F = self.feature.of(H)
-        ref = self._ref()
+        ref = self._ref(H)
         if ref is None:
             F_new = self._target(F)
         else:
@@ -144,7 +193,7 @@ class _DofFix(_Constraint):
 
     def distance(self, H: NDArray[np.float64]) -> float:
         F = self.feature.of(H)
-        ref = self._ref()
+        ref = self._ref(H)
         F_ref = F if ref is None else inv1(ref) @ F
         T = self._target(F_ref)
         return float(
@@ -172,25 +221,32 @@ class _Model(_Constraint):
         self.dynamic = any(_kwarg_dynamic(v, skill) for v in self.kwargs.values()) or (
             ac.reference is not None and _kwarg_dynamic(ac.reference, skill)
         )
+        # one model for every pose of a batch unless a keyword or the reference follows EE
+        self.per_pose = any(_kwarg_moves(v, ctx) for v in self.kwargs.values()) or (
+            ac.reference is not None and ctx.moves_with_ee(ac.reference)
+        )
         self.attrs = attrs
         self.version_of = version_of
         self._key: Any = None
         self._model: Any = None
 
-    def _ref(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
-        """(ref2world, world2ref) of the model's reference frame, or None (world)."""
+    def _ref(
+        self, H: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """(ref2world, world2ref) of the model's reference frame with EE = ``H``, or None."""
         if self.ac.reference is None:
             return None
-        R = self.ctx.pose(self.ac.reference)
+        R = self.ctx.pose(self.ac.reference, H)
         return R, inv1(R)
 
-    def model(self) -> Any:
+    def model(self, H: NDArray[np.float64]) -> Any:
+        """The model with its frame keywords resolved with EE = ``H`` (cached unless dynamic)."""
         key = self.version_of()
         if self._model is None or self.dynamic or key != self._key:
-            kw = {k: _resolve_kwarg(v, self.ctx, self.attrs) for k, v in self.kwargs.items()}
-            ref = self._ref()
+            kw = {k: _resolve_kwarg(v, self.ctx, self.attrs, H) for k, v in self.kwargs.items()}
+            ref = self._ref(H)
             if ref is not None:
-                kw = {k: _to_local(self.kwargs[k], kw[k], ref[1], self.ctx) for k in kw}
+                kw = {k: _to_local(self.kwargs[k], kw[k], ref[1], self.ctx, H) for k in kw}
             if self.ac.projection is not None:
                 kw["projection"] = self.ac.projection
             ori = kw.get("orientation")
@@ -211,27 +267,39 @@ class _Model(_Constraint):
 
     def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
         F = self.feature.of(H)
-        m = self.model()
-        ref = self._ref()
+        m = self.model(H)
+        ref = self._ref(H)
         if ref is None:
             F_new = np.asarray(m.project(F[None]))[0]
         else:
             F_new = ref[0] @ np.asarray(m.project((ref[1] @ F)[None]))[0]
         return _reattach(H, F, F_new)
 
+    def apply_batch(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.per_pose:
+            return super().apply_batch(H)
+        F = self.feature.of_batch(H)
+        m = self.model(H[0])  # keywords and reference do not depend on EE
+        ref = self._ref(H[0])
+        if ref is None:
+            F_new = np.asarray(m.project(F))
+        else:
+            F_new = ref[0] @ np.asarray(m.project(ref[1] @ F))
+        return _reattach_batch(H, F, F_new)
+
     def distance(self, H: NDArray[np.float64]) -> float:
         F = self.feature.of(H)
-        ref = self._ref()
+        ref = self._ref(H)
         F_loc = F if ref is None else ref[1] @ F
-        return float(np.asarray(self.model().distance(F_loc[None]))[0])
+        return float(np.asarray(self.model(H).distance(F_loc[None]))[0])
 
 
 class _TiltTowards(_Constraint):
     """Orientation of the feature frame tilted towards a target by an angle that is a function of
     the horizontal distance (pour skill, Fig. 4.1 'Tilt towards target')."""
 
-    def _target(self, F: NDArray[np.float64]) -> NDArray[np.float64]:
-        T = self.ctx.pose(self.ac.target)
+    def _target(self, F: NDArray[np.float64], H: NDArray[np.float64]) -> NDArray[np.float64]:
+        T = self.ctx.pose(self.ac.target, H)
         d = T[:3, 3] - F[:3, 3]
         d[2] = 0.0
         dist = float(np.linalg.norm(d))
@@ -257,9 +325,9 @@ class _TiltTowards(_Constraint):
 
     def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
         F = self.feature.of(H)
-        return _reattach(H, F, self._target(F))
+        return _reattach(H, F, self._target(F, H))
 
     def distance(self, H: NDArray[np.float64]) -> float:
         F = self.feature.of(H)
-        T = self._target(F)
+        T = self._target(F, H)
         return float(se3.ALPHA * np.linalg.norm(rot_log(T[:3, :3] @ F[:3, :3].T)))

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from sctlearn import se3
 from sctlearn.sct._fast import inv1
 from sctlearn.sct.frames import FrameContext, FrameSpec
 
@@ -30,8 +31,13 @@ class _Feature:
     def of(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.simple:
             return H
-        self.ctx.ee = H
-        return self.ctx.pose(self.spec)
+        return self.ctx.pose(self.spec, H)
+
+    def of_batch(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        """F for K poses ``H`` (K, 4, 4) → (K, 4, 4); ``H`` itself for the plain ``EE``."""
+        if self.simple:
+            return H
+        return np.broadcast_to(self.ctx.pose_batch(self.spec, H), H.shape)
 
 
 def _reattach(
@@ -41,3 +47,23 @@ def _reattach(
     if F is H:
         return F_new
     return F_new @ (inv1(F) @ H)
+
+
+def _reattach_batch(
+    H: NDArray[np.float64], F: NDArray[np.float64], F_new: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Batched :func:`_reattach` over poses (K, 4, 4)."""
+    if F is H:
+        return F_new
+    return F_new @ (se3.inv(F) @ H)
+
+
+def _interp_batch(
+    x: NDArray[np.float64], xs: tuple[float, float], ys: tuple[float, float]
+) -> NDArray[np.float64]:
+    """Batched :func:`_interp` over values (K,)."""
+    x0, x1 = xs
+    if x1 <= x0:
+        return np.where(x >= x1, ys[1], ys[0])
+    s = np.clip((x - x0) / (x1 - x0), 0.0, 1.0)
+    return ys[0] + s * (ys[1] - ys[0])

@@ -320,8 +320,15 @@ class FrameContext:
 
     Attributes
     ----------
-    ee, ee_start_of_state, ee_frame, ee_measured : ndarray (4, 4)
-        The end-effector variants (``EE`` is the pose being processed in the pipeline).
+    ee_start_of_state, ee_frame, ee_measured : ndarray (4, 4)
+        The end-effector variants that belong to the running skill's state (set by
+        :meth:`~sctlearn.sct.runtime.SkillInstance.step` on entry and on every cycle).
+
+    Notes
+    -----
+    ``EE`` — the pose being processed in the pipeline — is never stored: every lookup takes it
+    as the argument ``ee`` (STYLE §15), so a question about one pose cannot change the answer
+    to the next.
     """
 
     def __init__(
@@ -336,13 +343,14 @@ class FrameContext:
         self.attached = dict(attached)
         self.entity_frames = entity_frames
         eye = np.eye(4)
-        self.ee = eye
         self.ee_start_of_state = eye
         self.ee_frame = eye
         self.ee_measured = eye
 
-    def base(self, name: str) -> NDArray[np.float64]:
-        """Pose ``frame2world`` (4, 4) of a base frame name."""
+    def base(self, name: str, ee: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Pose ``frame2world`` (4, 4) of a base frame name when ``EE`` is ``ee`` (4, 4)."""
+        if name == "EE":
+            return ee
         attr = EE_VARIANTS.get(name)
         if attr is not None:
             return getattr(self, attr)
@@ -352,7 +360,7 @@ class FrameContext:
             return self.world.user2world
         entity, frame = split_name(name)
         if entity in self.attached:
-            obj = self.ee @ self.attached[entity]
+            obj = ee @ self.attached[entity]
         elif entity in self.bindings:
             obj = self.world.pose(self.bindings[entity])
         else:
@@ -366,17 +374,17 @@ class FrameContext:
                 f"unknown frame {name!r}: the bound object has no frame {frame!r}"
             ) from None
 
-    def pose(self, spec: FrameSpec) -> NDArray[np.float64]:
-        """Pose (4, 4) of a frame reference, ignoring its ``axis``."""
-        H = self.base(spec.origin)
+    def pose(self, spec: FrameSpec, ee: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Pose (4, 4) of a frame reference when ``EE`` is ``ee`` (4, 4), ignoring its ``axis``."""
+        H = self.base(spec.origin, ee)
         if spec.orientation_to or spec.copy_orientation or spec.world_orientation or spec.align:
             H = H.copy()
             if spec.world_orientation:
                 H[:3, :3] = np.eye(3)
             if spec.copy_orientation:
-                H[:3, :3] = self.base(spec.copy_orientation)[:3, :3]
+                H[:3, :3] = self.base(spec.copy_orientation, ee)[:3, :3]
             if spec.orientation_to:
-                d = self.base(spec.orientation_to)[:3, 3] - H[:3, 3]
+                d = self.base(spec.orientation_to, ee)[:3, 3] - H[:3, 3]
                 if spec.horizontal:
                     d = d.copy()
                     d[2] = 0.0
@@ -386,7 +394,7 @@ class FrameContext:
             if spec.align:
                 ax, ref, ref_ax = spec.align
                 a = _axis_vector(H, ax)
-                b = _axis_vector(self.base(ref), ref_ax)
+                b = _axis_vector(self.base(ref, ee), ref_ax)
                 H[:3, :3] = _rotation_aligning(a, b) @ H[:3, :3]
         if spec.offset_xyz is not None or spec.offset_rpy is not None:
             off = np.eye(4)
@@ -397,9 +405,43 @@ class FrameContext:
             H = H @ off
         return H
 
-    def value(self, spec: FrameSpec) -> NDArray[np.float64]:
-        """Pose (4, 4), or a 3-vector when the reference has an ``axis``."""
-        H = self.pose(spec)
+    def moves_with_ee(self, spec: FrameSpec) -> bool:
+        """True when the reference depends on ``EE`` (the name itself or an attached entity)."""
+        for n in spec.names():
+            ent, _ = split_name(n)
+            if n == "EE" or ent in self.attached:
+                return True
+        return False
+
+    def pose_batch(self, spec: FrameSpec, ee: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Poses of a frame reference for K end-effector poses ``ee`` (K, 4, 4).
+
+        Returns ``(K, 4, 4)``, or one ``(4, 4)`` (broadcastable) when the reference does not
+        move with ``EE``; equal to ``pose(spec, ee[k])`` for every k.
+        """
+        if not self.moves_with_ee(spec):
+            return self.pose(spec, ee[0])
+        if spec.orientation_to or spec.align:  # per-pose rotations built from vectors
+            return np.stack([self.pose(spec, e) for e in ee])
+        H = self.base(spec.origin, ee)
+        if spec.copy_orientation or spec.world_orientation:
+            H = np.broadcast_to(H, ee.shape).copy()
+            if spec.world_orientation:
+                H[:, :3, :3] = np.eye(3)
+            if spec.copy_orientation:
+                H[:, :3, :3] = self.base(spec.copy_orientation, ee)[..., :3, :3]
+        if spec.offset_xyz is not None or spec.offset_rpy is not None:
+            off = np.eye(4)
+            if spec.offset_rpy is not None:
+                off[:3, :3] = euler_to_matrix(np.asarray(spec.offset_rpy))
+            if spec.offset_xyz is not None:
+                off[:3, 3] = spec.offset_xyz
+            H = H @ off
+        return np.broadcast_to(H, ee.shape)
+
+    def value(self, spec: FrameSpec, ee: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Pose (4, 4), or a 3-vector when the reference has an ``axis``, with ``EE`` = ``ee``."""
+        H = self.pose(spec, ee)
         if spec.axis is None:
             return H
         if spec.axis == "position":

@@ -7,8 +7,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from sctlearn import se3
 from sctlearn.sct._fast import euler_to_matrix, rot_exp
-from sctlearn.sct.feature import _Feature, _interp, _reattach
+from sctlearn.sct.feature import _Feature, _interp, _interp_batch, _reattach, _reattach_batch
 from sctlearn.sct.frames import FrameContext, FrameSpec
 from sctlearn.sct.model import InputMapping
 
@@ -40,7 +41,7 @@ class _Mapping:
         scale = im.scale
         if im.distance_scaling is not None:
             ds = im.distance_scaling
-            ref = self.ctx.pose(ds.reference)
+            ref = self.ctx.pose(ds.reference, H)
             d = float(np.linalg.norm(F[:3, 3] - ref[:3, 3]))
             scale *= _interp(d, ds.distance, ds.scale)
         if scale == 0.0:
@@ -63,12 +64,56 @@ class _Mapping:
             F_new[:3, 3] = F[:3, 3] + R_u @ t
         return _reattach(H, F, F_new)
 
+    def apply_batch(
+        self, H: NDArray[np.float64], u: NDArray[np.float64], k_t: float, k_r: float, dt: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """:meth:`apply` for K poses ``H`` (K, 4, 4) and commands ``u`` (K, 3) in one call.
+
+        Returns the poses (K, 4, 4) and which of them the mapping moved (K,) (the others are
+        ``H`` unchanged, as :meth:`apply` returns its input).
+        """
+        im = self.im
+        u = _deadzone(u, im.deadzone)
+        if im.kind == "pour":  # per-command axis choice (§4.2.2): the one-pose path, K times
+            out = [self.apply(h, c, k_t, k_r, dt) for h, c in zip(H, u, strict=True)]
+            moved = np.array([o is not h for o, h in zip(out, H, strict=True)])
+            return np.stack(out), moved
+        moved = u.any(axis=1)
+        if not moved.any():
+            return H, moved
+        F = self.feature.of_batch(H)
+        scale = np.full(len(H), float(im.scale))
+        if im.distance_scaling is not None:
+            ds = im.distance_scaling
+            ref = self.ctx.pose_batch(ds.reference, H)
+            d = np.linalg.norm(F[:, :3, 3] - ref[..., :3, 3], axis=-1)
+            scale = scale * _interp_batch(d, ds.distance, ds.scale)
+        moved &= scale != 0.0
+        v = (u @ self.M.T) * scale[:, None]
+        t = v[:, :3] * (k_t * dt)
+        r = v[:, 3:] * (k_r * dt)
+        turn = r.any(axis=1)
+        F_new = F.copy()
+        R_F = F[:, :3, :3]
+        if im.reference == "local":
+            if turn.any():
+                F_new[turn, :3, :3] = R_F[turn] @ se3.matrices_from_euler_xyz(r[turn])
+            F_new[:, :3, 3] = F[:, :3, 3] + np.einsum("kij,kj->ki", R_F, t)
+        else:
+            R_u = self.ctx.world.user2world[:3, :3] if im.reference == "user" else np.eye(3)
+            if turn.any():
+                dR = R_u @ se3.matrices_from_euler_xyz(r[turn]) @ R_u.T
+                F_new[turn, :3, :3] = dR @ R_F[turn]
+            F_new[:, :3, 3] = F[:, :3, 3] + t @ R_u.T
+        out = _reattach_batch(H, F, F_new)
+        return np.where(moved[:, None, None], out, H), moved
+
     def _pour(
         self, H: NDArray[np.float64], F: NDArray[np.float64], u: NDArray[np.float64], k: float
     ) -> NDArray[np.float64]:
         """Pour mapping (§4.2.2): rotate about the feature frame's origin, about the horizontal
         axis ``up × x`` where x points at the target, by ``k · ([u1, u2, 0] · x)`` (user frame)."""
-        x = _pour_axis(self.ctx, F, self.im.target)
+        x = _pour_axis(self.ctx, F, self.im.target, H)
         if x is None:
             return H
         R_u = self.ctx.world.user2world[:3, :3]
@@ -83,12 +128,12 @@ class _Mapping:
 
 
 def _pour_axis(
-    self_ctx: FrameContext, F: NDArray[np.float64], target: FrameSpec | None
+    ctx: FrameContext, F: NDArray[np.float64], target: FrameSpec | None, ee: NDArray[np.float64]
 ) -> NDArray[np.float64] | None:
     """Horizontal unit axis pointing at the target (§4.2.2), or the container's tilt direction."""
     cands = []
     if target is not None:
-        d = self_ctx.pose(target)[:3, 3] - F[:3, 3]
+        d = ctx.pose(target, ee)[:3, 3] - F[:3, 3]
         cands.append((d, 0.01))
     cands.append((F[:3, 2], 1e-3))
     cands.append((F[:3, 0], 1e-6))

@@ -72,6 +72,12 @@ class _CompiledState:
     max_force: dict[str, tuple[float, float]] | None
     correction_mapping: NDArray[np.float64] | None = field(default=None)
     limiter: Any = limit_velocity1
+    synchronized: bool = False
+
+
+def _check_dt(dt: Any, who: str) -> None:
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise DataError(f"{who}: dt must be a finite positive number of seconds, got {dt!r}")
 
 
 # --------------------------------------------------------------------------- the instance
@@ -257,6 +263,7 @@ class SkillInstance:
         )
         if params.get("velocity_limit_mode", "independent") == "synchronized":
             cs.limiter = limit_velocity_sync1
+            cs.synchronized = True
         self._compiled[name] = cs
         return cs
 
@@ -267,8 +274,9 @@ class SkillInstance:
         u: NDArray[np.float64] | None,
         dt: float,
         limits: bool = True,
+        cs: _CompiledState | None = None,
     ) -> NDArray[np.float64]:
-        cs = self._cs
+        cs = self._cs if cs is None else cs
         H = H_prev
         if u is not None and cs.mappings:
             for m in cs.mappings:
@@ -282,11 +290,149 @@ class SkillInstance:
                 H = cs.limiter(H, H_prev, cs.k_trans, cs.k_rot, dt)
         return H if H is H_prev else renormalize1(H)
 
-    def project(self, H: npt.ArrayLike | None = None) -> NDArray[np.float64]:
-        """Apply the active state's constraints to ``H`` (default E_SCT) without velocity limits."""
+    def _pipeline_batch(
+        self,
+        cs: _CompiledState,
+        H_prev: NDArray[np.float64],
+        u: NDArray[np.float64] | None,
+        dt: float,
+        limits: bool = True,
+    ) -> NDArray[np.float64]:
+        """:meth:`_pipeline` for K poses (K, 4, 4) and commands (K, 3), vectorised over K."""
+        H = H_prev
+        moved = np.zeros(len(H_prev), dtype=bool)
+
+        def limit(H_new: NDArray[np.float64]) -> NDArray[np.float64]:
+            return se3.limit_velocity(
+                H_new, H_prev, cs.k_trans, cs.k_rot, dt, synchronized=cs.synchronized
+            )
+
+        if u is not None and cs.mappings:
+            for m in cs.mappings:
+                H, mv = m.apply_batch(H, u, cs.k_trans, cs.k_rot, dt)
+                moved |= mv
+            if limits and moved.any():
+                H = np.where(moved[:, None, None], limit(H), H)
+        if cs.constraints:
+            for c in cs.constraints:
+                H = c.apply_batch(H)
+            moved[:] = True
+            if limits:
+                H = limit(H)
+        if not moved.any():
+            return np.array(H_prev)
+        return np.where(moved[:, None, None], se3.renormalize(H), H_prev)
+
+    def _state_of(self, state: str | None) -> _CompiledState:
+        """The compiled running state, or the named one (compiled on demand, not entered)."""
+        if state is None or state == self.state:
+            return self._cs
+        if not isinstance(state, str) or state not in self.skill.states:
+            raise SkillError(
+                f"skill {self.skill.name!r} has no state {state!r} (states: "
+                f"{', '.join(self.skill.states)})"
+            )
+        return self._compile(state)
+
+    def preview_batch(
+        self,
+        u: npt.ArrayLike,
+        H: npt.ArrayLike | None = None,
+        dt: float = 1.0 / 30.0,
+        state: str | None = None,
+    ) -> NDArray[np.float64]:
+        """E_SCT of K candidate commands in one vectorised call (§4.5, no state change).
+
+        The batched form of :meth:`preview`: map → limit → project → limit for every command,
+        without walls, transitions or any change of the instance; ``preview_batch(u, H)[k]``
+        equals ``preview(u[k], H)`` (or ``preview(u[k], H[k])``) up to floating-point
+        round-off. This is the look-ahead the command search of Algorithm 3 scores a whole
+        generation of candidates with.
+
+        Parameters
+        ----------
+        u : array_like (K, 3)
+            Candidate commands in [-1, 1] (clipped), unit-less (eq. 3.6).
+        H : array_like (4, 4) or (K, 4, 4), optional
+            One pose all commands start from, or one per command; default E_SCT.
+        dt : float
+            Cycle time, s.
+        state : str, optional
+            Use this state's input mappings and constraints instead of the running state's
+            (the instance stays in its state; ``EE.START_OF_STATE``, ``EE.FRAME`` and
+            ``EE.MEASURED`` keep their current values).
+
+        Returns
+        -------
+        ndarray (K, 4, 4)
+            E_SCT for each command, ``ee2world``.
+
+        Raises
+        ------
+        DataError
+            On commands that are not (K, 3) finite numbers, poses of the wrong shape or count,
+            or a bad ``dt``.
+        SkillError
+            When ``state`` names no state of the skill.
+        """
+        u_arr = np.asarray(u, dtype=np.float64)
+        if u_arr.ndim != 2 or u_arr.shape[1] != 3 or not np.all(np.isfinite(u_arr)):
+            raise DataError(
+                f"preview_batch: commands u must be finite numbers of shape (K, 3), got shape "
+                f"{u_arr.shape}"
+            )
+        _check_dt(dt, "preview_batch")
+        cs = self._state_of(state)
+        if len(u_arr) == 0:
+            return np.zeros((0, 4, 4))
+        H_arr = self._poses_for(H, len(u_arr), "preview_batch")
+        return self._pipeline_batch(cs, H_arr, np.clip(u_arr, -1.0, 1.0), dt)
+
+    def project_batch(self, H: npt.ArrayLike, state: str | None = None) -> NDArray[np.float64]:
+        """Apply a state's active constraints to N poses at once, without velocity limits.
+
+        The batched form of :meth:`project`: ``project_batch(H)[n]`` equals ``project(H[n])``
+        up to round-off. Used to measure how far demonstrated poses are from a state's
+        constraints (L_AC, eq. 6.4).
+
+        Parameters
+        ----------
+        H : array_like (N, 4, 4)
+            Poses ``ee2world``; the end-effector pose ``EE`` of each projection.
+        state : str, optional
+            The state whose constraints apply (default the running state); the instance stays
+            in its state (see :meth:`preview_batch` for the EE frame variants).
+
+        Returns
+        -------
+        ndarray (N, 4, 4)
+            The projected poses; a state without active constraints returns ``H`` unchanged.
+        """
+        H_arr = se3.check_poses(H, "H", batch=True)
+        cs = self._state_of(state)
+        if len(H_arr) == 0:
+            return H_arr.copy()
+        return self._pipeline_batch(cs, H_arr, None, 1.0, limits=False)
+
+    def _poses_for(self, H: npt.ArrayLike | None, K: int, who: str) -> NDArray[np.float64]:
+        if H is None:
+            return np.broadcast_to(self.H, (K, 4, 4)).copy()
+        H_arr = se3.check_poses(H, "H")
+        if H_arr.shape == (4, 4):
+            return np.broadcast_to(H_arr, (K, 4, 4)).copy()
+        if H_arr.shape != (K, 4, 4):
+            raise DataError(f"{who}: H must be (4, 4) or ({K}, 4, 4), got {H_arr.shape}")
+        return H_arr
+
+    def project(
+        self, H: npt.ArrayLike | None = None, state: str | None = None
+    ) -> NDArray[np.float64]:
+        """Apply the active state's (or ``state``'s) constraints to ``H`` (default E_SCT)
+        without velocity limits; the instance stays in its state."""
         H_arr = self.H if H is None else se3.check_poses(H, "H")
-        self.ctx.ee = H_arr
-        return self._pipeline(H_arr, None, 1.0, limits=False)
+        if H_arr.shape != (4, 4):
+            raise DataError(f"project: H must be one pose (4, 4), got {H_arr.shape}")
+        return self._pipeline(H_arr, None, 1.0, limits=False, cs=self._state_of(state))
 
     # ------------------------------------------------------------------ look-ahead
     @property
@@ -295,15 +441,23 @@ class SkillInstance:
         return self._cs.transitions
 
     def preview(
-        self, u: npt.ArrayLike, H: npt.ArrayLike | None = None, dt: float = 1.0 / 30.0
+        self,
+        u: npt.ArrayLike,
+        H: npt.ArrayLike | None = None,
+        dt: float = 1.0 / 30.0,
+        state: str | None = None,
     ) -> NDArray[np.float64]:
-        """E_SCT that command ``u`` would give from ``H`` (default E_SCT) in the active state:
-        map → limit → project → limit (§4.5), without walls, transitions or any state change."""
+        """E_SCT that command ``u`` would give from ``H`` (default E_SCT) in the active state
+        (or ``state``): map → limit → project → limit (§4.5), without walls, transitions or
+        any state change. :meth:`preview_batch` asks this for K commands at once."""
         u_arr = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
         if u_arr.shape != (3,) or not np.all(np.isfinite(u_arr)):
             raise DataError(f"preview: command u must be 3 finite numbers, got {u_arr.tolist()}")
+        _check_dt(dt, "preview")
         H_arr = self.H if H is None else se3.check_poses(H, "H")
-        return self._pipeline(H_arr, u_arr, dt)
+        if H_arr.shape != (4, 4):
+            raise DataError(f"preview: H must be one pose (4, 4), got {H_arr.shape}")
+        return self._pipeline(H_arr, u_arr, dt, cs=self._state_of(state))
 
     def predicate_value(
         self,
@@ -324,8 +478,8 @@ class SkillInstance:
     ) -> NDArray[np.float64]:
         """Pose (4, 4) of a frame name or reference (``"grasped.tip_frame"``) with EE = ``H``."""
         spec = frame if isinstance(frame, FrameSpec) else FrameSpec(frame)
-        self.ctx.ee = self.H if H is None else se3.check_poses(H, "H")
-        return self.ctx.pose(spec).copy()
+        ee = self.H if H is None else se3.check_poses(H, "H")
+        return self.ctx.pose(spec, ee).copy()
 
     def state_ee_config(self, state: str) -> tuple[str | None, dict[str, Any]]:
         """``(config_name, config settings)`` that ``state`` sets (``(None, {})`` if none)."""
@@ -342,13 +496,11 @@ class SkillInstance:
         if p.kind == "wrench":
             w = wrench - self._wrench_start if p.relative else wrench
             if p.wrench_frame is not None:
-                self.ctx.ee = H
-                R = self.ctx.pose(p.wrench_frame)[:3, :3]
+                R = self.ctx.pose(p.wrench_frame, H)[:3, :3]
                 w = np.concatenate([R.T @ w[:3], R.T @ w[3:]])
             return float(np.dot(p.weights, w))
-        self.ctx.ee = H
-        F = self.ctx.pose(p.frame)
-        Ref = self.ctx.pose(p.reference)
+        F = self.ctx.pose(p.frame, H)
+        Ref = self.ctx.pose(p.reference, H)
         if p.function == "TiltAngle":
             c = float(F[:3, 2] @ Ref[:3, 2])
             return math.acos(min(1.0, max(-1.0, c)))
@@ -412,8 +564,7 @@ class SkillInstance:
             raise DataError(f"step: command u must have shape (3,), got {u_arr.shape}")
         if not np.all(np.isfinite(u_arr)):
             raise DataError(f"step: command u must be finite, got {u_arr.tolist()}")
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise DataError(f"step: dt must be a finite positive number of seconds, got {dt!r}")
+        _check_dt(dt, "step")
         u_arr = np.clip(u_arr, -1.0, 1.0)
         status = status or RobotStatus()
         events = self._events

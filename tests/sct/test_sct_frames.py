@@ -14,11 +14,19 @@ from sctlearn.sct.frames import FrameContext, FrameSpec, parse_frame
 from tests.sct.conftest import pose
 
 
+class _At:
+    """A frame context queried at one end-effector pose."""
+
+    def __init__(self, ctx: FrameContext, ee) -> None:
+        self.ctx, self.ee = ctx, ee
+
+    def value(self, spec):
+        return self.ctx.value(spec, self.ee)
+
+
 def ctx_for(world, ee):
     frames = {"target": world.get("red_mug$0").cls.frames}
-    c = FrameContext(world, {"target": "red_mug$0"}, {}, frames)
-    c.ee = ee
-    return c
+    return _At(FrameContext(world, {"target": "red_mug$0"}, {}, frames), ee)
 
 
 def parse(v):

@@ -233,12 +233,10 @@ def test_feature_frame_rotation_about_grasped_tip(mworld) -> None:
         entities={"grasped": {"class": "_container"}},
     )
     inst = SkillInstance(load_skill(d), mworld, {"grasped": "thermos$0"}, ee)
-    inst.ctx.ee = inst.H
-    tip0 = inst.ctx.base("grasped.tip_frame")[:3, 3].copy()
+    tip0 = inst.frame_pose("grasped.tip_frame")[:3, 3].copy()
     for _ in range(10):
         inst.step([1, 0, 0])
-    inst.ctx.ee = inst.H
-    np.testing.assert_allclose(inst.ctx.base("grasped.tip_frame")[:3, 3], tip0, atol=1e-12)
+    np.testing.assert_allclose(inst.frame_pose("grasped.tip_frame")[:3, 3], tip0, atol=1e-12)
     assert se3.rotation_angle(inst.H[:3, :3] @ ee[:3, :3].T) == pytest.approx(
         10 * 0.5 * DT, rel=1e-9
     )
