@@ -31,6 +31,7 @@ __all__ = [
     "Format",
     "AllowTruncated",
     "Bag",
+    "Key",
     "load_kwargs",
 ]
 
@@ -142,6 +143,17 @@ Bag = Annotated[
     ),
 ]
 
+Key = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option(
+        "--key",
+        metavar="NAME",
+        help="Array to read from a .npz / .mat table (default: its only 2-D float array, or "
+        "the --format preset's).",
+        rich_help_panel=_PANEL,
+    ),
+]
+
 
 def load_kwargs(
     *,
@@ -157,6 +169,7 @@ def load_kwargs(
     format: str | None = None,  # noqa: A002
     allow_truncated: bool = False,
     bag: bool = False,
+    key: str | None = None,
 ) -> dict[str, Any]:
     """Keyword arguments for :func:`sctlearn.io.load_demonstration(s)` from option values."""
     return {
@@ -172,4 +185,5 @@ def load_kwargs(
         "format": format,
         "allow_truncated": allow_truncated,
         "bag": bag,
+        "key": key,
     }

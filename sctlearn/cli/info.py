@@ -42,6 +42,7 @@ def info(
     columns: io_opt.Columns = None,
     rate: io_opt.Rate = None,
     bag: io_opt.Bag = False,
+    key: io_opt.Key = None,
 ) -> None:
     """Show duration, topics (schema, encoding, count) and detected topics of each recording.
 
@@ -63,6 +64,7 @@ def info(
             columns=columns,
             rate=rate,
             bag=bag,
+            key=key,
         )
         for f in expand_paths(files, bag=bag)
     ]

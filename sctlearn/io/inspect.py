@@ -25,10 +25,12 @@ def inspect_recording(
     columns: str | None = None,
     rate: float | None = None,
     bag: bool = False,
+    key: str | None = None,
 ) -> dict[str, Any]:
     """Summarise one recording (MCAP file, rosbag2 directory, or table file).
 
-    ``bag=True`` reads a directory without ``metadata.yaml`` as one rosbag2 recording.
+    ``bag=True`` reads a directory without ``metadata.yaml`` as one rosbag2 recording;
+    ``key`` names the array of a ``.npz`` / ``.mat`` table.
 
     Returns
     -------
@@ -46,7 +48,7 @@ def inspect_recording(
     """
     p = Path(path)
     if p.is_file() and p.suffix.lower() in TABLE_SUFFIXES:
-        return _inspect_table(p, format=format, columns=columns, rate=rate)
+        return _inspect_table(p, format=format, columns=columns, rate=rate, key=key)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         index = scan_recording(p, allow_truncated=allow_truncated, bag=bag)

@@ -67,6 +67,7 @@ def load_demonstration(
     allow_truncated: bool = False,
     format: str | None = None,  # noqa: A002 - mirrors the --format flag
     bag: bool = False,
+    key: str | None = None,
 ) -> Demonstration:
     """Read one demonstration from an MCAP file, a rosbag2 directory or a table.
 
@@ -101,8 +102,9 @@ def load_demonstration(
     rate
         If given (Hz), resample the result uniformly (slerp for rotations). For tables
         without a timestamp column it is the file's sample rate.
-    columns, format
-        Column layout / named preset for tables (see :mod:`sctlearn.io.tabular`).
+    columns, format, key
+        Column layout / named preset / array name (``.npz``, ``.mat``; the ``--key`` flag)
+        for tables (see :mod:`sctlearn.io.tabular`); ``key`` is ignored for MCAP.
     allow_truncated
         Recover the messages before the cut of a truncated MCAP (with a warning) instead of
         raising :class:`TruncatedFileError`.
@@ -123,7 +125,7 @@ def load_demonstration(
     if p.is_file() and p.suffix.lower() in TABLE_SUFFIXES:
         from sctlearn.io.tabular import load_table
 
-        return load_table(p, columns=columns, rate=rate, format=format)
+        return load_table(p, columns=columns, rate=rate, format=format, key=key)
     if time_base not in TIME_BASES:
         raise ArgumentError(f"time base must be 'header' or 'log', got {time_base!r}")
     if pose_topic is not None and frame is not None:
@@ -478,5 +480,5 @@ def load_demonstrations(
         if p.is_file() and p.suffix.lower() in TABLE_SUFFIXES:
             out.extend(load_tables(p, **table_kw))  # a table may hold several demos
         else:
-            out.append(load_demonstration(p, **{k: v for k, v in kw.items() if k != "key"}))
+            out.append(load_demonstration(p, **kw))
     return out

@@ -460,7 +460,7 @@ def load_tables(
         ]
         if len(two_d) != 1:
             raise ArgumentError(
-                f"{where}: choose the array with key=...; 2-D float arrays: "
+                f"{where}: choose the array with --key NAME (key=...); 2-D float arrays: "
                 f"{', '.join(sorted(two_d)) or 'none'}"
             )
         key = two_d[0]

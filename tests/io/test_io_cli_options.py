@@ -84,3 +84,29 @@ def test_io_options_reusable(repo_dir, tmp_path):
     res = CliRunner().invoke(_app(), ["show", str(table), "--columns", "x y z", "--rate", "2"])
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["n"] == [3]
+
+
+def test_io_key_option_chooses_the_npz_array(tmp_path):
+    """A .npz with two 2-D float arrays needs the array's name: --key on the command line,
+    ``key=`` in the library; without it the error names the flag and the candidates."""
+    import numpy as np
+    from cli_checks import one_error
+
+    from sctlearn.cli import app
+    from sctlearn.io import load_demonstration
+
+    f = tmp_path / "two.npz"
+    np.savez(f, a=np.c_[np.arange(4.0), np.zeros((4, 2))], b=np.zeros((6, 3)))
+    res = CliRunner().invoke(app, ["info", "--json", "--columns", "x y z", "--rate", "10", str(f)])
+    one_error(res, "choose the array with --key NAME (key=...); 2-D float arrays: a, b")
+    for key, n in (("a", 4), ("b", 6)):
+        res = CliRunner().invoke(
+            app, ["info", "--json", "--columns", "x y z", "--rate", "10", "--key", key, str(f)]
+        )
+        assert res.exit_code == 0, res.output
+        assert json.loads(res.stdout)["files"][0]["n_poses"] == n
+        assert load_demonstration(f, columns="x y z", rate=10, key=key).n == n
+    assert io_opt.load_kwargs(key="a")["key"] == "a" and io_opt.load_kwargs()["key"] is None
+    # the options' full set goes to load_demonstrations for any input (key ignored for MCAP)
+    kw = io_opt.load_kwargs(key="a")
+    assert len(load_demonstrations([f], **{**kw, "columns": "x y z", "rate": 10.0})) == 1
