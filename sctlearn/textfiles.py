@@ -146,7 +146,10 @@ def load_yaml(text: str, where: str | Path, error: type[SctlearnError] = InputFi
         ``WHERE: YAML syntax error at line L, column C: PROBLEM``; ``WHERE: nested deeper than
         64 levels (line L)``; ``WHERE: aliases expand to more than 200000 nodes``.
     """
-    loader = _BoundedLoader(text)
+    try:
+        loader = _BoundedLoader(text)
+    except yaml.reader.ReaderError as exc:  # a control character the YAML reader refuses
+        raise error(f"{where}: not YAML text ({exc.reason} at character {exc.position})") from None
     try:
         try:
             node = loader.get_single_node()

@@ -20,12 +20,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
-from sctlearn.errors import DataWarning, InputFileError, TruncatedFileError, UnsupportedSchemaError
+from sctlearn import textfiles
+from sctlearn.errors import (
+    DataWarning,
+    InputFileError,
+    SctlearnError,
+    TruncatedFileError,
+    UnsupportedSchemaError,
+)
 from sctlearn.io.mcap_integrity import verify_mcap
 from sctlearn.io.ros2_msgs import normalize_type_name
 
@@ -118,6 +124,30 @@ def is_recording(path: Path, *, bag: bool = False) -> bool:
     return path.suffix.lower() == ".mcap"
 
 
+def _bag_files(p: Path, meta: Path) -> list[Path]:
+    """The split files a rosbag2 ``metadata.yaml`` lists; [] (with a warning) when it is
+    damaged, so the caller falls back to the folder's ``.mcap`` files."""
+    try:
+        info = textfiles.read_yaml(meta) or {}
+    except SctlearnError as exc:
+        warnings.warn(f"{exc}; using the folder's .mcap files", DataWarning, stacklevel=3)
+        return []
+    bag_info = info.get("rosbag2_bagfile_information") if isinstance(info, dict) else None
+    rel = bag_info.get("relative_file_paths") if isinstance(bag_info, dict) else None
+    if rel is None:
+        return []
+    if not isinstance(rel, list) or not all(isinstance(r, str) and r for r in rel):
+        warnings.warn(
+            f"{meta}: rosbag2_bagfile_information.relative_file_paths: expected a list of file "
+            f"names, got {str(rel)[:60]}; using the folder's .mcap files",
+            DataWarning,
+            stacklevel=3,
+        )
+        return []
+    # only files inside the bag folder: a name may not climb out of it
+    return [p / r for r in rel if ".." not in Path(r).parts and (p / r).is_file()]
+
+
 def recording_files(path: str | Path, *, bag: bool = False) -> list[Path]:
     """The ``.mcap`` files of a recording, in reading order.
 
@@ -143,12 +173,7 @@ def recording_files(path: str | Path, *, bag: bool = False) -> list[Path]:
     files: list[Path] = []
     meta = p / "metadata.yaml"
     if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text(encoding="utf-8")) or {}
-            rel = info.get("rosbag2_bagfile_information", {}).get("relative_file_paths") or []
-            files = [p / r for r in rel if (p / r).is_file()]
-        except (yaml.YAMLError, AttributeError, OSError) as exc:
-            log.info("%s: unreadable metadata.yaml (%s); using the .mcap files", meta, exc)
+        files = _bag_files(p, meta)
     if not files and is_rosbag2_dir(p, bag=bag):
         files = sorted(p.glob("*.mcap"), key=_split_key)
     if not files:

@@ -1,0 +1,277 @@
+"""Mutation fuzzing of the documents and recordings sctlearn reads (issue: typed errors
+under fuzzing). Each test counts exceptions that are not :class:`SctlearnError` and asserts
+there are none; a failing case prints its index, reproduced by ``np.random.default_rng([seed,
+index])``."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from conftest import REPO, cases
+from mutate import mutate_bytes, mutate_tree, run_cases
+
+from sctlearn.errors import SctlearnError
+from sctlearn.textfiles import load_json, load_yaml
+
+SKILLS = sorted((REPO / "library" / "skills").glob("*.yaml"))
+OBJECTS = sorted((REPO / "library" / "objects").glob("*.yaml"))
+WORLD = REPO / "library" / "worlds" / "kitchen.yaml"
+DEMO = REPO / "demos" / "open_drawer" / "open_drawer_00.mcap"
+
+
+_SINK = io.StringIO()
+
+
+def _quiet(fn):
+    def run(case):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with (
+                contextlib.redirect_stdout(io.StringIO()),
+                contextlib.redirect_stderr(io.StringIO()),
+            ):
+                return fn(case)
+
+    return run
+
+
+def _dump_yaml(tree) -> str | None:
+    try:
+        return yaml.safe_dump(tree, allow_unicode=True)
+    except (yaml.YAMLError, UnicodeEncodeError, TypeError, ValueError):
+        return None
+
+
+def _write(path: Path, text: str | None) -> bool:
+    if text is None:
+        return False
+    path.write_bytes(text.encode("utf-8", errors="surrogateescape"))
+    return True
+
+
+def _check(bad):
+    assert not bad, f"{len(bad)} non-typed failures, first: {bad[:5]}"
+
+
+def test_fuzz_skill_files(tmp_path):
+    from sctlearn.sct import load_skill
+    from sctlearn.sct.render import render
+
+    trees = [(f.name, yaml.safe_load(f.read_text(encoding="utf-8"))) for f in SKILLS]
+
+    def make(rng):
+        name, tree = trees[int(rng.integers(len(trees)))]
+        return name, mutate_tree(tree, rng, int(rng.integers(1, 4)))
+
+    @_quiet
+    def call(case):
+        name, tree = case
+        p = tmp_path / name
+        if _write(p, _dump_yaml(tree)):
+            sk = load_skill(p)
+            for fmt in ("text", "mermaid", "yaml"):
+                render(sk, fmt)
+
+    _check(run_cases(cases(150), 11, make, call, (SctlearnError,)))
+
+
+def test_fuzz_object_and_world_files(tmp_path):
+    from sctlearn.sct import ObjectDatabase, WorldModel
+
+    odb = ObjectDatabase.load()
+    world = yaml.safe_load(WORLD.read_text(encoding="utf-8"))
+    objects = {f.name: yaml.safe_load(f.read_text(encoding="utf-8")) for f in OBJECTS}
+
+    def make(rng):
+        if rng.random() < 0.5:
+            return "world", mutate_tree(world, rng, int(rng.integers(1, 3)))
+        name = sorted(objects)[int(rng.integers(len(objects)))]
+        return name, mutate_tree(objects[name], rng, int(rng.integers(1, 3)))
+
+    @_quiet
+    def call(case):
+        name, tree = case
+        if name == "world":
+            p = tmp_path / "world.yaml"
+            if _write(p, _dump_yaml(tree)):
+                WorldModel.from_yaml(p, odb)
+            return
+        lib = tmp_path / "objects"
+        lib.mkdir(exist_ok=True)
+        for other, t in objects.items():
+            _write(lib / other, _dump_yaml(t))
+        if _write(lib / name, _dump_yaml(tree)):
+            ObjectDatabase.load(lib)
+
+    _check(run_cases(cases(150), 12, make, call, (SctlearnError,)))
+
+
+def test_fuzz_text_bytes(tmp_path):
+    """Damaged bytes of skill files and a segments document: bounded parse, typed errors."""
+    from sctlearn.sct import load_skill
+
+    texts = [f.read_bytes() for f in SKILLS]
+
+    def make(rng):
+        return mutate_bytes(texts[int(rng.integers(len(texts)))], rng)
+
+    @_quiet
+    def call(data):
+        p = tmp_path / "damaged.yaml"
+        p.write_bytes(data)
+        load_skill(p)
+        q = tmp_path / "damaged.json"
+        q.write_bytes(data)
+        from sctlearn.textfiles import read_json
+
+        read_json(q)
+
+    _check(run_cases(cases(150), 13, make, call, (SctlearnError,)))
+
+
+def test_fuzz_mcap_bytes(tmp_path):
+    """Damaged recordings: a typed error, or the exact same content, or a warning (a file
+    without CRCs) — never silently different poses or wrench."""
+    from sctlearn.io import load_demonstration
+
+    data = DEMO.read_bytes()
+    ref = load_demonstration(DEMO)
+    silent: list[int] = []
+
+    def make(rng):
+        return mutate_bytes(data, rng)
+
+    def call(b):
+        p = tmp_path / "damaged.mcap"
+        p.write_bytes(b)
+        with warnings.catch_warnings(record=True) as warned:
+            warnings.simplefilter("always")
+            with (
+                contextlib.redirect_stdout(io.StringIO()),
+                contextlib.redirect_stderr(io.StringIO()),
+            ):
+                d = load_demonstration(p)
+        same = d.poses.shape == ref.poses.shape and np.allclose(d.poses, ref.poses)
+        if ref.wrench is not None:
+            same = same and d.wrench is not None and d.wrench.shape == ref.wrench.shape
+            same = same and np.allclose(d.wrench, ref.wrench)
+        if not same and not warned:
+            silent.append(1)
+        assert np.all(np.isfinite(d.poses))
+
+    _check(run_cases(cases(100), 14, make, call, (SctlearnError,)))
+    assert not silent, f"{len(silent)} damaged files read as different data without a word"
+
+
+def test_fuzz_rosbag2_metadata(tmp_path):
+    from sctlearn.io.mcap_read import scan_recording
+    from sctlearn.io.mcap_write import Ros2McapWriter
+
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    t = np.arange(5) * 0.01
+    H = np.broadcast_to(np.eye(4), (5, 4, 4))
+    with Ros2McapWriter(bag / "bag_0.mcap") as w:
+        w.write_pose("/pose", t, H, "base")
+    meta = {
+        "rosbag2_bagfile_information": {
+            "version": 5,
+            "storage_identifier": "mcap",
+            "relative_file_paths": ["bag_0.mcap"],
+            "duration": {"nanoseconds": 40000000},
+        }
+    }
+
+    def make(rng):
+        if rng.random() < 0.3:
+            return mutate_bytes(yaml.safe_dump(meta).encode(), rng)
+        return _dump_yaml(mutate_tree(meta, rng, int(rng.integers(1, 3))))
+
+    @_quiet
+    def call(case):
+        p = bag / "metadata.yaml"
+        if isinstance(case, bytes):
+            p.write_bytes(case)
+        elif not _write(p, case):
+            return
+        scan_recording(bag)
+
+    _check(run_cases(cases(150), 15, make, call, (SctlearnError,)))
+
+
+def test_fuzz_segments_documents(tmp_path):
+    """segments.json mutated (types, numbers, deletions) into the loader that fit uses."""
+    from sctlearn.fit.pipeline import load_segments
+    from sctlearn.io import load_demonstrations
+    from sctlearn.segment import segment_demonstrations
+    from sctlearn.segment.document import write_segments
+
+    demos = load_demonstrations([DEMO], object="drawer_handle$0")
+    doc_path = tmp_path / "segs.json"
+    write_segments(segment_demonstrations(demos), doc_path)
+    tree = json.loads(doc_path.read_text(encoding="utf-8"))
+
+    def make(rng):
+        return mutate_tree(tree, rng, int(rng.integers(1, 3)))
+
+    @_quiet
+    def call(t):
+        p = tmp_path / "m.json"
+        try:
+            text = json.dumps(t)
+        except (TypeError, ValueError):
+            return
+        p.write_bytes(text.encode("utf-8", errors="surrogateescape"))
+        for seg in load_segments(p):
+            poses = np.asarray(seg.poses)
+            assert np.all(np.isfinite(poses)), "non-finite poses from a segments document"
+
+    _check(run_cases(cases(60), 16, make, call, (SctlearnError,)))
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        (
+            "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
+            + "".join(
+                f"b{i}: &b{i} [{', '.join(['*' + ('a' if i == 0 else f'b{i - 1}')] * 10)}]\n"
+                for i in range(7)
+            )
+            + "description: *b6\n",
+            "expand to more than",
+        ),
+        ("x: " + "[" * 3000 + "]" * 3000, "nested deeper than"),
+        ("a: &r [1, *r]", "recursive"),
+    ],
+    ids=["alias-bomb", "deep-nesting", "recursive-alias"],
+)
+def test_fuzz_regression_yaml_limits(text, fragment):
+    with pytest.raises(SctlearnError, match=fragment):
+        load_yaml(text, "bomb.yaml")
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [("[" * 5000 + "]" * 5000, "nested deeper than"), ('{"rate": NaN}', "NaN")],
+    ids=["deep-nesting", "nan-literal"],
+)
+def test_fuzz_regression_json_limits(text, fragment):
+    with pytest.raises(SctlearnError, match=fragment):
+        load_json(text, "doc.json")
+
+
+def test_fuzz_regression_non_utf8_skill(tmp_path):
+    from sctlearn.sct import load_skill
+
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes(SKILLS[0].read_bytes().replace(b"name:", b"n\xe4me:", 1))
+    with pytest.raises(SctlearnError, match=r"latin1\.yaml: not UTF-8 text \(byte 0xe4"):
+        load_skill(p)
