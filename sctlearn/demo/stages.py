@@ -1,0 +1,306 @@
+"""The stages of the main job, one function each: ingest → segment → fit → validate → trials.
+
+Every stage is a thin call into the package that owns the work (:mod:`sctlearn.io`,
+:mod:`sctlearn.segment`, :mod:`sctlearn.fit`, :mod:`sctlearn.sct`, :mod:`sctlearn.sim`) at
+that package's default settings — the thesis settings (M = 20 CMA-ES restarts, α = 0.2,
+β = 0.4, §6.4.1). :func:`sctlearn.demo.run_demo` chains them per task and writes the report.
+
+The bundled tasks are registered in :data:`DEMO_TASKS`; :class:`DemoTask` also describes a
+task of one's own recordings (a folder of MCAP files, the object they are about and a library
+skill to compare with).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sctlearn.errors import ArgumentError, InputFileError
+
+__all__ = [
+    "DemoTask",
+    "DEMO_TASKS",
+    "TrialJob",
+    "demos_dir",
+    "parse_tasks",
+    "ingest",
+    "segment",
+    "fit",
+    "validate",
+    "trial_jobs",
+    "run_trial_job",
+]
+
+
+@dataclass(frozen=True)
+class DemoTask:
+    """One task of the main job.
+
+    Attributes
+    ----------
+    name : str
+        Name on the command line (``open-drawer``).
+    folder : str or Path
+        Folder of the recordings: relative to the demos root (:func:`demos_dir`) or absolute.
+        Every ``*.mcap`` in it is one demonstration.
+    object : str
+        World object (``/tf`` frame) the demonstrations are expressed in (object-centric SCT).
+    library_skill : str
+        Hand-written skill of ``library/skills`` the learned one is compared with.
+    world : str
+        World of the simulated trials (library world name or file).
+    """
+
+    name: str
+    folder: str | Path
+    object: str
+    library_skill: str
+    world: str = "kitchen"
+
+    def recordings(self, root: Path | None = None) -> list[Path]:
+        """The task's MCAP files, sorted.
+
+        Raises
+        ------
+        InputFileError
+            If the folder does not exist or holds no ``.mcap`` file.
+        """
+        folder = Path(self.folder)
+        if not folder.is_absolute():
+            folder = (root if root is not None else demos_dir()) / folder
+        if not folder.is_dir():
+            raise InputFileError(f"{folder}: demonstrations folder of task {self.name!r} missing")
+        files = sorted(folder.glob("*.mcap"))
+        if not files:
+            raise InputFileError(f"{folder}: no .mcap recordings for task {self.name!r}")
+        return files
+
+
+#: The four bundled tasks (``demos/<folder>``), in report order.
+DEMO_TASKS: dict[str, DemoTask] = {
+    t.name: t
+    for t in (
+        DemoTask("open-drawer", "open_drawer", "drawer_handle$0", "open_drawer"),
+        DemoTask("open-cabinet", "open_cabinet", "cabinet_door$0", "open_cabinet"),
+        DemoTask("pick-cup", "pick_cup", "red_mug$0", "pick"),
+        DemoTask("pour", "pour", "bottle$0", "pour"),
+    )
+}
+
+
+def demos_dir() -> Path:
+    """The bundled ``demos/`` folder.
+
+    A source checkout (or editable install) uses the ``demos/`` beside the package; a wheel
+    install ships it under ``<prefix>/share/sctlearn/demos``. The environment variable
+    ``SCTLEARN_DEMOS`` overrides both.
+    """
+    override = os.environ.get("SCTLEARN_DEMOS")
+    if override:
+        return Path(override)
+    import sctlearn
+
+    checkout = Path(sctlearn.__file__).resolve().parent.parent / "demos"
+    if checkout.is_dir():
+        return checkout
+    for prefix in (sys.prefix, sys.base_prefix):
+        installed = Path(prefix) / "share" / "sctlearn" / "demos"
+        if installed.is_dir():
+            return installed
+    return checkout
+
+
+def parse_tasks(tasks: str | Sequence[str | DemoTask] | None) -> list[DemoTask]:
+    """Resolve task names (``open-drawer`` or ``open_drawer``, or ``all``) to :class:`DemoTask`.
+
+    Raises
+    ------
+    ArgumentError
+        For an unknown name (the message lists the valid ones) or an empty selection.
+    """
+    if tasks is None or tasks == "all":
+        return list(DEMO_TASKS.values())
+    items = [tasks] if isinstance(tasks, (str, DemoTask)) else list(tasks)
+    out: list[DemoTask] = []
+    for item in items:
+        if isinstance(item, DemoTask):
+            picked = [item]
+        elif item == "all":
+            picked = list(DEMO_TASKS.values())
+        else:
+            key = str(item).strip().replace("_", "-")
+            if key not in DEMO_TASKS:
+                raise ArgumentError(f"unknown task {item!r} (valid: {', '.join(DEMO_TASKS)}, all)")
+            picked = [DEMO_TASKS[key]]
+        out.extend(t for t in picked if t.name not in {o.name for o in out})
+    if not out:
+        raise ArgumentError(f"no task selected (valid: {', '.join(DEMO_TASKS)}, all)")
+    return out
+
+
+# --------------------------------------------------------------------------- stages
+
+
+def ingest(task: DemoTask, root: Path | None = None) -> tuple[list[Any], list[dict[str, Any]]]:
+    """Load the task's recordings, each expressed in the task object's frame.
+
+    Returns
+    -------
+    (demos, records)
+        The :class:`~sctlearn.io.demonstration.Demonstration` list and, per demo, the record
+        ``segments.json`` keeps to reload it (path, object, time base), as ``sctlearn segment``
+        writes them.
+    """
+    from sctlearn.io.load import load_demonstrations
+
+    demos, records = [], []
+    for path in task.recordings(root):
+        for d in load_demonstrations([path], time_base="header", object=task.object):
+            demos.append(d.to_object_frame(task.object))
+            records.append({"time_base": "header", "path": str(path), "object": task.object})
+    return demos, records
+
+
+def segment(demos: list[Any], records: list[dict[str, Any]]) -> Any:
+    """Segment the demos at the segmentation package's defaults (§6.3.2, ``method="auto"``).
+
+    Returns
+    -------
+    SegmentDocument
+        Bound to ``demos`` (no reload needed for plots and fits).
+    """
+    from sctlearn.segment.pipeline import segment_demonstrations
+
+    doc = segment_demonstrations(demos, method="auto", records=records)
+    return doc.with_demos(demos)
+
+
+def fit(
+    doc: Any,
+    jobs: int = 1,
+    restarts: int | None = None,
+    seed: int = 0,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> tuple[Any, list[Any]]:
+    """Fit and rank every constraint model on every segment (§6.3.3, Table 6.1).
+
+    Parameters
+    ----------
+    doc : SegmentDocument
+    jobs : int
+        Worker processes.
+    restarts : int, optional
+        CMA-ES restarts M (default: the fit package's, the thesis value 20).
+    seed : int
+
+    Returns
+    -------
+    (FitReport, segments)
+        The report (its ``document`` is ``fits.json``) and the fitted
+        :class:`~sctlearn.fit.pipeline.SegmentInput` list.
+    """
+    from sctlearn.fit.pipeline import fit_segments, segments_from_document
+
+    segs = segments_from_document(doc)
+    kw: dict[str, Any] = {"jobs": jobs, "seed": seed, "on_progress": on_progress}
+    if restarts is not None:
+        kw["restarts"] = restarts
+    return fit_segments(segs, **kw), segs
+
+
+def validate(skill: str | Path) -> dict[str, Any]:
+    """Validate a skill (``sctlearn validate``): ``{"skill", "errors", "warnings"}``."""
+    from sctlearn.sct import check_skill
+
+    sk, issues = check_skill(skill)
+    return {
+        "skill": sk.name if sk is not None else str(skill),
+        "errors": [str(e) for e in issues.errors],
+        "warnings": [str(w) for w in issues.warnings],
+    }
+
+
+@dataclass(frozen=True)
+class TrialJob:
+    """One batch of simulated trials: a skill with one user and control scheme.
+
+    Attributes
+    ----------
+    task : str
+        Demo task name.
+    role : {"learned", "library"}
+        Which skill: the one learned from the demos or the hand-written library skill.
+    skill : str
+        Skill file or library skill name.
+    user : {"spacemouse", "emg", "direct"}
+    trials : int
+    seed : int
+    world : str
+    record : str, optional
+        Write the trials as an MCAP trace here.
+    """
+
+    task: str
+    role: str
+    skill: str
+    user: str
+    trials: int
+    seed: int = 0
+    world: str = "kitchen"
+    record: str | None = None
+
+    @property
+    def key(self) -> str:
+        """``role/user`` (``library/emg``), or ``trace`` for the recorded trial."""
+        return "trace" if self.record else f"{self.role}/{self.user}"
+
+
+def trial_jobs(
+    task: DemoTask,
+    trials: int,
+    seed: int,
+    learned: str | None,
+    trace: str | None,
+) -> list[TrialJob]:
+    """The trial batches of a task: spacemouse and EMG trials of the learned skill (when one
+    was built) and of the library skill, direct control where the simulator has a baseline,
+    and one recorded spacemouse trial (of the learned skill if any) for the MCAP trace."""
+    from sctlearn.sct import load_skill
+    from sctlearn.sim.tasks import task_for
+
+    jobs = []
+    for role, skill in (("learned", learned), ("library", task.library_skill)):
+        if skill is None:
+            continue
+        for user in ("spacemouse", "emg"):
+            jobs.append(TrialJob(task.name, role, str(skill), user, trials, seed, task.world))
+    if task_for(load_skill(task.library_skill)).direct:
+        jobs.append(
+            TrialJob(task.name, "direct", task.library_skill, "direct", trials, seed, task.world)
+        )
+    if trace is not None:
+        role, skill = ("learned", learned) if learned else ("library", task.library_skill)
+        jobs.append(TrialJob(task.name, role, str(skill), "spacemouse", 1, seed, task.world, trace))
+    return jobs
+
+
+def run_trial_job(job: TrialJob) -> dict[str, Any]:
+    """Run one :class:`TrialJob` (:func:`sctlearn.sim.runner.run_trials`); the run's
+    ``to_dict()`` plus ``task``, ``role`` and ``key``."""
+    from sctlearn.sim.runner import run_trials
+
+    report = run_trials(
+        job.skill,
+        world=job.world,
+        user=job.user,
+        trials=job.trials,
+        seed=job.seed,
+        record=job.record,
+    )
+    doc = report.to_dict()
+    doc.update(task=job.task, role=job.role, key=job.key)
+    return doc
