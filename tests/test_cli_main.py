@@ -9,6 +9,7 @@ import pytest
 
 from sctlearn import __version__
 from sctlearn.cli import main
+from sctlearn.cli._common import Quiet, Verbose, handle_errors, verbosity
 
 
 def run_main(capsys, *args: str) -> tuple[int, str, str]:
@@ -120,7 +121,7 @@ def test_top_level_descriptions_end_at_a_sentence_end():
 
     for name, cmd in typer.main.get_command(app).commands.items():
         short = cmd.short_help
-        assert short and short.endswith((".", ")")) and "\n" not in short, (name, short)
+        assert short and short.endswith((".", ")", "?", "!")) and "\n" not in short, (name, short)
         assert short.rstrip(").").count(". ") == 0, (name, short)  # one sentence
 
 
@@ -164,3 +165,71 @@ def test_shell_completion_script_and_completions(repo_dir):
         env={**env, "COMP_WORDS": "sctlearn fit --ou", "COMP_CWORD": "2"},
     )
     assert "--out" in done.stdout.split()
+
+
+def _verbosity_app():
+    import logging
+
+    import typer
+
+    app = typer.Typer()
+
+    @app.command()
+    @handle_errors
+    def work(quiet: Quiet = False, verbose: Verbose = False) -> None:
+        with verbosity(quiet, verbose, min_interval=3600.0) as v:
+            for k in range(3):
+                v.status(f"step {k + 1}/3")  # rate-limited: only the first shows
+                v.detail(f"detail {k + 1}")
+                logging.getLogger("sctlearn.fit").info("note %d", k + 1)
+            v.status("done", force=True)
+        typer.echo("result")
+
+    @app.command()
+    def other() -> None:
+        pass
+
+    return app
+
+
+@pytest.mark.parametrize(
+    ("flags", "stderr_lines"),
+    [
+        ((), ["step 1/3 (0 s)", "done (0 s)"]),
+        (("--quiet",), []),
+        (
+            ("--verbose",),
+            [
+                "step 1/3 (0 s)",
+                "detail 1",
+                "info: note 1",
+                "detail 2",
+                "info: note 2",
+                "detail 3",
+                "info: note 3",
+                "done (0 s)",
+            ],
+        ),
+    ],
+)
+def test_quiet_verbose_helper(flags, stderr_lines):
+    """The shared --quiet/--verbose options: status lines (also outside a terminal,
+    rate-limited), detail and log lines with --verbose, nothing with --quiet."""
+    import logging
+
+    from typer.testing import CliRunner
+
+    res = CliRunner().invoke(_verbosity_app(), ["work", *flags])
+    assert res.exit_code == 0, res.output
+    assert res.stdout == "result\n"
+    assert res.stderr.splitlines() == stderr_lines
+    logger = logging.getLogger("sctlearn")
+    assert logger.level == logging.NOTSET and not logger.handlers  # restored after the command
+
+
+def test_quiet_and_verbose_together_is_one_error():
+    from cli_checks import one_error
+    from typer.testing import CliRunner
+
+    res = CliRunner().invoke(_verbosity_app(), ["work", "-q", "-v"])
+    one_error(res, "--quiet and --verbose exclude each other")

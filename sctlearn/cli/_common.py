@@ -4,22 +4,36 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import sys
+import time
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, TypeVar
+from dataclasses import dataclass, field
+from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from sctlearn.errors import SctlearnError
+from sctlearn.errors import ArgumentError, SctlearnError
 from sctlearn.io.atomic import to_jsonable
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-__all__ = ["handle_errors", "emit_json", "console", "err_console", "progress", "fail"]
+__all__ = [
+    "handle_errors",
+    "emit_json",
+    "console",
+    "err_console",
+    "progress",
+    "fail",
+    "Quiet",
+    "Verbose",
+    "Verbosity",
+    "verbosity",
+]
 
 
 def console() -> Console:
@@ -94,3 +108,128 @@ def progress(enabled: bool = True) -> Iterator[Progress]:
     )
     with bar:
         yield bar
+
+
+# ---------------------------------------------------------------------------- --quiet / --verbose
+Quiet = Annotated[
+    bool,
+    typer.Option(
+        "--quiet",
+        "-q",
+        help="Print no progress or status lines on stderr (warnings and errors still show).",
+    ),
+]
+Verbose = Annotated[
+    bool,
+    typer.Option(
+        "--verbose",
+        "-v",
+        help="Print more progress detail and the library's log (notes made while reading, "
+        "fitting, segmenting) on stderr.",
+    ),
+]
+
+
+@dataclass
+class Verbosity:
+    """How much a command prints on stderr besides its result, warnings and errors.
+
+    Make one with :func:`verbosity` from the ``--quiet`` / ``--verbose`` options. ``status``
+    lines (e.g. ``fitted segment 3/12 (41 s)``) show at the normal level, also when stderr is
+    not a terminal, at most one per ``min_interval`` seconds unless ``force``; ``detail``
+    lines only with ``--verbose``; nothing with ``--quiet``.
+
+    Attributes
+    ----------
+    level : int
+        0 quiet, 1 normal, 2 verbose.
+    min_interval : float
+        Shortest time between two rate-limited status lines, s.
+    """
+
+    level: int = 1
+    min_interval: float = 2.0
+    _start: float = field(default_factory=time.monotonic, repr=False)
+    _last: float = field(default=-1e9, repr=False)
+
+    @property
+    def quiet(self) -> bool:
+        return self.level == 0
+
+    @property
+    def verbose(self) -> bool:
+        return self.level >= 2
+
+    def elapsed(self) -> float:
+        """Seconds since this object was made (the command started)."""
+        return time.monotonic() - self._start
+
+    def status(self, text: str, *, force: bool = False) -> bool:
+        """Print ``text (N s)`` on stderr unless quiet; rate-limited unless ``force``.
+
+        Returns True when the line was printed.
+        """
+        if self.quiet:
+            return False
+        now = time.monotonic()
+        if not force and now - self._last < self.min_interval:
+            return False
+        self._last = now
+        print(f"{text} ({self.elapsed():.0f} s)", file=sys.stderr, flush=True)
+        return True
+
+    def detail(self, text: str) -> None:
+        """Print ``text`` on stderr with ``--verbose`` only."""
+        if self.verbose:
+            print(text, file=sys.stderr, flush=True)
+
+    def __enter__(self) -> Verbosity:
+        if self.verbose:
+            logger = logging.getLogger("sctlearn")
+            self._saved = (logger.level, _StderrHandler(level=logging.INFO))
+            logger.addHandler(self._saved[1])
+            logger.setLevel(logging.INFO)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        saved = getattr(self, "_saved", None)
+        if saved is not None:
+            logger = logging.getLogger("sctlearn")
+            logger.removeHandler(saved[1])
+            logger.setLevel(saved[0])
+            self._saved = None
+
+    def progress_bar(self, json_out: bool = False) -> bool:
+        """Whether to draw a rich progress bar: not quiet, not ``--json``, stderr a terminal
+        (outside a terminal use :meth:`status` lines instead)."""
+        return not self.quiet and not json_out and sys.stderr.isatty()
+
+
+def verbosity(
+    quiet: bool = False, verbose: bool = False, *, min_interval: float = 2.0
+) -> Verbosity:
+    """A :class:`Verbosity` from the ``--quiet`` / ``--verbose`` flags.
+
+    Use it as a context manager: with ``verbose``, inside the ``with`` block the
+    ``sctlearn`` logger's INFO records are printed on stderr as ``info: …`` lines::
+
+        with verbosity(quiet, verbose) as v:
+            for k, seg in enumerate(segments):
+                v.status(f"fitting segment {k + 1}/{len(segments)}")
+
+    Raises
+    ------
+    ArgumentError
+        Both flags given.
+    """
+    if quiet and verbose:
+        raise ArgumentError("--quiet and --verbose exclude each other; give one")
+    return Verbosity(level=0 if quiet else 2 if verbose else 1, min_interval=min_interval)
+
+
+class _StderrHandler(logging.Handler):
+    """``info: message`` lines on the current stderr (looked up per record, so test
+    runners that swap ``sys.stderr`` capture them)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(f"{record.levelname.lower()}: {record.getMessage()}", file=sys.stderr)
