@@ -42,6 +42,7 @@ __all__ = [
     "split_command",
     "displacement_action",
     "Adaptation",
+    "modulation_for_displacement",
     "DIRECTION_STEP",
 ]
 
@@ -300,3 +301,40 @@ class Adaptation:
         for u in np.atleast_2d(np.asarray(commands, dtype=np.float64)):
             self.step(u, dt)
         return self.model
+
+
+def modulation_for_displacement(
+    kmp: KMP,
+    s_center: float,
+    displacement: npt.ArrayLike,
+    pattern: str | Pattern = "single",
+    *,
+    decorrelate: bool = True,
+) -> NDArray[np.float64]:
+    """The centre modulation ξ̂ whose pattern moves the mean at ``s_center`` by ``displacement``.
+
+    The soft projector of eq. 7.3 scales ξ̂ by the local variance; this inverts that scaling
+    at the centre (a D × D linear system: the response of the mean to unit modulations), so a
+    designer can ask for a displacement in metres. Elsewhere the deformation keeps the shape
+    the projector and the pattern give it.
+
+    Returns
+    -------
+    ndarray, shape (D,)
+    """
+    d = kmp.n_dims_
+    target = np.asarray(displacement, dtype=np.float64).reshape(d)
+    base = kmp.predict_mean([s_center])[0]
+    resp = np.empty((d, d))
+    for j in range(d):
+        e = np.zeros(d)
+        e[j] = 1.0
+        s_hat, xi_hat = pattern_actions(s_center, e, pattern)
+        probe = kmp.copy().add_actions(s_hat, xi_hat, decorrelate=decorrelate)
+        resp[:, j] = probe.predict_mean([s_center])[0] - base
+    try:
+        return np.linalg.solve(resp, target)
+    except np.linalg.LinAlgError:
+        raise ModelError(
+            f"the mean cannot be displaced at s={s_center:g} (null-space response singular)"
+        ) from None

@@ -25,3 +25,38 @@ def correlated_reference(rng: np.random.Generator, n: int = 40, d: int = 3):
     a = rng.normal(size=(n, d, d)) * 0.02
     sigma = np.einsum("nij,nkj->nik", a, a) + 1e-5 * np.eye(d)
     return s, mu, sigma
+
+
+def lasa_demos(path):
+    """Positions (T, 3) of the demos of one LASA kinesthetic 3-D .mat file (rows 1-3 of data{i})."""
+    import scipy.io
+
+    data = scipy.io.loadmat(str(path), simplify_cells=True)["data"]
+    return [np.asarray(d, float)[:3].T.copy() for d in data]
+
+
+def andps_demos(path):
+    """The 4 pouring demos of andps_pouring: (positions (T, 3), euler (T, 3)) each; the file
+    concatenates them, split where the position jumps by more than 5 cm (its SOURCE.txt)."""
+    arr = np.load(str(path))
+    jumps = np.flatnonzero(np.linalg.norm(np.diff(arr[:, 3:6], axis=0), axis=1) > 0.05) + 1
+    return [(a[:, 3:6].copy(), a[:, 0:3].copy()) for a in np.split(arr, jumps)]
+
+
+def demonstrations(positions, dt=0.01, rotations=None, frame="world"):
+    """Demonstration objects from position arrays (identity orientation unless given)."""
+    from sctlearn.io.demonstration import Demonstration
+
+    out = []
+    for i, p in enumerate(positions):
+        poses = np.tile(np.eye(4), (len(p), 1, 1))
+        poses[:, :3, 3] = p
+        has_rot = rotations is not None
+        if has_rot:
+            poses[:, :3, :3] = rotations[i]
+        out.append(
+            Demonstration(
+                t=dt * np.arange(len(p)), poses=poses, frame=frame, has_orientation=has_rot
+            )
+        )
+    return out
