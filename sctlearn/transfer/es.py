@@ -42,16 +42,17 @@ class ESConfig:
     max_generations : int
         Budget per displacement.
     sigma_min : float
-        Converged when σ falls below this (commands are unit-less in [-1, 1]).
+        Converged when σ falls below this (commands are unit-less in [-1, 1]; 0.01 of a full
+        command is 16 µm of displacement at 0.08 m/s and 50 Hz).
     tol : float
         Converged when the best cost (Dist, m + α·rad) is below this.
     alpha : float
         α of Dist (eq. 6.1), m/rad.
     """
 
-    popsize: int = 16
-    max_generations: int = 20
-    sigma_min: float = 2e-3
+    popsize: int = 64
+    max_generations: int = 12
+    sigma_min: float = 1e-2
     tol: float = 1e-5
     alpha: float = se3.ALPHA
 

@@ -7,10 +7,12 @@ object frame with their times ``(M_i,)`` s. ``N_s`` is the total number of poses
   workspace the state's active constraints allow. A state without active constraints allows
   everything: L_AC is 0 by definition (:attr:`StateScore.constrained` is False).
 * ``L_IM+AC(s, q) = 1/N'_s Σ_n Dist(H(n+1), Hclosest_n)`` over the ``N'_s = N_s − #pieces``
-  demonstrated displacements, with ``Hclosest_n = step_q(u*_n, H(n))`` the closest pose the
-  user could have commanded from ``H(n)`` in state ``q`` (Algorithm 3, :mod:`.es`). Eq. 6.5
-  as printed compares ``H(n)`` with ``Hclosest_n``; the displacement it is defined on ends at
-  ``H(n+1)``, which is what is compared here.
+  demonstrated displacements, with ``Hclosest_n = step_q(u*_n, project_q(H(n)))`` the
+  closest pose the user could have commanded from ``H(n)`` in state ``q`` (Algorithm 3,
+  :mod:`.es`). The step starts from ``project_q(H(n))`` because that is where the SCT holds
+  the end-effector while the demonstrator is at ``H(n)`` (E_SCT is always projected, §4.5).
+  Eq. 6.5 as printed compares ``H(n)`` with ``Hclosest_n``; the displacement it is defined on
+  ends at ``H(n+1)``, which is what is compared here.
 
 Both are in Dist units (m + α·rad, α = 0.2 m/rad).
 """
@@ -148,6 +150,7 @@ def displacement_indices(lengths: Sequence[int], max_displacements: int | None) 
 def _piece_im_ac(
     probe: StateProbe,
     P: NDArray[np.float64],
+    start: NDArray[np.float64],
     t: NDArray[np.float64],
     idx: NDArray,
     rng: np.random.Generator,
@@ -160,7 +163,7 @@ def _piece_im_ac(
         dt = float(t[n + 1] - t[n])
         if not dt > 0:
             raise DataError(f"segment times must increase (got dt = {dt} s at sample {n})")
-        res = closest_command(probe, P[n], P[n + 1], u_star, dt, rng, config, batched)
+        res = closest_command(probe, start[n], P[n + 1], u_star, dt, rng, config, batched)
         u_star = res.u
         total += res.cost
         evals += res.evaluations
@@ -219,10 +222,12 @@ def score_state(
             continue
         probe = StateProbe(skill, state, binding, P[0])
         constrained = probe.has_constraints
+        proj = P
         if constrained:
-            ac_total += float(np.sum(se3.dist(P, probe.project(P), alpha=config.alpha)))
+            proj = probe.project(P)
+            ac_total += float(np.sum(se3.dist(P, proj, alpha=config.alpha)))
         n_poses += len(P)
-        tot, nd, ev = _piece_im_ac(probe, P, t, idx, rng, config, batched)
+        tot, nd, ev = _piece_im_ac(probe, P, proj, t, idx, rng, config, batched)
         im_total += tot
         n_disp += nd
         evals += ev

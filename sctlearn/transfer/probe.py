@@ -14,8 +14,9 @@ entities to the demonstrated object placed at the identity:
   ``kitchen.yaml``), expressed relative to the demo object's pose in that world; the user
   (wheelchair) frame likewise.
 
-The look-ahead calls use the runtime's batched forms when it has them
-(:meth:`SkillInstance.preview_batch` / ``project_batch``) and fall back to one call per pose.
+The look-ahead calls use the runtime's batched forms (:meth:`SkillInstance.preview_batch` /
+:meth:`~SkillInstance.project_batch`); ``batched=False`` calls the one-pose forms in a loop
+(the reference the batched path is tested against).
 """
 
 from __future__ import annotations
@@ -252,33 +253,21 @@ class StateProbe:
         Hs = se3.check_poses(H, "H", batch=True)
         if not self.has_constraints:
             return Hs.copy()
-        batch = getattr(self.inst, "project_batch", None)
-        if batch is not None:
-            return self._guard(batch, Hs)
-        return self._guard(lambda X: np.stack([self.inst.project(h) for h in X]), Hs)
+        return self._guard(self.inst.project_batch, Hs)
 
     def step(
         self, U: npt.ArrayLike, H: npt.ArrayLike, dt: float, batched: bool = True
     ) -> NDArray[np.float64]:
         """``step_q`` of Algorithm 3 for K candidate commands: the SCT target (K, 4, 4) each
-        command ``U[k]`` (K, 3) gives from ``H`` (4, 4) — map → limit → project → limit (§4.5)
-        — settled onto the constraints (the projection a held command converges to).
+        command ``U[k]`` (K, 3) gives from ``H`` (4, 4) — map → limit → project → limit (§4.5).
 
         ``batched=False`` calls :meth:`SkillInstance.preview` once per candidate (the reference
         the batched path is tested and benchmarked against)."""
         U = np.asarray(U, dtype=np.float64)
         H = np.asarray(H, dtype=np.float64)
-        batch = getattr(self.inst, "preview_batch", None) if batched else None
-        if batch is not None:
-            out = self._guard(lambda: batch(U, H, dt=dt))
-        else:
-            out = self._guard(lambda: np.stack([self.inst.preview(u, H, dt=dt) for u in U]))
-        if self.has_constraints:
-            if batched:
-                out = self.project(out)
-            else:
-                out = self._guard(lambda: np.stack([self.inst.project(h) for h in out]))
-        return out
+        if batched:
+            return self._guard(lambda: self.inst.preview_batch(U, H, dt=dt))
+        return self._guard(lambda: np.stack([self.inst.preview(u, H, dt=dt) for u in U]))
 
 
 def load_world(path: str | Path | None, odb: ObjectDatabase | None = None) -> WorldModel:

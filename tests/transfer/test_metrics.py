@@ -95,7 +95,7 @@ def test_es_finds_the_command_of_a_known_displacement(line_skill, line_binding):
     target = probe.step(u_true[None], H0[0], dt)[0]
     res = closest_command(probe, H0[0], target, np.zeros(3), dt, np.random.default_rng(1))
     assert res.cost < 2e-5  # 20 µm of a 4.8 mm step
-    assert res.generations >= 2 and res.evaluations == 16 * res.generations
+    assert res.generations >= 2 and res.evaluations == 64 * res.generations
 
 
 def test_batched_step_equals_looped_previews(rng, line_skill, line_binding):
