@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from sctlearn._wording import plural
 from sctlearn.cli import _io_options as io_opt
 from sctlearn.cli._common import console, emit_json, handle_errors
 from sctlearn.errors import DataWarning
@@ -82,7 +83,7 @@ def info(
         if "n_demos" in r:  # a table file
             con.print(
                 f"[bold]{r['path']}[/bold] — {r['duration_s']:.3f} s, table with "
-                f"{r['n_demos']} demonstration(s)"
+                f"{plural(r['n_demos'], 'demonstration')}"
             )
             for note in r.get("notes", []):
                 con.print(f"  {note}")
@@ -95,7 +96,7 @@ def info(
         split = f", rosbag2 of {r['n_files']} split files" if r["n_files"] > 1 else ""
         con.print(
             f"[bold]{r['path']}[/bold] — {r['duration_s']:.3f} s, "
-            f"{len(r['topics'])} topics{split}{extra}"
+            f"{plural(len(r['topics']), 'topic')}{split}{extra}"
         )
         if r["topics"]:
             table = Table(show_edge=False, pad_edge=False)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import typer
 
+from sctlearn._wording import plural
 from sctlearn.cli._common import emit_json, handle_errors
 from sctlearn.errors import ArgumentError, InputFileError
 
@@ -63,7 +64,7 @@ def validate(
         for r in reports:
             name = r["skill"]
             if r["valid"]:
-                print(f"{name}: valid ({len(r['states'])} states)")
+                print(f"{name}: valid ({plural(len(r['states']), 'state')})")
             for e in r["errors"]:
                 print(
                     f"{name}: error: {e['path']}: {e['message']}"

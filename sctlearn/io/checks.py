@@ -18,6 +18,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from sctlearn import se3
+from sctlearn._wording import plural
 from sctlearn.errors import ArgumentError, DataError, DataWarning, UninformativeWrenchWarning
 
 if TYPE_CHECKING:
@@ -77,7 +78,8 @@ def check_quaternions(
     n_warn = int(np.sum(dev > QUAT_WARN))
     if n_warn:
         warnings.warn(
-            f"{where}: normalised {n_warn} quaternions with |norm-1| up to {dev.max():.2g}",
+            f"{where}: normalised {plural(n_warn, 'quaternion')} with |norm-1| up to "
+            f"{dev.max():.2g}",
             DataWarning,
             stacklevel=2,
         )

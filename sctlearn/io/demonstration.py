@@ -18,6 +18,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from sctlearn import se3
+from sctlearn._wording import plural
 from sctlearn.errors import DataError, DataWarning, FrameError
 
 __all__ = ["Demonstration", "Provenance", "clean_samples"]
@@ -87,7 +88,9 @@ class Demonstration:
         self.poses = se3.check_poses(self.poses, f"{self._where()}poses", batch=True)
         n = self.t.shape[0]
         if self.poses.shape[0] != n:
-            raise DataError(f"{self._where()}{self.poses.shape[0]} poses for {n} timestamps")
+            raise DataError(
+                f"{self._where()}{plural(self.poses.shape[0], 'pose')} for {plural(n, 'timestamp')}"
+            )
         if n < 2:
             raise DataError(f"{self._where()}fewer than two samples ({n})")
         if not np.all(np.isfinite(self.t)):
@@ -186,7 +189,9 @@ class Demonstration:
     def slice(self, start: int, stop: int) -> Demonstration:
         """Samples ``start:stop`` (end exclusive) as a new demonstration."""
         if not 0 <= start < stop <= self.n or stop - start < 2:
-            raise DataError(f"{self._where()}invalid slice [{start}, {stop}) of {self.n} samples")
+            raise DataError(
+                f"{self._where()}invalid slice [{start}, {stop}) of {plural(self.n, 'sample')}"
+            )
         sl = np.s_[start:stop]
         t0, t1 = self.t[start], self.t[stop - 1]
         return replace(
@@ -260,7 +265,7 @@ def clean_samples(
     if np.any(np.diff(t_arr) < 0):
         n_bad = int(np.sum(np.diff(t_arr) < 0))
         warnings.warn(
-            f"{prefix}timestamps not sorted ({n_bad} steps backwards); sorted them",
+            f"{prefix}timestamps not sorted ({plural(n_bad, 'step')} backwards); sorted them",
             DataWarning,
             stacklevel=2,
         )

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sctlearn._wording import plural
 from sctlearn.errors import (
     ArgumentError,
     DataError,
@@ -194,7 +195,8 @@ class _Loader:
                 errors.setdefault(ch.topic, f"{type(exc).__name__}: {exc}")
         for topic, n in failures.items():
             text = (
-                f"{self.where}: topic {topic}: {n} messages could not be decoded ({errors[topic]})"
+                f"{self.where}: topic {topic}: {plural(n, 'message')} could not be decoded "
+                f"({errors[topic]})"
             )
             if topic in required and not rows[topic]:
                 raise UnsupportedSchemaError(text)

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
+from sctlearn._wording import plural
 from sctlearn.errors import ArgumentError, DataError, InputFileError
 from sctlearn.io.checks import poses_from_arrays, require_samples
 from sctlearn.io.demonstration import Demonstration, Provenance, clean_samples
@@ -143,7 +144,9 @@ def parse_columns(columns: str | Sequence[str], n_cols: int, where: str) -> list
             f"{where}: unknown column name(s) {bad}; known: {' '.join(COLUMN_NAMES)}"
         )
     if len(names) > n_cols:
-        raise ArgumentError(f"{where}: column spec names {len(names)} columns, file has {n_cols}")
+        raise ArgumentError(
+            f"{where}: column spec names {plural(len(names), 'column')}, file has {n_cols}"
+        )
     dup = {c for c in names if c != "_" and names.count(c) > 1}
     if dup:
         raise ArgumentError(f"{where}: column spec repeats {sorted(dup)}")
@@ -280,7 +283,7 @@ def _read_text(path: Path) -> tuple[NDArray[np.float64], list[str] | None]:
         bad = next(i for i, r in enumerate(rows) if len(r) != len(rows[0]))
         raise DataError(
             f"{path}: ragged table (row {bad + 1 + (header is not None)} has "
-            f"{len(rows[bad])} values, the first row {len(rows[0])})"
+            f"{plural(len(rows[bad]), 'value')}, the first row {len(rows[0])})"
         )
     if not rows:
         raise DataError(f"{path}: fewer than two samples (0)")
@@ -302,7 +305,7 @@ def _header_names(header: list[str]) -> list[str] | None:
 def _auto_names(n_cols: int, where: str) -> list[str]:
     if n_cols not in _DEFAULT_LAYOUTS:
         raise ArgumentError(
-            f"{where}: {n_cols} columns and no column spec; give columns (e.g. "
+            f"{where}: {plural(n_cols, 'column')} and no column spec; give columns (e.g. "
             "'t x y z qx qy qz qw') or a format preset"
         )
     return _DEFAULT_LAYOUTS[n_cols].split()
@@ -494,7 +497,9 @@ def load_table(
     demos = load_tables(path, columns=columns, rate=rate, format=format, key=key)
     if index is not None:
         if not -len(demos) <= index < len(demos):
-            raise ArgumentError(f"{path}: index {index} out of range ({len(demos)} demos)")
+            raise ArgumentError(
+                f"{path}: index {index} out of range ({plural(len(demos), 'demo')})"
+            )
         return demos[index]
     if len(demos) != 1:
         raise ArgumentError(

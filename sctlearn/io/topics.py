@@ -59,7 +59,12 @@ def pose_like_topics(index: RecordingIndex, limit: int = MAX_LISTED) -> str:
         key=lambda c: c.topic,
     )
     if not chs:
-        return f"none of the {len(index.channels)} topics has a pose-like schema"
+        n = len(index.channels)
+        return (
+            "the only topic has no pose-like schema"
+            if n == 1
+            else (f"none of the {n} topics has a pose-like schema")
+        )
     more = f" and {len(chs) - limit} more" if len(chs) > limit else ""
     return f"topics with a pose-like schema: {_line(chs[:limit])}{more}"
 

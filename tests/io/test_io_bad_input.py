@@ -234,7 +234,7 @@ def test_io_bad_slightly_non_unit_quaternion_is_normalised(raw_mcap, msgs, rng, 
     t, p, q = _series(5, rng, unit_quats)
     q_bad = q.copy()
     q_bad[1] *= 1 + 5e-4
-    with pytest.warns(DataWarning, match=r"topic /pose: normalised 1 quaternions"):
+    with pytest.warns(DataWarning, match=r"topic /pose: normalised 1 quaternion with"):
         d = load_demonstration(_poses_file(raw_mcap(), msgs, t, p, q_bad))
     np.testing.assert_allclose(d.poses, se3.poses_from_pq(p, q), atol=1e-12)
 
