@@ -25,6 +25,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from sctlearn import textfiles
+from sctlearn._wording import plural
 from sctlearn.errors import (
     DataWarning,
     InputFileError,
@@ -180,7 +181,7 @@ def recording_files(path: str | Path, *, bag: bool = False) -> list[Path]:
         n = len(list(p.glob("*.mcap")))
         if n:
             raise InputFileError(
-                f"{p}: a folder of {n} recordings, not one rosbag2 recording (no "
+                f"{p}: a folder of {plural(n, 'recording')}, not one rosbag2 recording (no "
                 "metadata.yaml); load it with load_demonstrations, or pass --bag (bag=True) "
                 "to read its .mcap files as the splits of one recording"
             )
