@@ -148,7 +148,7 @@ class Demonstration:
 
     # ------------------------------------------------------------------ transforms
     def to_object_frame(self, obj: str | npt.ArrayLike, name: str | None = None) -> Demonstration:
-        """Express the demonstration in an object's frame (object-centric, SPEC conventions).
+        """Express the demonstration in an object's frame (object-centric; see docs/conventions.md).
 
         Parameters
         ----------
