@@ -202,25 +202,31 @@ def _heat(v: float, lo: float, hi: float) -> str:
 
 
 def rank_table(rank: dict[str, Any], metric: str) -> str:
-    """The Table 6.2 matrix of one metric (rows: segments, columns: library states) as a
-    heat map; each row's lowest cost in bold."""
+    """The Table 6.2 matrix of one metric (rows: segments, columns: library states) as a heat
+    map; each row's lowest cost among the states with active constraints in bold. States
+    without active constraints (L_AC is 0 by definition) are greyed and not ranked."""
     states = rank["states"]
+    free = set(rank.get("unconstrained", []))
     mat = rank[metric]
-    vals = [v for row in mat for v in row if v is not None and math.isfinite(v)]
+    ranked = [j for j, s in enumerate(states) if s not in free]
+    vals = [row[j] for row in mat for j in ranked if math.isfinite(row[j])]
     lo, hi = (min(vals), max(vals)) if vals else (0.0, 1.0)
     head = "".join(f"<th class='rot'><span>{_e(s)}</span></th>" for s in states)
+    segments = rank.get("segments", list(range(1, len(mat) + 1)))
     rows = []
-    for k, row in enumerate(mat):
-        finite = [v for v in row if v is not None and math.isfinite(v)]
+    for seg, row in zip(segments, mat, strict=True):
+        finite = [row[j] for j in ranked if math.isfinite(row[j])]
         best = min(finite) if finite else None
         cells = []
-        for v in row:
-            if v is None or not math.isfinite(v):
+        for s, v in zip(states, row, strict=True):
+            if s in free:
+                cells.append(f"<td class='n free' title='no active constraints'>{v:.3f}*</td>")
+            elif not math.isfinite(v):
                 cells.append("<td class='n'>n/a</td>")
-                continue
-            b = " class='n best'" if v == best else " class='n'"
-            cells.append(f"<td{b} style='background:{_heat(v, lo, hi)}'>{v:.3f}</td>")
-        rows.append(f"<tr><th>{k}</th>{''.join(cells)}</tr>")
+            else:
+                b = " best" if v == best else ""
+                cells.append(f"<td class='n{b}' style='background:{_heat(v, lo, hi)}'>{v:.3f}</td>")
+        rows.append(f"<tr><th>{_e(seg)}</th>{''.join(cells)}</tr>")
     return (
         f"<table class='heat'><thead><tr><th>segment</th>{head}</tr></thead>"
         f"<tbody>{''.join(rows)}</tbody></table>"
@@ -375,8 +381,22 @@ def _task_section(t: Any, data: dict[str, Any], out_root: Path) -> str:
 
     parts.append("<h3>Ranking against the library (§6.3.4, as Table 6.2)</h3>")
     if "rank" in data:
+        rk = data["rank"]
+        parts.append(
+            f"<p>Segments (rows, numbered from 1 as <code>sctlearn build</code> names them) "
+            f"against the {len(rk['states'])} states of the bound library skills (columns); "
+            "m + 0.2 m/rad · rad, lower is closer; each segment's best state is outlined; "
+            "* marks states without active constraints (L_AC is 0 by definition, not "
+            "ranked).</p>"
+        )
         for metric, label in (("L_AC", "L_AC (eq. 6.4)"), ("L_IM_AC", "L_IM+AC (eq. 6.5)")):
-            parts.append(f"<h4>{label}</h4>{rank_table(data['rank'], metric)}")
+            parts.append(f"<h4>{label}</h4><div class='svgwrap'>{rank_table(rk, metric)}</div>")
+        if rk.get("skipped"):
+            parts.append(
+                "<p>Not ranked: "
+                + "; ".join(f"{_e(s['skill'])} ({_e(s['reason'])})" for s in rk["skipped"])
+                + "</p>"
+            )
     else:
         parts.append("<p class='na'>ranking: not available in this version (issue 13)</p>")
 
@@ -424,7 +444,8 @@ h1{margin:24px 0 4px} h2{border-top:2px solid #d0d7de;padding-top:18px;margin-to
 table{border-collapse:collapse;margin:8px 0 14px} th,td{border:1px solid #d0d7de;padding:3px 7px;
 vertical-align:top} th{background:#f3f5f7;text-align:left} td.n{text-align:right;
 font-variant-numeric:tabular-nums} tr.chosen td{font-weight:700}
-td.best{font-weight:700;outline:2px solid #1d232a} .heat th.rot span{writing-mode:vertical-rl;
+td.best{font-weight:700;outline:2px solid #1d232a}
+td.free{color:#8c959f;background:#f6f8fa} .heat th.rot span{writing-mode:vertical-rl;
 transform:rotate(180deg);white-space:nowrap} .marks{letter-spacing:1px}
 .fig{max-width:100%;border:1px solid #d0d7de} .fits{display:flex;flex-wrap:wrap;gap:14px}
 .fitcell h4{margin:6px 0 0} .na{color:#8a5300;background:#fff8e6;padding:6px 10px;

@@ -38,7 +38,7 @@ log = logging.getLogger(__name__)
 #: Marker file of a report folder; only folders holding it are ever replaced.
 MARKER = ".sctlearn-demo"
 #: Why the learned skill is missing while ``sctlearn.transfer`` has no ranking/building API.
-NOT_AVAILABLE = "learned skill: not available in this version (ranking and building, issue 13)"
+NOT_AVAILABLE = "learned skill: not available in this version (building a skill, issue 13)"
 
 
 @dataclass(frozen=True)
@@ -193,9 +193,25 @@ def _swap(tmp: Path, out: Path) -> None:
 # --------------------------------------------------------------------------- learned skill
 
 
-def transfer_available() -> bool:
-    """Whether ``sctlearn.transfer`` (ranking and building, issue 13) is installed."""
-    return importlib.util.find_spec("sctlearn.transfer") is not None
+def _has(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ImportError:
+        return False
+
+
+def transfer_available() -> dict[str, bool]:
+    """Which parts of issue 13 this version has: ``rank`` (``sctlearn.transfer.rank``) and
+    ``build`` (``sctlearn.transfer.build``)."""
+    return {"rank": _has("sctlearn.transfer.rank"), "build": _has("sctlearn.transfer.build")}
+
+
+def _top_states(rank_doc: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per segment its best-ranked library state (the first of ``best``)."""
+    out: dict[Any, dict[str, Any]] = {}
+    for b in rank_doc.get("best", []):
+        out.setdefault(b["segment"], b)
+    return list(out.values())
 
 
 # --------------------------------------------------------------------------- trials
@@ -244,6 +260,7 @@ def _run_task(
     jobs: int,
     seed: int,
     restarts: int | None,
+    rank_displacements: int | None,
     root: Path | None,
     emit: Callable[[StageEvent], None],
 ) -> tuple[TaskSummary, dict[str, Any]]:
@@ -307,6 +324,17 @@ def _run_task(
         )
     data["fits"] = report.document
 
+    if transfer_available()["rank"]:
+        with stage("rank") as info:
+            rank_doc = stages.rank(doc, jobs=jobs, seed=seed, max_displacements=rank_displacements)
+            write_json(tdir / "rank.json", rank_doc)
+            summ.files["rank"] = f"{task.name}/rank.json"
+            summ.top_transferred = _top_states(rank_doc)
+            info["detail"] = f"{len(rank_doc['states'])} library states; best " + ", ".join(
+                f"{b['segment']}: {b['state']}" for b in summ.top_transferred
+            )
+        data["rank"] = rank_doc
+
     learned: str | None = None
     summ.learned = {"available": False, "skill": None, "reason": NOT_AVAILABLE}
 
@@ -358,6 +386,7 @@ def run_demo(
     *,
     seed: int = 0,
     restarts: int | None = None,
+    rank_displacements: int | None = stages.RANK_MAX_DISPLACEMENTS,
     demos_root: str | os.PathLike[str] | None = None,
     progress: Callable[[StageEvent], None] | None = None,
 ) -> Summary:
@@ -382,6 +411,9 @@ def run_demo(
     restarts : int, optional
         CMA-ES restarts M (default: the thesis value 20 of ``sctlearn fit``). Tests lower it;
         the command does not.
+    rank_displacements : int, optional
+        Displacements per segment scored by L_IM+AC (default 200, as ``sctlearn rank``; None:
+        all). Tests lower it; the command does not.
     demos_root : path, optional
         Folder holding ``<task folder>/*.mcap`` (default: :func:`stages.demos_dir`).
     progress : callable, optional
@@ -425,6 +457,7 @@ def run_demo(
         "jobs": jobs,
         "seed": seed,
         "restarts": restarts if restarts is not None else _default_restarts(),
+        "rank_displacements": rank_displacements,
         "segment_method": "auto",
         "transfer": transfer_available(),
     }
@@ -439,6 +472,7 @@ def run_demo(
                 jobs=jobs,
                 seed=seed,
                 restarts=restarts,
+                rank_displacements=rank_displacements,
                 root=root,
                 emit=emit,
             )

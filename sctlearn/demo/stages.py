@@ -31,6 +31,8 @@ __all__ = [
     "segment",
     "fit",
     "validate",
+    "rank",
+    "RANK_MAX_DISPLACEMENTS",
     "trial_jobs",
     "run_trial_job",
 ]
@@ -210,6 +212,57 @@ def fit(
     if restarts is not None:
         kw["restarts"] = restarts
     return fit_segments(segs, **kw), segs
+
+
+#: Displacements per segment scored by L_IM+AC, evenly spaced (the default of ``sctlearn rank``).
+RANK_MAX_DISPLACEMENTS = 200
+
+
+def rank(
+    doc: Any,
+    jobs: int = 1,
+    seed: int = 0,
+    library: str | Path | None = None,
+    max_displacements: int | None = RANK_MAX_DISPLACEMENTS,
+) -> dict[str, Any]:
+    """Rank the segments against every state of the skill library (§6.3.4, Table 6.2).
+
+    Parameters
+    ----------
+    doc : SegmentDocument
+        Bound to its demonstrations, in the task object's frame.
+    jobs : int
+        Worker processes over (segment, state) pairs.
+    seed : int
+        Seed of the evolution strategy of L_IM+AC (Algorithm 3).
+    library : path, optional
+        Folder of skill files (default: the bundled ``library/skills``).
+    max_displacements : int, optional
+        Displacements per segment scored by L_IM+AC (None: all).
+
+    Returns
+    -------
+    dict
+        The ``sctlearn rank --json`` document: ``library``, ``states``, ``L_AC``, ``L_IM_AC``
+        (segments × states, eq. 6.4 / 6.5), ``best``, ``unconstrained``, ``skipped``, ….
+    """
+    from sctlearn.sct import library_dir
+    from sctlearn.transfer.rank import load_library, rank_segments, segments_from_document
+
+    segs, frame = segments_from_document(doc)
+    lib = Path(library) if library is not None else library_dir() / "skills"
+    skills, skipped = load_library(lib)
+    res = rank_segments(
+        segs,
+        frame,
+        skills,
+        source={"library": "library/skills" if library is None else str(lib)},
+        skipped=skipped,
+        jobs=jobs,
+        seed=seed,
+        max_displacements=max_displacements,
+    )
+    return res.to_json()
 
 
 def validate(skill: str | Path) -> dict[str, Any]:

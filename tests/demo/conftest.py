@@ -12,8 +12,15 @@ REPO = Path(__file__).resolve().parents[2]
 DEMOS = REPO / "demos"
 
 #: The default suite's run: one task, 2 trials per run, M = 3 CMA-ES restarts (the command
-#: itself always uses the thesis M = 20; the full-settings run is the slow test).
-SMALL = {"tasks": "open-drawer", "trials": 2, "jobs": 2, "restarts": 3}
+#: itself always uses the thesis M = 20 and 200 ranked displacements; the full-settings run is
+#: the slow test).
+SMALL = {
+    "tasks": "open-drawer",
+    "trials": 2,
+    "jobs": 2,
+    "restarts": 3,
+    "rank_displacements": 8,
+}
 
 
 def truth(folder: str) -> dict:

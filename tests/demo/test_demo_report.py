@@ -99,6 +99,7 @@ def test_every_reference_of_the_page_exists(small_report):
         "constraints.glb",
         "trace.mcap",
         "trials.json",
+        "rank.json",
         "segments.png",
         "fits.png",
     ):
@@ -143,7 +144,7 @@ def test_summary_json_is_the_returned_summary(small_report):
     for rel in t["files"].values():
         assert (out / rel).is_file(), rel
     stages = [e.stage for e in small_report["events"] if e.seconds is not None]
-    assert stages == ["ingest", "segment", "fit", "validate", "trials", "report"]
+    assert stages == ["ingest", "segment", "fit", "rank", "validate", "trials", "report"]
     assert set(t["stage_seconds"]) == set(stages) - {"report"}
 
 
