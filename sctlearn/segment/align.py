@@ -212,8 +212,15 @@ def dtw_numpy(
 def dtw_tslearn(
     a: NDArray[np.float64], b: NDArray[np.float64], radius: int | None = None
 ) -> tuple[NDArray[np.intp], float]:
-    """DTW path and cost with :func:`tslearn.metrics.dtw_path` (reference backend)."""
-    from tslearn.metrics import dtw_path
+    """DTW path and cost with :func:`tslearn.metrics.dtw_path` (reference backend; needs the
+    optional extra ``sctlearn[tslearn]``, else :class:`SegmentationError`)."""
+    try:
+        from tslearn.metrics import dtw_path
+    except ImportError:
+        raise SegmentationError(
+            "the tslearn DTW backend needs tslearn: pip install 'sctlearn[tslearn]' "
+            "(or use the default numpy backend)"
+        ) from None
 
     if radius is None:
         path, sim = dtw_path(a, b)

@@ -32,6 +32,7 @@ def _named(demos):
 def test_dtw_numpy_matches_tslearn(rng, shape):
     a = rng.normal(size=(shape[0], 3))
     b = rng.normal(size=(shape[1], 3))
+    pytest.importorskip("tslearn")  # optional extra sctlearn[tslearn]
     p1, c1 = dtw_numpy(a, b)
     p2, c2 = dtw_tslearn(a, b)
     assert c1 == pytest.approx(c2, rel=1e-12)
