@@ -1,0 +1,611 @@
+"""Segments + fits (+ transferred states) → an SCT skill file (thesis §6.3.4, §6.4).
+
+:func:`build_skill` makes one state per segment:
+
+* **constraint** — the chosen fitted model (``--select``; default: the fit's suggested
+  *volume* for the first segment, the free-space approach of §6.4.1, and the suggested
+  *surface* for the others), written as ``explicit_model`` with ``reference: target`` and
+  the fitted parameters in the segments' object frame, so the skill follows any instance of
+  the object class; position-only models (Line, Plane, ArcCircle, volumes) get a DoF fix of
+  the demonstrated orientation (relative to the object) when it varies by less than 20°;
+* **input mapping** — translational, scaled by the demonstrated speed (p95 / ``k_trans``,
+  within [0.2, 1]);
+* **parameters** — ``EE_config`` from the gripper (closed → the object's ``grasp`` config,
+  open → ``pre_grasp``), ``torque_safety_level: high`` where the demos pushed > 20 N;
+* **transferred states** (``--transfer "1=open_drawer.approach"``) are copied from the library
+  with their parameters, input mappings and constraints (and the transitions among the
+  transferred states);
+* **transitions** from what opened the next segment in the demos: a contact or gripper event
+  with a force change of ≥ 7 N → a wrench predicate in the object frame, relative to the
+  state's start, at half the observed change (≥ 4.5 N, above the ±3 N noise); a trigger →
+  ``trigger: true``; otherwise the distance to the next segment's first poses; the last state
+  exits on the trigger.
+
+The YAML carries comments on where each number came from; it is validated before writing.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from sctlearn import se3
+from sctlearn.errors import ArgumentError, FitError, SkillError
+from sctlearn.sct import ObjectDatabase, Skill, load_skill
+from sctlearn.sct.validate import check_skill
+
+__all__ = ["BuiltSkill", "build_skill", "parse_select", "parse_transfer"]
+
+#: Surfaces/volumes that constrain orientation themselves (no extra DoF fix).
+ORIENTED_MODELS = ("Prismatic", "Planar", "AxialRotation")
+#: Force change (N) at a boundary that makes a wrench transition; below: distance.
+MIN_FORCE_EVENT = 7.0
+#: Fraction of the observed force change at which the wrench predicate fires.
+FORCE_MARGIN = 0.5
+#: Lowest wrench threshold (N): above the simulated ±3 N sensor noise.
+MIN_FORCE_THRESHOLD = 4.5
+#: Orientation spread (rad) below which a position-only model gets an orientation DoF fix.
+MAX_ORIENTATION_SPREAD = math.radians(20.0)
+#: Extra range beyond the demonstrated extent of Line / Prismatic models.
+RANGE_MARGIN = 0.15
+#: Contact force (N, p95 of |f|) above which a state asks for the high torque level.
+HIGH_FORCE = 20.0
+
+#: Events whose boundary may be a force threshold (contact_off: the force falls; a distance).
+_EVENTS_FORCE = ("contact_on", "gripper_close", "contact_off")
+
+
+@dataclass
+class BuiltSkill:
+    """A built skill file.
+
+    Attributes
+    ----------
+    text : str
+        The YAML with provenance comments.
+    data : dict
+        The same content as a mapping.
+    skill : Skill
+        The validated, loaded skill.
+    states : list of str
+        State names, one per segment.
+    warnings : list of str
+        Validation warnings.
+    """
+
+    text: str
+    data: dict[str, Any]
+    skill: Skill
+    states: list[str]
+    warnings: list[str] = field(default_factory=list)
+
+    def write(self, path: str | Path) -> None:
+        """Write atomically."""
+        from sctlearn.io.atomic import write_text
+
+        write_text(path, self.text)
+
+
+def _numbered(text: str | None, n: int, what: str) -> dict[int, str]:
+    out: dict[int, str] = {}
+    if not text:
+        return out
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        m = re.fullmatch(r"(\d+)\s*=\s*(\S+)", part)
+        if not m:
+            raise ArgumentError(f"{what} {part!r}: expected SEGMENT=VALUE, e.g. '1=Cone'")
+        k = int(m.group(1))
+        if not 1 <= k <= n:
+            raise ArgumentError(f"{what} {part!r}: there is no segment {k} (segments are 1..{n})")
+        if k in out:
+            raise ArgumentError(f"{what}: segment {k} is given twice")
+        out[k] = m.group(2)
+    return out
+
+
+def parse_select(text: str | None, fits: dict[str, Any]) -> dict[int, str | None]:
+    """``"1=Cone,2=Line,3=none"`` → {1: "Cone", 2: "Line", 3: None}, checked against the fits.
+
+    Raises
+    ------
+    ArgumentError
+        On a bad item or a segment number that does not exist.
+    FitError
+        When the fit table has no fit of the selected model for that segment.
+    """
+    segs = fits["segments"]
+    out: dict[int, str | None] = {}
+    for k, model in _numbered(text, len(segs), "--select").items():
+        if model.lower() == "none":
+            out[k] = None
+            continue
+        row = segs[k - 1]
+        names = [r["model"] for r in (*row.get("surfaces", []), *row.get("volumes", []))]
+        if model not in names:
+            raise FitError(
+                f"--select {k}={model}: the fit table has no {model} for segment {k} "
+                f"(fitted: {', '.join(names) or 'none'})"
+            )
+        out[k] = model
+    return out
+
+
+def parse_transfer(
+    text: str | None, n_segments: int, odb: ObjectDatabase | None = None
+) -> dict[int, tuple[Skill, str]]:
+    """``"3=open_drawer.push_down"`` → {3: (skill, "push_down")}; skills load from the library.
+
+    Raises
+    ------
+    ArgumentError
+        On a bad item, an unknown segment number or a state the skill does not have.
+    SkillError
+        When the skill cannot be loaded.
+    """
+    out: dict[int, tuple[Skill, str]] = {}
+    cache: dict[str, Skill] = {}
+    for k, ref in _numbered(text, n_segments, "--transfer").items():
+        if "." not in ref:
+            raise ArgumentError(f"--transfer {k}={ref}: expected SKILL.STATE")
+        name, state = ref.split(".", 1)
+        if name not in cache:
+            cache[name] = load_skill(name, odb)
+        sk = cache[name]
+        if state not in sk.states:
+            raise ArgumentError(
+                f"--transfer {k}={ref}: skill {name!r} has no state {state!r} "
+                f"(states: {', '.join(sk.states)})"
+            )
+        out[k] = (sk, state)
+    return out
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+def _round(x: Any, nd: int = 4) -> Any:
+    if isinstance(x, dict):
+        return {k: _round(v, nd) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_round(v, nd) for v in x]
+    if isinstance(x, float):
+        if math.isinf(x):
+            return x
+        return round(x, nd) + 0.0
+    return x
+
+
+def _mean_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Chordal L2 mean of rotations (N, 3, 3)."""
+    U, _, Vt = np.linalg.svd(R.sum(axis=0))
+    M = U @ Vt
+    if np.linalg.det(M) < 0:
+        U[:, -1] *= -1
+        M = U @ Vt
+    return M
+
+
+@dataclass
+class _SegStats:
+    index: int
+    event: str
+    poses: list[NDArray[np.float64]]
+    wrench: list[NDArray[np.float64] | None]
+    gripper: list[NDArray[np.float64] | None]
+    gripper_open: float | None
+    times: list[NDArray[np.float64]]
+
+    @property
+    def all_poses(self) -> NDArray[np.float64]:
+        return np.concatenate(self.poses)
+
+    def speed_p95(self, window: float = 0.2) -> float:
+        """p95 of the hand speed (m/s) over ``window``-second chords (sensor noise averaged)."""
+        v = []
+        for P, t in zip(self.poses, self.times, strict=True):
+            if len(P) < 2:
+                continue
+            dt = float(np.median(np.diff(t)))
+            w = int(max(1, min(len(P) - 1, round(window / max(dt, 1e-9)))))
+            dp = np.linalg.norm(P[w:, :3, 3] - P[:-w, :3, 3], axis=1)
+            v.append(dp / np.maximum(t[w:] - t[:-w], 1e-9))
+        return float(np.percentile(np.concatenate(v), 95)) if v else 0.0
+
+    def duration(self) -> float:
+        """Median duration of the segment over the demos, s."""
+        return float(np.median([t[-1] - t[0] for t in self.times if len(t)]))
+
+    def gripper_closed(self) -> bool | None:
+        g = [x for x in self.gripper if x is not None and len(x)]
+        if not g or self.gripper_open is None or self.gripper_open <= 0:
+            return None
+        return bool(np.median(np.concatenate(g)) < 0.5 * self.gripper_open)
+
+    def force_p95(self) -> float | None:
+        w = [x for x in self.wrench if x is not None and len(x)]
+        if not w:
+            return None
+        return float(np.percentile(np.linalg.norm(np.concatenate(w)[:, :3], axis=1), 95))
+
+
+def _stats(doc: Any) -> list[_SegStats]:
+    demos = doc.demos
+    g_open = None
+    gs = [d.gripper for d in demos if getattr(d, "gripper", None) is not None]
+    if gs:
+        g_open = float(max(np.max(g) for g in gs))
+    out = []
+    for k, seg in enumerate(doc.segments):
+        P, W, G, T = [], [], [], []
+        for d, (a, b) in zip(demos, seg.ranges, strict=True):
+            P.append(d.poses[a:b])
+            T.append(d.t[a:b])
+            W.append(None if d.wrench is None else d.wrench[a:b])
+            G.append(None if getattr(d, "gripper", None) is None else d.gripper[a:b])
+        out.append(_SegStats(k, seg.event, P, W, G, g_open, T))
+    return out
+
+
+def _force_change(cur: _SegStats, nxt: _SegStats, n_avg: int = 15) -> NDArray[np.float64] | None:
+    """Mean over demos of the force change (N, object frame) from this segment's start to the
+    next one's (medians over their first ``n_avg`` samples: the contact level, not the edge)."""
+    d = []
+    for w0, w1 in zip(cur.wrench, nxt.wrench, strict=True):
+        if w0 is None or w1 is None or not len(w0) or not len(w1):
+            return None
+        d.append(np.median(w1[:n_avg, :3], axis=0) - np.median(w0[:n_avg, :3], axis=0))
+    return np.mean(d, axis=0)
+
+
+# --------------------------------------------------------------------------- pieces
+
+
+def _default_model(k: int, row: dict[str, Any]) -> str | None:
+    sug = row.get("suggested") or {}
+    if k == 1 and sug.get("volume"):
+        return sug["volume"]
+    return sug.get("surface") or sug.get("volume")
+
+
+def _fit_row(row: dict[str, Any], model: str) -> dict[str, Any]:
+    for r in (*row.get("surfaces", []), *row.get("volumes", [])):
+        if r["model"] == model:
+            return r
+    raise FitError(f"segment {row['index'] + 1}: the fit table has no {model}")
+
+
+def _constraint(
+    st: _SegStats, k: int, row: dict[str, Any], model: str
+) -> tuple[list[dict[str, Any]], list[str]]:
+    fit = _fit_row(row, model)
+    kwargs = dict(fit["params"])
+    notes = [
+        f"constraint: {model} fitted to segment {k} ({row['n_poses']} poses), cost "
+        f"{fit['cost']:.4f} (eq. 6.{3 if 'volume' in fit else 2}), params in the object frame"
+    ]
+    if model in ("Line", "Prismatic") and "range" in kwargs:
+        lo, hi = kwargs["range"]
+        kwargs["range"] = [lo, hi * (1 + RANGE_MARGIN)]
+        notes.append(f"range: demonstrated extent {hi:.3f} m, +{100 * RANGE_MARGIN:.0f} % margin")
+    em: dict[str, Any] = {"name": model, "frame": "EE", "reference": "target", "kwargs": kwargs}
+    if fit.get("projection"):
+        em["projection"] = fit["projection"]
+    out: list[dict[str, Any]] = []
+    if model not in ORIENTED_MODELS:
+        fix = _orientation_fix(st)
+        if fix is not None:
+            out.append(fix[0])
+            notes.append(fix[1])
+    out.append({"explicit_model": em})
+    return out, notes
+
+
+def _orientation_fix(st: _SegStats) -> tuple[dict[str, Any], str] | None:
+    R = st.all_poses[:, :3, :3]
+    M = _mean_rotation(R)
+    spread = float(np.max(se3.relative_angle(R, M[None])))
+    if spread > MAX_ORIENTATION_SPREAD:
+        return None
+    rpy = se3.euler_xyz_from_matrices(M)
+    return (
+        {"mapping": ["x", "x", "x", *[float(a) for a in rpy]], "reference": "target"},
+        f"orientation: mean of the demos relative to the object, max deviation "
+        f"{math.degrees(spread):.1f} deg",
+    )
+
+
+def _mapping(st: _SegStats, k_trans: float) -> tuple[list[dict[str, Any]], str]:
+    v = st.speed_p95()
+    g = float(min(1.0, max(0.2, round(v / k_trans, 1))))
+    s = "" if g == 1.0 else f"{g:g}"
+    return (
+        [{"mapping": [f"{s}tx", f"{s}ty", f"{s}tz", 0, 0, 0]}],
+        f"input mapping: translational, gain {g:g} = p95 demo speed {v:.3f} m/s / k_trans "
+        f"{k_trans:g} m/s (within [0.2, 1])",
+    )
+
+
+def _transition(
+    cur: _SegStats, nxt: _SegStats, to: str, released: bool
+) -> tuple[dict[str, Any], str]:
+    ev = nxt.event
+    if ev in ("trigger", "gripper_open"):
+        return (
+            {"to": to, "predicates": [{"trigger": True}]},
+            f"{ev} opened segment {nxt.index + 1}: the user's trigger (the person decides "
+            "when to let go)",
+        )
+    if released:
+        T = cur.duration()
+        return (
+            {"to": to, "predicates": [{"timeout": round(T, 2)}]},
+            f"after the release the demos took {T:.2f} s (median) in segment {cur.index + 1}",
+        )
+    if ev in _EVENTS_FORCE[:2]:
+        df = _force_change(cur, nxt)
+        if df is not None and float(np.linalg.norm(df)) >= MIN_FORCE_EVENT:
+            mag = float(np.linalg.norm(df))
+            d = df / mag
+            thr = max(MIN_FORCE_THRESHOLD, FORCE_MARGIN * mag)
+            pred = {
+                "aux_fct": {
+                    "wrench": "EE",
+                    "frame": "target",
+                    "relative": "start_of_state",
+                    "mapping": [*[float(x) for x in d], 0, 0, 0],
+                    "range": [-math.inf, thr],
+                }
+            }
+            return (
+                {"to": to, "predicates": [pred]},
+                f"{ev} opened segment {nxt.index + 1}: force change {mag:.1f} N along "
+                f"{np.round(d, 2).tolist()} (object frame) since the state's start; fires at "
+                f"{thr:.1f} N ({100 * FORCE_MARGIN:.0f} % margin, >= {MIN_FORCE_THRESHOLD} N)",
+            )
+    first = np.array([P[0, :3, 3] for P in nxt.poses if len(P)])
+    centre = first.mean(axis=0)
+    spread = float(np.max(np.linalg.norm(first - centre, axis=1))) if len(first) > 1 else 0.0
+    radius = float(min(0.03, max(0.015, 2.0 * spread)))
+    pred = {
+        "aux_fct": {
+            "frame": "EE",
+            "reference": {"origin_frame": "target", "xyz": [float(x) for x in centre]},
+            "function": "EuclideanDistance",
+            "mapping": [1, 1, 1, 0, 0, 0],
+            "range": [radius, math.inf],
+        }
+    }
+    return (
+        {"to": to, "predicates": [pred]},
+        f"{ev} opened segment {nxt.index + 1}: within {100 * radius:.1f} cm of its mean first "
+        f"pose (object frame; spread over the demos {100 * spread:.1f} cm)",
+    )
+
+
+def _entity_class(odb: ObjectDatabase, cname: str) -> str:
+    """The class a learned skill attaches to: the nearest abstract ancestor (``_drawer_handle``
+    for ``kitchen_drawer``), so it applies to every instance of the object's kind."""
+    for a in odb.get(cname).ancestors:
+        if a.startswith("_"):
+            return a
+    return cname
+
+
+# --------------------------------------------------------------------------- build
+
+
+def build_skill(
+    doc: Any,
+    fits: dict[str, Any],
+    *,
+    select: str | dict[int, str | None] | None = None,
+    transfer: str | dict[int, tuple[Skill, str]] | None = None,
+    name: str = "learned",
+    task: str | None = None,
+    object_class: str | None = None,
+    k_trans: float = 0.08,
+    k_rot: float = 0.4,
+    source: str = "",
+) -> BuiltSkill:
+    """Build a skill from a segments document and its fits (see the module docstring).
+
+    Parameters
+    ----------
+    doc : SegmentDocument
+        Object-centric segments (``sctlearn segment --object``).
+    fits : dict
+        The ``sctlearn fit`` document of the same segments.
+    select : str or dict, optional
+        ``"1=Cone,2=Line,3=none"`` (1-based segments; ``none``: no constraint).
+    transfer : str or dict, optional
+        ``"3=open_drawer.push_down"``: copy library states for these segments.
+    name, task : str
+        Skill name and the top-level ``task:`` key (the simulator's task registry).
+    object_class : str, optional
+        Class of the segments' object (default: from the bundled world).
+
+    Raises
+    ------
+    ArgumentError, FitError, FrameError, SkillError
+        Bad ``--select`` / ``--transfer``, a fit table that does not match, segments not in an
+        object frame, or a result that does not validate.
+    """
+    from sctlearn.transfer.probe import default_world, demo_object_class
+    from sctlearn.transfer.rank import segments_from_document
+
+    world = default_world()
+    odb = world.odb
+    _, frame = segments_from_document(doc)
+    if frame.object_id is None:
+        from sctlearn.errors import FrameError
+
+        raise FrameError(
+            "the segments are not in an object frame (segment with --object NAME so that the "
+            "skill is expressed relative to the object)"
+        )
+    cname = object_class or demo_object_class(frame.object_id, world)
+    if cname is None or cname not in odb:
+        raise ArgumentError(
+            f"the class of {frame.object_id!r} is unknown (give --object-class CLASS)"
+        )
+    n = doc.n_segments
+    frows = fits.get("segments") if isinstance(fits, dict) else None
+    if not isinstance(frows, list) or len(frows) != n:
+        raise FitError(
+            f"the fit table has {len(frows) if isinstance(frows, list) else 'no'} segments, "
+            f"the segments document {n} (fit the same segments.json)"
+        )
+    sel = parse_select(select, fits) if isinstance(select, str) or select is None else select
+    trans = (
+        parse_transfer(transfer, n, odb)
+        if isinstance(transfer, str) or transfer is None
+        else transfer
+    )
+    stats = _stats(doc)
+    ent_cls = _entity_class(odb, cname)
+    cls = odb.get(cname)
+
+    # state names: transferred states keep their name, the others segment_K
+    names: list[str] = []
+    for k in range(1, n + 1):
+        base = trans[k][1].replace(".", "_") if k in trans else f"segment_{k}"
+        nm, i = base, 2
+        while nm in names or nm == "exit":
+            nm, i = f"{base}_{i}", i + 1
+        names.append(nm)
+    src_to_ours = {(trans[k][0].name, trans[k][1]): names[k - 1] for k in trans}
+
+    entities: dict[str, Any] = {"target": {"class": ent_cls}}
+    states: dict[str, Any] = {}
+    comments: dict[str, list[str]] = {}
+    for k in range(1, n + 1):
+        st, row, nm = stats[k - 1], frows[k - 1], names[k - 1]
+        notes = [
+            f"segment {k}: opened by {st.event}, {st.all_poses.shape[0]} poses in "
+            f"{len(st.poses)} demo(s)"
+        ]
+        if k in trans:
+            src, sname = trans[k]
+            sd = dict(src.to_dict()["states"][sname])
+            for en, spec in src.to_dict().get("entities", {}).items():
+                if en not in entities:
+                    entities[en] = spec
+            kept = []
+            for t in sd.get("transitions", []):
+                tgt = src_to_ours.get((src.name, t["to"]))
+                if tgt is not None:
+                    kept.append({"to": tgt, "predicates": t["predicates"]})
+            sd.pop("transitions", None)
+            sd.pop("description", None)
+            state: dict[str, Any] = sd
+            state["transitions"] = kept
+            notes.append(
+                f"transferred from {src.name}.{sname} (parameters, input mapping, constraints"
+                + (", transitions among the transferred states)" if kept else ")")
+            )
+        else:
+            state = {}
+            params: dict[str, Any] = {}
+            closed = st.gripper_closed()
+            cfg = "grasp" if closed else "pre_grasp"
+            if closed is not None and cfg in cls.configs:
+                params["EE_config"] = {"entity": "target", "config_name": cfg}
+                notes.append(
+                    f"EE_config {cfg}: gripper {'closed' if closed else 'open'} in the demos"
+                )
+            fp = st.force_p95()
+            if fp is not None and fp > HIGH_FORCE:
+                params["torque_safety_level"] = "high"
+                notes.append(f"torque_safety_level high: p95 contact force {fp:.1f} N")
+            if params:
+                state["parameters"] = params
+            im, note = _mapping(st, k_trans)
+            state["input_mapping"] = im
+            notes.append(note)
+            model = sel[k] if k in sel else _default_model(k, row)
+            if model is not None:
+                acs, cnotes = _constraint(st, k, row, model)
+                state["active_constraints"] = acs
+                notes.extend(cnotes)
+            else:
+                notes.append("no active constraint (--select none)")
+            state["transitions"] = []
+        # the transition to the next segment's state (or the exit)
+        released = any(stats[j].event == "gripper_open" for j in range(1, k))
+        if k < n:
+            nxt = names[k]
+            if not any(t["to"] == nxt for t in state["transitions"]):
+                tr, note = _transition(st, stats[k], nxt, released)
+                state["transitions"].append(tr)
+                notes.append("transition: " + note)
+        else:
+            exits: list[dict[str, Any]] = [{"to": "exit", "predicates": [{"trigger": True}]}]
+            note = "exit: the user presses the trigger when done"
+            if released:
+                T = round(st.duration(), 2)
+                exits.append({"to": "exit", "predicates": [{"timeout": T}]})
+                note += f", or after {T:.2f} s (median demo duration, the hand has let go)"
+            state["transitions"] = [t for t in state["transitions"] if t["to"] in names] + exits
+            notes.append(note)
+        states[nm] = state
+        comments[nm] = notes
+
+    data: dict[str, Any] = {"schema_version": 1, "name": name}
+    if task:
+        data["task"] = task
+    moved = "; states transferred: " + ", ".join(names[k - 1] for k in trans) if trans else ""
+    data["description"] = (
+        f"Learned from {doc.n_demos} demonstration(s) of {frame.object_id} ({cname}), "
+        f"{n} segments{moved}."
+    )
+    data["entities"] = entities
+    data["parameters"] = {
+        "k_trans": k_trans,
+        "k_rot": k_rot,
+        "interpolator_transition_threshold": 0.01,
+    }
+    data["start"] = names[0]
+    data["states"] = states
+    data = _round(data, 5)
+    sk, issues = check_skill(data, odb)
+    if issues.errors or sk is None:
+        first = issues.errors[0] if issues.errors else "could not be loaded"
+        raise SkillError(f"the built skill does not validate: {first}")
+    text = _render(data, comments, doc, source, cname)
+    return BuiltSkill(text, data, sk, names, [str(w) for w in issues.warnings])
+
+
+def _dump(obj: Any, indent: int) -> list[str]:
+    flow = None if any(isinstance(v, (dict, list)) for v in obj.values()) else False
+    s = yaml.safe_dump(obj, sort_keys=False, default_flow_style=flow, width=100)
+    return [(" " * indent + ln) if ln else ln for ln in s.rstrip("\n").split("\n")]
+
+
+def _render(
+    data: dict[str, Any], comments: dict[str, list[str]], doc: Any, source: str, cname: str
+) -> str:
+    lines = [
+        f"# {data['name']}: built by 'sctlearn build' from {source or 'segments'} "
+        f"({doc.n_demos} demo(s), object class {cname}).",
+        "# Each state comes from one segment; the comments above it say where its numbers came",
+        "# from (segment, fit cost, demo statistics). Edit freely: 'sctlearn validate' checks it.",
+    ]
+    for key in ("schema_version", "name", "task", "description", "entities", "parameters", "start"):
+        if key in data:
+            lines.extend(_dump({key: data[key]}, 0))
+    lines.append("states:")
+    for nm, st in data["states"].items():
+        for c in comments.get(nm, []):
+            lines.append(f"  # {c}")
+        lines.extend(_dump({nm: st}, 2))
+    return "\n".join(lines) + "\n"
