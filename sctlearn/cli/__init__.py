@@ -44,6 +44,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "sim",
     "demo",
     "rank",
+    "build",
     "kmp",
 )
 
