@@ -185,20 +185,71 @@ def skew(w: npt.ArrayLike) -> NDArray[np.float64]:
 
 
 def so3_exp(w: npt.ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrices ``(..., 3, 3)`` from rotation vectors ``(..., 3)`` (axis·angle, rad)."""
+    """Rotation matrices ``(..., 3, 3)`` from rotation vectors ``(..., 3)`` (axis·angle, rad).
+
+    Rodrigues' formula ``I + a·[w]× + b·[w]×²`` with ``a = sin θ/θ``, ``b = (1 − cos θ)/θ²``
+    (Taylor series below θ = 1e-8), in plain numpy: no per-call overhead for small batches.
+    """
     w_arr = np.asarray(w, dtype=np.float64)
-    lead = w_arr.shape[:-1]
-    return Rotation.from_rotvec(w_arr.reshape(-1, 3)).as_matrix().reshape(*lead, 3, 3)
+    th = np.sqrt(np.einsum("...i,...i->...", w_arr, w_arr))
+    small = th < 1e-8
+    t = np.where(small, 1.0, th)
+    a = np.where(small, 1.0 - th * th / 6.0, np.sin(t) / t)
+    b = np.where(small, 0.5 - th * th / 24.0, (1.0 - np.cos(t)) / (t * t))
+    x, y, z = w_arr[..., 0], w_arr[..., 1], w_arr[..., 2]
+    R = np.empty((*w_arr.shape[:-1], 3, 3))
+    R[..., 0, 0] = 1.0 - b * (y * y + z * z)
+    R[..., 0, 1] = -a * z + b * x * y
+    R[..., 0, 2] = a * y + b * x * z
+    R[..., 1, 0] = a * z + b * x * y
+    R[..., 1, 1] = 1.0 - b * (x * x + z * z)
+    R[..., 1, 2] = -a * x + b * y * z
+    R[..., 2, 0] = -a * y + b * x * z
+    R[..., 2, 1] = a * x + b * y * z
+    R[..., 2, 2] = 1.0 - b * (x * x + y * y)
+    return R
+
+
+#: Below this cosine of the angle (θ ≳ 2.69 rad) :func:`so3_log` reads the axis from the
+#: symmetric part of R, where the skew part ``2 sin θ · axis`` has lost its digits.
+_LOG_SYMMETRIC_BELOW = -0.9
 
 
 def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
     """Rotation vectors ``(..., 3)`` of rotations ``(..., 3, 3)``; angle in [0, π].
 
-    Uses scipy's quaternion-based conversion, which is stable near 0 and near π.
+    The angle is ``atan2(‖v‖/2, (tr R − 1)/2)`` with ``v`` the axial vector of ``R − Rᵀ``
+    (accurate near 0 and π). The axis is ``v/‖v‖`` except near π (cos θ < −0.9), where it is
+    the dominant column of the symmetric part ``(R + Rᵀ)/2 − cos θ·I = (1 − cos θ)·a aᵀ``,
+    signed by ``v``. The branches are mutually exclusive masks (STYLE §2). At exactly π the
+    sign of the axis is arbitrary (both vectors are logarithms).
     """
     R_arr = np.asarray(R, dtype=np.float64)
-    lead = R_arr.shape[:-2]
-    return Rotation.from_matrix(R_arr.reshape(-1, 3, 3)).as_rotvec().reshape(*lead, 3)
+    c = 0.5 * (R_arr[..., 0, 0] + R_arr[..., 1, 1] + R_arr[..., 2, 2] - 1.0)
+    v = np.stack(
+        [
+            R_arr[..., 2, 1] - R_arr[..., 1, 2],
+            R_arr[..., 0, 2] - R_arr[..., 2, 0],
+            R_arr[..., 1, 0] - R_arr[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    s2 = np.sqrt(np.einsum("...i,...i->...", v, v))  # 2 sin θ
+    theta = np.arctan2(0.5 * s2, c)
+    small = theta < 1e-6
+    # θ / (2 sin θ), series 1/2 + θ²/12 near 0
+    f = np.where(small, 0.5 + theta * theta / 12.0, theta / np.where(small, 1.0, s2))
+    w = v * f[..., None]
+    near_pi = c < _LOG_SYMMETRIC_BELOW
+    if np.any(near_pi):
+        Rp, cp, vp, tp = R_arr[near_pi], c[near_pi], v[near_pi], theta[near_pi]
+        B = 0.5 * (Rp + np.swapaxes(Rp, -1, -2)) - cp[:, None, None] * np.eye(3)
+        k = np.argmax(np.diagonal(B, axis1=-2, axis2=-1), axis=-1)
+        col = B[np.arange(len(k)), :, k]
+        axis = col / np.linalg.norm(col, axis=-1, keepdims=True)
+        sign = np.where(np.einsum("ni,ni->n", axis, vp) < 0.0, -1.0, 1.0)
+        w[near_pi] = axis * (sign * tp)[:, None]
+    return w
 
 
 def _so3_left_jacobian_coeffs(theta: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
@@ -341,10 +392,25 @@ def interpolate(HA: npt.ArrayLike, HB: npt.ArrayLike, s: npt.ArrayLike) -> NDArr
 
 
 def matrices_from_euler_xyz(rpy: npt.ArrayLike) -> NDArray[np.float64]:
-    """Rotations ``(..., 3, 3)`` from extrinsic XYZ angles ``(..., 3)`` (roll, pitch, yaw), rad."""
+    """Rotations ``(..., 3, 3)`` from extrinsic XYZ angles ``(..., 3)`` (roll, pitch, yaw), rad.
+
+    ``R = Rz(yaw) Ry(pitch) Rx(roll)`` written out element by element.
+    """
     a = np.asarray(rpy, dtype=np.float64)
-    lead = a.shape[:-1]
-    return Rotation.from_euler("xyz", a.reshape(-1, 3)).as_matrix().reshape(*lead, 3, 3)
+    cr, sr = np.cos(a[..., 0]), np.sin(a[..., 0])
+    cp, sp = np.cos(a[..., 1]), np.sin(a[..., 1])
+    cy, sy = np.cos(a[..., 2]), np.sin(a[..., 2])
+    R = np.empty((*a.shape[:-1], 3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
 
 
 def euler_xyz_from_matrices(R: npt.ArrayLike) -> NDArray[np.float64]:

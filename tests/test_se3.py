@@ -251,3 +251,41 @@ def test_relative_angle_matches_log(HA, HB):
     ref = np.linalg.norm(se3.so3_log(R_rel), axis=-1)
     assert np.allclose(se3.relative_angle(A, B), ref, atol=1e-7)
     assert np.allclose(se3.rotation_angle(R_rel), ref, atol=1e-7)
+
+
+# ------------------------------------------------------------------ one set of rotation maps
+# se3 holds the batched maps (numpy); sctlearn._rotations.rot_log1 is the one single-pose fast
+# path. Parity between them, and with scipy's quaternion-based conversion as an independent
+# oracle, near 0, in the bulk, across the near-π branch switch (cos θ = −0.9) and at π.
+PARITY_ANGLES = [0.0, 1e-12, 1e-7, 1e-6, 1e-3, 0.5, 2.0, 2.69, 2.70, np.pi - 1e-3]
+PARITY_ANGLES += [np.pi - 1e-6, np.pi - 1e-9, np.pi]
+
+
+@pytest.mark.parametrize("theta", PARITY_ANGLES)
+def test_so3_log_single_pose_fast_path_parity(theta, rng):
+    from scipy.spatial.transform import Rotation
+
+    from sctlearn._rotations import rot_log1
+
+    axes = rng.normal(size=(200, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    axes[:3] = np.eye(3)  # axis-aligned: B has a zero diagonal entry elsewhere
+    R = Rotation.from_rotvec(axes * theta).as_matrix()
+    batched = se3.so3_log(R)
+    single = np.stack([rot_log1(r) for r in R])
+    oracle = Rotation.from_matrix(R).as_rotvec()
+    if theta >= np.pi - 1e-9:  # the axis sign is arbitrary at π: compare up to sign
+        single = np.where((single * batched).sum(-1, keepdims=True) < 0, -single, single)
+        oracle = np.where((oracle * batched).sum(-1, keepdims=True) < 0, -oracle, oracle)
+    np.testing.assert_allclose(single, batched, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(batched, oracle, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(se3.so3_exp(batched), R, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(se3.so3_exp(axes * theta), R, atol=1e-12, rtol=0)
+
+
+def test_euler_matches_scipy(rng):
+    from scipy.spatial.transform import Rotation
+
+    rpy = rng.uniform(-np.pi, np.pi, (500, 3))
+    expected = Rotation.from_euler("xyz", rpy).as_matrix()
+    np.testing.assert_allclose(se3.matrices_from_euler_xyz(rpy), expected, atol=1e-12, rtol=0)

@@ -1,9 +1,10 @@
 """Single-pose fast paths of the runtime hot loop, with :mod:`sctlearn.se3` as the reference.
 
-The SCT step (§4.5) handles one pose at 30 Hz; calling the batched, scipy-backed functions of
-:mod:`sctlearn.se3` on ``(1, 4, 4)`` arrays costs tens of microseconds each. These helpers do the
-same maths on one ``(4, 4)`` pose with plain NumPy; ``tests/sct/test_sct_fast.py`` checks them
-against the batched reference functions (parity test, STYLE.md).
+The SCT step (§4.5) handles one pose at 30 Hz; the batched functions of :mod:`sctlearn.se3`
+pay numpy's per-call cost of masks and broadcasting on ``(1, 4, 4)`` arrays. These helpers do
+the same maths on one ``(4, 4)`` pose with scalar arithmetic (the SO(3) logarithm is
+:func:`sctlearn._rotations.rot_log1`); ``tests/sct/test_sct_fast.py`` checks them against the
+batched reference functions (parity test, STYLE.md).
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from sctlearn import se3
-from sctlearn._rotations import rot_exp  # shared with the simulator (re-exported here)
+from sctlearn._rotations import rot_exp  # re-exported: the one batched set lives in se3
+from sctlearn._rotations import rot_log1 as rot_log  # the single-pose SO(3) logarithm
 
 __all__ = [
     "renormalize1",
@@ -57,19 +58,6 @@ def inv1(H: NDArray[np.float64]) -> NDArray[np.float64]:
     out[:3, 3] = -(Rt @ H[:3, 3])
     out[3] = (0.0, 0.0, 0.0, 1.0)
     return out
-
-
-def rot_log(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation vector ``(3,)`` of one rotation ``(3, 3)``; angle in [0, π]."""
-    c = (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) * 0.5
-    ax = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = 0.5 * math.sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2])
-    angle = math.atan2(s, c)
-    if angle < 1e-8:
-        return 0.5 * ax
-    if angle > math.pi - 1e-3:
-        return se3.so3_log(R)
-    return ax * (angle / (2.0 * s))
 
 
 def limit_velocity1(

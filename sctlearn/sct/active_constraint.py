@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from sctlearn import se3
 from sctlearn.errors import ModelError, SkillError
 from sctlearn.sct._fast import euler_to_matrix, inv1, matrix_to_euler, rot_exp, rot_log
-from sctlearn.sct.feature import _Feature, _interp, _reattach, _reattach_batch
+from sctlearn.sct.feature import _Feature, _interp, _interp_batch, _reattach, _reattach_batch
 from sctlearn.sct.frames import EE_VARIANTS, FrameContext, FrameSpec, split_name
 from sctlearn.sct.model import ActiveConstraint, Skill
 from sctlearn.sct.validate import model_kwargs_names
@@ -323,9 +323,41 @@ class _TiltTowards(_Constraint):
         out[:3, :3] = rot_exp(h * alpha) @ R_up
         return out
 
+    def _target_batch(self, F: NDArray[np.float64], H: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`_target` for K feature frames (K, 4, 4), branches as masks."""
+        T = self.ctx.pose_batch(self.ac.target, H)
+        d = T[..., :3, 3] - F[:, :3, 3]
+        d[:, 2] = 0.0
+        dist = np.linalg.norm(d, axis=-1)
+        up = np.array([0.0, 0.0, 1.0])
+        z = F[:, :3, 2]
+        w = np.cross(z, up)
+        sn = np.linalg.norm(w, axis=-1)
+        cz = z @ up
+        tilted = sn > 1e-12
+        rv = np.where(
+            tilted[:, None],
+            w * (np.arctan2(sn, cz) / np.where(tilted, sn, 1.0))[:, None],
+            np.where((cz > 0)[:, None], 0.0, np.array([math.pi, 0.0, 0.0])),
+        )
+        R_up = np.where(
+            (tilted | (cz <= 0))[:, None, None], se3.so3_exp(rv) @ F[:, :3, :3], F[:, :3, :3]
+        )
+        far = dist >= 1e-9
+        alpha = _interp_batch(dist, self.ac.distance, self.ac.angle)
+        h = np.cross(up, d / np.where(far, dist, 1.0)[:, None])
+        R = se3.so3_exp(h * alpha[:, None]) @ R_up
+        out = np.array(F)
+        out[:, :3, :3] = np.where(far[:, None, None], R, R_up)
+        return out
+
     def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
         F = self.feature.of(H)
         return _reattach(H, F, self._target(F, H))
+
+    def apply_batch(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of_batch(H)
+        return _reattach_batch(H, F, self._target_batch(F, H))
 
     def distance(self, H: NDArray[np.float64]) -> float:
         F = self.feature.of(H)

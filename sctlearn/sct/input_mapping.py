@@ -74,10 +74,6 @@ class _Mapping:
         """
         im = self.im
         u = _deadzone(u, im.deadzone)
-        if im.kind == "pour":  # per-command axis choice (§4.2.2): the one-pose path, K times
-            out = [self.apply(h, c, k_t, k_r, dt) for h, c in zip(H, u, strict=True)]
-            moved = np.array([o is not h for o, h in zip(out, H, strict=True)])
-            return np.stack(out), moved
         moved = u.any(axis=1)
         if not moved.any():
             return H, moved
@@ -89,6 +85,8 @@ class _Mapping:
             d = np.linalg.norm(F[:, :3, 3] - ref[..., :3, 3], axis=-1)
             scale = scale * _interp_batch(d, ds.distance, ds.scale)
         moved &= scale != 0.0
+        if im.kind == "pour":
+            return self._pour_batch(H, F, u, scale * (im.gain * k_r * dt), moved)
         v = (u @ self.M.T) * scale[:, None]
         t = v[:, :3] * (k_t * dt)
         r = v[:, 3:] * (k_r * dt)
@@ -105,6 +103,25 @@ class _Mapping:
                 dR = R_u @ se3.matrices_from_euler_xyz(r[turn]) @ R_u.T
                 F_new[turn, :3, :3] = dR @ R_F[turn]
             F_new[:, :3, 3] = F[:, :3, 3] + t @ R_u.T
+        out = _reattach_batch(H, F, F_new)
+        return np.where(moved[:, None, None], out, H), moved
+
+    def _pour_batch(
+        self,
+        H: NDArray[np.float64],
+        F: NDArray[np.float64],
+        u: NDArray[np.float64],
+        k: NDArray[np.float64],
+        moved: NDArray[np.bool_],
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """:meth:`_pour` for K poses and commands (gains ``k`` (K,))."""
+        x, found = _pour_axis_batch(self.ctx, F, self.im.target, H)
+        R_u = self.ctx.world.user2world[:3, :3]
+        s = np.einsum("ki,ki->k", u[:, :2] @ R_u[:, :2].T, x)
+        moved = moved & found & (s != 0.0)
+        axis = np.stack([-x[:, 1], x[:, 0], np.zeros(len(x))], axis=-1)  # up × x
+        F_new = F.copy()
+        F_new[:, :3, :3] = se3.so3_exp(axis * (k * s)[:, None]) @ F[:, :3, :3]
         out = _reattach_batch(H, F, F_new)
         return np.where(moved[:, None, None], out, H), moved
 
@@ -143,3 +160,24 @@ def _pour_axis(
         if n > tol:
             return h / n
     return None
+
+
+def _pour_axis_batch(
+    ctx: FrameContext, F: NDArray[np.float64], target: FrameSpec | None, ee: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`_pour_axis` for K feature frames: unit axes (K, 3) and which were found (K,)."""
+    cands = []
+    if target is not None:
+        cands.append((ctx.pose_batch(target, ee)[..., :3, 3] - F[:, :3, 3], 0.01))
+    cands.append((F[:, :3, 2], 1e-3))
+    cands.append((F[:, :3, 0], 1e-6))
+    x = np.zeros((len(F), 3))
+    found = np.zeros(len(F), dtype=bool)
+    for d, tol in cands:
+        h = np.array(d)
+        h[:, 2] = 0.0
+        n = np.linalg.norm(h, axis=-1)
+        take = ~found & (n > tol)
+        x[take] = h[take] / n[take, None]
+        found |= take
+    return x, found
