@@ -51,6 +51,8 @@ DEFAULT_STD_THRESHOLD = 25.0
 #: Default minimum input scaling λ_min of eq. 7.9.
 DEFAULT_LAMBDA_MIN = 0.2
 _NEWTON_STEPS = 24
+#: Extra projection passes for points whose closest directrix sample changed.
+_REPROJECT = 8
 
 
 def closest_point_on_ellipse(y: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -205,8 +207,25 @@ class GeneralizedCylinder:
         return np.linalg.norm(self.project_positions(p) - p, axis=1) <= tol
 
     def project_positions(self, positions: npt.ArrayLike) -> NDArray[np.float64]:
-        """Project positions (B, 3) into the cylinder volume (with the end caps)."""
+        """Project positions (B, 3) into the cylinder volume (with the end caps).
+
+        A projected point can have another closest directrix sample than the original one;
+        points that moved are projected again (at most :data:`_REPROJECT` passes) so that the
+        result lies inside the ellipse of its own closest sample (idempotent projection).
+        """
         p, _ = _as_positions(positions, "positions")
+        q = self._project_once(p)
+        moved = np.flatnonzero(np.any(q != p, axis=1))
+        for _ in range(_REPROJECT):
+            if moved.size == 0:
+                break
+            again = self._project_once(q[moved])
+            changed = np.any(np.abs(again - q[moved]) > 1e-15, axis=1)
+            q[moved] = again
+            moved = moved[changed]
+        return q
+
+    def _project_once(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         idx, axial, y = self._local(p)
         a = self.semi_axes[idx]
         m2 = ((y / a) ** 2).sum(-1)

@@ -140,6 +140,8 @@ def load_model(path: str | os.PathLike[str]) -> KMPModel:
     p = Path(path)
     if not p.is_file():
         raise InputFileError(f"{p}: no such file")
+    if not zipfile.is_zipfile(p):
+        raise InputFileError(f"{p}: truncated or corrupted KMP model (not an .npz archive)")
     try:
         with np.load(p, allow_pickle=False) as z:
             names = set(z.files)

@@ -245,7 +245,7 @@ def gmm_reference(
         covariance_type="full",
         reg_covar=reg_covar,
         random_state=random_state,
-        n_init=3,
+        n_init=1,
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # sklearn ConvergenceWarning: the GMR is checked below
