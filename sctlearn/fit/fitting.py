@@ -10,7 +10,8 @@ from __future__ import annotations
 import logging
 import time
 import zlib
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -19,10 +20,11 @@ from numpy.typing import NDArray
 
 from sctlearn import se3
 from sctlearn.constraints import ConstraintModel, get_model_class
+from sctlearn.constraints import _kernels as K
 from sctlearn.constraints.base import check_projection
 from sctlearn.errors import ArgumentError, FitError
-from sctlearn.fit.cmaes import minimize
-from sctlearn.fit.specs import FitData, ModelSpec, check_spread, get_spec
+from sctlearn.fit.cmaes import minimize_lockstep
+from sctlearn.fit.specs import FitData, ModelSpec, _RevolutionSpec, check_spread, get_spec
 
 __all__ = [
     "ALPHA",
@@ -31,7 +33,8 @@ __all__ = [
     "ModelFit",
     "RestartResult",
     "fit_model",
-    "fit_restart",
+    "fit_restarts",
+    "SEARCH_POSES",
     "model_cost",
     "population_cost",
     "restart_seed",
@@ -48,12 +51,14 @@ RESTARTS = 20
 
 @dataclass(frozen=True)
 class RestartResult:
-    """One CMA-ES run: its cost on the optimised poses and the model parameters found."""
+    """One CMA-ES run: its cost on the optimised poses, the model parameters found and why it
+    stopped (see :class:`sctlearn.fit.cmaes.LockstepResult`)."""
 
     restart: int
     cost: float
     params: dict[str, Any]
     nfev: int
+    stop: str = ""
 
 
 @dataclass(frozen=True)
@@ -146,41 +151,205 @@ def model_cost(
 
 
 def _budget(dim: int) -> int:
+    """Evaluation budget of one restart (``60·D + 150``; D = 6…10 gives 510–750)."""
     return 60 * dim + 150
 
 
-def fit_restart(
+#: Poses the restarts are scored on (an even subsample); the best one is polished on all.
+SEARCH_POSES = 200
+#: Two candidates are the same optimum when their projections of the data differ by less
+#: than this fraction of the segment's spread ``s`` (RMS, eq. 6.1 with α).
+SAME_TOL = 0.005
+
+
+def _signature(
+    spec: ModelSpec, X: NDArray[np.float64], data: FitData, alpha: float
+) -> NDArray[np.float64]:
+    """Projections ``(P, n, 3 + 9)`` of a few poses: a parameterisation-free picture of each
+    candidate (volumes projected onto their surface, so the signature sees the whole wall)."""
+    cls = get_model_class(spec.name)
+    arrays = spec.decode(X, data)
+    k = data.idx[:: max(1, len(data.idx) // 48)]
+    mode = {"mode": "surface"} if cls.kind == "volume" else {}
+    p2, R2 = cls._kernel(data.p[k], data.R[k], **arrays, **mode)  # type: ignore[attr-defined]
+    parts = [np.broadcast_to(p2, (len(X), len(k), 3))]
+    if R2 is not None:
+        parts.append(alpha * np.broadcast_to(R2, (len(X), len(k), 3, 3)).reshape(len(X), -1, 9))
+    return np.concatenate(parts, axis=-1)
+
+
+def fit_restarts(
     name: str,
     data: FitData,
-    restart: int,
-    seed: np.random.SeedSequence | int | None,
+    seeds: Sequence[np.random.SeedSequence | int | None],
     *,
     alpha: float = ALPHA,
     beta: float = BETA,
     projection: str = "inside",
     maxfevals: int | None = None,
-) -> RestartResult:
-    """One CMA-ES run of model ``name`` from the start of restart ``restart`` (0: closed form)."""
+    search_poses: int | None = SEARCH_POSES,
+) -> tuple[list[RestartResult], RestartResult]:
+    """The M CMA-ES runs of model ``name`` in lockstep, then a polish of the best on all poses.
+
+    Restart k starts from ``spec.start(data, rng_k, k)`` (0: closed form) with its own
+    generator ``rng_k`` seeded by ``seeds[k]``. Every generation, one call of
+    :func:`population_cost` scores the populations of all running restarts on an even
+    subsample of ``search_poses`` poses (:func:`sctlearn.fit.cmaes.minimize_lockstep`); a
+    restart whose projections of the data match an optimum another restart already found
+    (within :data:`SAME_TOL` of the spread) stops early. The best restart is then polished
+    by one more CMA-ES run on all poses of ``data`` (``data.idx``), started at it with a
+    small step.
+
+    Returns
+    -------
+    restarts : list of RestartResult
+        One per restart, cost on the search subsample.
+    best : RestartResult
+        The polished best, cost on all poses of ``data``; ``restart`` is the index it came
+        from.
+    """
     spec = get_spec(name)
-    rng = np.random.default_rng(seed)
-    x0, stds = spec.start(data, rng, restart)
-    sigma0 = 1.0 if restart == 0 else 2.0
+    rngs = [np.random.default_rng(sd) for sd in seeds]
+    starts = [spec.start(data, rng, k) for k, rng in enumerate(rngs)]
+    X0 = np.stack([x for x, _ in starts])
+    S = np.stack([st for _, st in starts])
+    sigma0 = np.where(np.arange(len(starts)) == 0, 1.0, 2.0)
+    search = data.subset(search_poses) if search_poses else data
+    budget = maxfevals or _budget(spec.free)
 
-    def f(X: NDArray[np.float64]) -> NDArray[np.float64]:
-        return population_cost(spec, X, data, alpha, beta, projection)
+    def f(d: FitData) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+        return lambda X: population_cost(spec, X, d, alpha, beta, projection)
 
-    res = minimize(
-        f,
-        x0,
+    tol = (SAME_TOL * data.s) ** 2
+
+    def same(xa: NDArray[np.float64], xb: NDArray[np.float64]) -> NDArray[np.bool_]:
+        sa, sb = _signature(spec, xa, search, alpha), _signature(spec, xb, search, alpha)
+        return np.mean(np.sum((sa - sb) ** 2, axis=-1), axis=-1) < tol
+
+    res = minimize_lockstep(
+        f(search),
+        X0,
         sigma0,
-        stds=stds,
-        random_state=rng,
-        maxfevals=maxfevals or _budget(spec.dim),
+        stds=S,
+        rngs=rngs,
+        maxfevals=budget,
         tolfun=1e-6,
         tolx=1e-4,
+        same=same,
     )
-    kw = spec.finalize(spec.kwargs(res.x, data), data)
-    return RestartResult(restart=restart, cost=res.fun, params=kw, nfev=res.nfev)
+    results = [
+        RestartResult(
+            restart=k,
+            cost=float(res.fun[k]),
+            params=spec.finalize(spec.kwargs(res.x[k], data), data),
+            nfev=int(res.nfev[k]),
+            stop=res.stop[k],
+        )
+        for k in range(len(starts))
+    ]
+    k = int(np.argmin(res.fun))
+    pol = minimize_lockstep(
+        f(data),
+        res.x[k : k + 1],
+        0.1,
+        stds=S[k : k + 1],
+        rngs=[rngs[k]],
+        maxfevals=budget // 2,
+        tolfun=1e-7,
+        tolx=1e-5,
+    )
+    x_best, nfev, stop = pol.x[0], int(pol.nfev[0]), pol.stop[0]
+    if projection == "inside" and isinstance(spec, _RevolutionSpec):
+        x_best, n_wall = wall_polish(
+            spec,
+            x_best,
+            S[k],
+            data,
+            rngs[k],
+            alpha=alpha,
+            beta=beta,
+            maxfevals=WALL_BUDGET * budget,
+        )
+        nfev += n_wall
+        stop += ",wall"
+    best = RestartResult(
+        restart=k,
+        cost=float(population_cost(spec, x_best[None], data, alpha, beta, projection)[0]),
+        params=spec.finalize(spec.kwargs(x_best, data), data),
+        nfev=nfev,
+        stop=stop,
+    )
+    return results, best
+
+
+#: Wall band of :func:`wall_polish`: points at most this many noise σ inside the wall.
+WALL_BAND = 1.5
+#: Evaluation budget of each wall-polish iteration, in restart budgets.
+WALL_BUDGET = 4
+#: ... and where the solid is wider than this many σ (near a tip, radii are noise).
+WALL_MIN_RADIUS = 2.0
+
+
+def wall_polish(
+    spec: _RevolutionSpec,
+    x: NDArray[np.float64],
+    stds: NDArray[np.float64],
+    data: FitData,
+    rng: np.random.Generator,
+    *,
+    alpha: float = ALPHA,
+    beta: float = BETA,
+    maxfevals: int = 1000,
+    iterations: int = 3,
+) -> tuple[NDArray[np.float64], int]:
+    """Re-fit the wall of a solid of revolution fitted with the ``inside`` cost (eq. 6.3).
+
+    The minimiser of eq. 6.3 with ``inside`` projection is biased by the data's noise: the
+    wall sits where ``β·area`` balances the fraction of poses left outside, i.e. outside the
+    noise band of the demonstrations that touch the wall (a cone's apex 10–30 mm behind the
+    truth at 2 mm noise). This polish keeps the poses in the wall's noise band — at most
+    :data:`WALL_BAND` noise σ (``data.noise_pos``) inside it, or outside, and where the solid
+    is wider than :data:`WALL_MIN_RADIUS` σ — and fits the solid's *surface* to them
+    (eq. 6.3 with ``surface`` projection: the distance term is unbiased for noise symmetric
+    about the wall, and ``β·volume`` keeps the length at the data's extent), ``iterations``
+    times with the band re-selected around the new wall.
+
+    Returns
+    -------
+    x : (D,)
+        Polished coordinates.
+    nfev : int
+        Evaluations used.
+    """
+    cls = get_model_class(spec.name)
+    sig = data.noise_pos
+    nfev = 0
+    for _ in range(iterations):
+        arrays = spec.decode(x[None], data)
+        origin, u = spec._axis(x[None], data)
+        p_in = cls._kernel(data.p, data.R, **arrays, mode="inside")[0][0]  # type: ignore[attr-defined]
+        p_s = cls._kernel(data.p, data.R, **arrays, mode="surface")[0][0]  # type: ignore[attr-defined]
+        outside = np.linalg.norm(p_in - data.p, axis=-1) > 1e-12
+        dist = np.linalg.norm(p_s - data.p, axis=-1)
+        signed = np.where(outside, dist, -dist)
+        _, r_wall, _ = K.axial_decompose(p_s, origin[0, 0], u[0, 0])
+        band = np.flatnonzero((signed > -WALL_BAND * sig) & (r_wall > WALL_MIN_RADIUS * sig))
+        if len(band) < 10:
+            break
+        sub = replace(data, idx=band)
+        res = minimize_lockstep(
+            lambda X, sub=sub: population_cost(spec, X, sub, alpha, beta, "surface"),
+            x[None],
+            0.5,
+            stds=stds[None],
+            rngs=[rng],
+            maxfevals=maxfevals,
+            tolfun=1e-8,
+            tolx=1e-5,
+        )
+        nfev += int(res.nfev[0])
+        x = res.x[0]
+    return x, nfev
 
 
 def build_model(name: str, params: dict[str, Any], projection: str = "inside") -> ConstraintModel:
@@ -196,14 +365,14 @@ def best_of(
     name: str,
     data: FitData,
     results: list[RestartResult],
+    best: RestartResult,
     *,
     alpha: float = ALPHA,
     beta: float = BETA,
     projection: str = "inside",
     seconds: float = 0.0,
 ) -> ModelFit:
-    """Select the best restart and score it on all poses of the segment."""
-    best = min(results, key=lambda r: r.cost)
+    """The :class:`ModelFit` of the polished best restart, scored on all poses."""
     model = build_model(name, best.params, projection)
     H = se3.make_pose(data.R, data.p)
     cost = model_cost(model, H, alpha, beta)
@@ -212,7 +381,7 @@ def best_of(
         cost=cost,
         restart_costs=tuple(r.cost for r in sorted(results, key=lambda r: r.restart)),
         best_restart=best.restart,
-        nfev=sum(r.nfev for r in results),
+        nfev=sum(r.nfev for r in results) + best.nfev,
         seconds=seconds,
     )
 
@@ -237,8 +406,9 @@ def fit_model(
     random_state: int | None = None,
     has_orientation: bool = True,
     projection: str = "inside",
-    max_poses: int = 500,
+    max_poses: int | None = None,
     maxfevals: int | None = None,
+    search_poses: int | None = SEARCH_POSES,
 ) -> ModelFit:
     """Fit model ``name`` to poses ``(N, 4, 4)``: best of ``restarts`` CMA-ES runs (§6.3.3).
 
@@ -262,11 +432,14 @@ def fit_model(
         False for position-only data: orientation-dependent models raise :class:`FitError`.
     projection : str
         Projection of volume models during fitting (default ``inside``).
-    max_poses : int
-        The optimiser evaluates at most this many evenly spaced poses; the reported cost uses
-        all of them.
+    max_poses : int, optional
+        The polish evaluates at most this many evenly spaced poses (default: all); the
+        reported cost always uses all of them.
     maxfevals : int, optional
-        Evaluation budget per restart (default ``150·D + 300``).
+        Evaluation budget per restart (default ``60·D + 150``; the polish gets half).
+    search_poses : int, optional
+        The restarts are scored on an even subsample of this many poses (default 200; None:
+        all).
 
     Raises
     ------
@@ -283,23 +456,22 @@ def fit_model(
     check_fittable(name, data)
     cname = get_model_class(name).name
     t0 = time.perf_counter()
-    results = [
-        fit_restart(
-            cname,
-            data,
-            k,
-            restart_seed(random_state, cname, k),
-            alpha=alpha,
-            beta=beta,
-            projection=projection,
-            maxfevals=maxfevals,
-        )
-        for k in range(int(restarts))
-    ]
+    seeds = [restart_seed(random_state, cname, k) for k in range(int(restarts))]
+    results, best = fit_restarts(
+        cname,
+        data,
+        seeds,
+        alpha=alpha,
+        beta=beta,
+        projection=projection,
+        maxfevals=maxfevals,
+        search_poses=search_poses,
+    )
     return best_of(
         cname,
         data,
         results,
+        best,
         alpha=alpha,
         beta=beta,
         projection=projection,

@@ -1,8 +1,9 @@
 """Fit every model to every segment and rank them (what ``sctlearn fit`` runs).
 
-Work is split into one task per (segment, model, restart) and run with joblib processes when
-``jobs > 1``; seeds derive from ``(seed, segment, model, restart)`` so the result does not
-depend on scheduling or on ``jobs``.
+Work is split into one task per (segment, model) — its M restarts run in lockstep in one
+process — and run with a joblib backend when ``jobs > 1`` (:func:`run_tasks`); seeds derive
+from ``(seed, segment, model, restart)`` so the result does not depend on scheduling, on the
+backend or on ``jobs``.
 """
 
 from __future__ import annotations
@@ -24,12 +25,13 @@ from sctlearn.fit.fitting import (
     ALPHA,
     BETA,
     RESTARTS,
+    SEARCH_POSES,
     ModelFit,
     RestartResult,
     best_of,
     check_fittable,
     check_options,
-    fit_restart,
+    fit_restarts,
     restart_seed,
 )
 from sctlearn.fit.ranking import SURFACE_TOL, VOLUME_TOL, sort_rows, suggest
@@ -170,12 +172,76 @@ def parse_models(models: str | Sequence[str] | None) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _task(
-    name: str, data: FitData, k: int, seed: np.random.SeedSequence, opts: dict[str, Any]
-) -> tuple[RestartResult, float]:
+@dataclass(frozen=True)
+class FitTask:
+    """One unit of work: all M restarts of one model on one segment."""
+
+    segment: int
+    model: str
+    data: FitData
+    seeds: tuple[np.random.SeedSequence, ...]
+    options: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    """What a worker sends back for a :class:`FitTask`."""
+
+    segment: int
+    model: str
+    restarts: list[RestartResult]
+    best: RestartResult
+    seconds: float
+
+
+def run_task(task: FitTask) -> TaskResult:
+    """Fit one model to one segment (:func:`sctlearn.fit.fitting.fit_restarts`)."""
     t0 = time.perf_counter()
-    res = fit_restart(name, data, k, seed, **opts)
-    return res, time.perf_counter() - t0
+    restarts, best = fit_restarts(task.model, task.data, task.seeds, **task.options)
+    return TaskResult(task.segment, task.model, restarts, best, time.perf_counter() - t0)
+
+
+def run_tasks(
+    tasks: Sequence[FitTask],
+    jobs: int = 1,
+    backend: str = "loky",
+    on_result: Callable[[int, TaskResult], None] | None = None,
+    **backend_options: Any,
+) -> list[TaskResult]:
+    """Run fit tasks in this process (``jobs == 1``) or with a joblib backend.
+
+    Parameters
+    ----------
+    tasks
+        From :func:`fit_segments`'s planning step; results are independent of the order
+        and the backend (every task carries its own seeds).
+    jobs
+        Workers (``n_jobs`` of joblib); 1 runs here, sequentially.
+    backend
+        A joblib backend name (``"loky"``, ``"threading"``, ``"dask"`` — the latter needs a
+        ``dask.distributed.Client`` registered, see :func:`fit_segments`).
+    on_result
+        Called as ``on_result(i, result)`` in completion order of the returned generator.
+    backend_options
+        Passed to :func:`joblib.parallel_config`.
+    """
+    out: list[TaskResult] = []
+    if int(jobs) == 1 or len(tasks) <= 1:
+        for i, task in enumerate(tasks):
+            r = run_task(task)
+            out.append(r)
+            if on_result is not None:
+                on_result(i, r)
+        return out
+    from joblib import Parallel, delayed, parallel_config
+
+    with parallel_config(backend=backend, n_jobs=int(jobs), **backend_options):
+        gen = Parallel(return_as="generator")(delayed(run_task)(t) for t in tasks)
+        for i, r in enumerate(gen):
+            out.append(r)
+            if on_result is not None:
+                on_result(i, r)
+    return out
 
 
 def fit_segments(
@@ -188,11 +254,14 @@ def fit_segments(
     seed: int = 0,
     jobs: int = 1,
     projection: str = "inside",
-    max_poses: int = 500,
+    max_poses: int | None = None,
     maxfevals: int | None = None,
+    search_poses: int | None = SEARCH_POSES,
     surface_tol: tuple[float, float] = SURFACE_TOL,
     volume_tol: tuple[float, float] = VOLUME_TOL,
-    on_progress: Callable[[int, int], None] | None = None,
+    on_progress: Callable[[int, int, TaskResult], None] | None = None,
+    backend: str = "loky",
+    backend_options: dict[str, Any] | None = None,
 ) -> FitReport:
     """Fit and rank the models on every segment (thesis §6.3.3, Table 6.1).
 
@@ -210,12 +279,15 @@ def fit_segments(
         Worker processes (joblib); 1 runs in this process.
     projection
         Projection of volume models while fitting and in the output (default ``inside``).
-    max_poses, maxfevals
+    max_poses, maxfevals, search_poses
         See :func:`sctlearn.fit.fitting.fit_model`.
     surface_tol, volume_tol
         ``(abs_tol, rel_tol)`` of the suggestion rule (:mod:`sctlearn.fit.ranking`).
     on_progress
-        Called as ``on_progress(done, total)`` after each finished restart.
+        Called as ``on_progress(done, total, result)`` after each fitted (segment, model).
+    backend, backend_options
+        joblib backend of the ``jobs > 1`` loop and options of
+        :func:`joblib.parallel_config` (see :func:`run_tasks`).
 
     Returns
     -------
@@ -231,7 +303,14 @@ def fit_segments(
         raise FitError("no segments to fit")
     datas: dict[int, FitData] = {}
     skipped: dict[int, list[dict[str, str]]] = {}
-    tasks: list[tuple[int, str, int]] = []
+    opts = {
+        "alpha": alpha,
+        "beta": beta,
+        "projection": projection,
+        "maxfevals": maxfevals,
+        "search_poses": search_poses,
+    }
+    tasks: list[FitTask] = []
     for seg in segments:
         data = FitData.from_poses(seg.poses, seg.has_orientation, max_poses)
         datas[seg.index] = data
@@ -242,42 +321,21 @@ def fit_segments(
             except FitError as exc:
                 skipped[seg.index].append({"model": name, "reason": str(exc)})
                 continue
-            tasks.extend((seg.index, name, k) for k in range(int(restarts)))
+            seeds = tuple(restart_seed(seed, seg.index, name, k) for k in range(int(restarts)))
+            tasks.append(FitTask(seg.index, name, data, seeds, opts))
 
-    opts = {
-        "alpha": alpha,
-        "beta": beta,
-        "projection": projection,
-        "maxfevals": maxfevals,
-    }
     total = len(tasks)
-    results: dict[tuple[int, str], list[RestartResult]] = {}
-    seconds: dict[tuple[int, str], float] = {}
+    results: dict[tuple[int, str], TaskResult] = {}
     t_start = time.perf_counter()
 
-    def collect(i: int, item: tuple[RestartResult, float], task: tuple[int, str, int]) -> None:
-        res, dt = item
-        key = (task[0], task[1])
-        results.setdefault(key, []).append(res)
-        seconds[key] = seconds.get(key, 0.0) + dt
+    def collect(i: int, r: TaskResult) -> None:
+        results[(r.segment, r.model)] = r
         if on_progress is not None:
-            on_progress(i + 1, total)
+            on_progress(i + 1, total, r)
 
-    def args(task: tuple[int, str, int]) -> tuple[Any, ...]:
-        s, name, k = task
-        return (name, datas[s], k, restart_seed(seed, s, name, k), opts)
-
-    if int(jobs) == 1 or total <= 1:
-        for i, task in enumerate(tasks):
-            collect(i, _task(*args(task)), task)
-    else:
-        from joblib import Parallel, delayed
-
-        par = Parallel(n_jobs=int(jobs), backend="loky", return_as="generator")
-        gen = par(delayed(_task)(*args(t)) for t in tasks)
-        for i, (task, item) in enumerate(zip(tasks, gen, strict=True)):
-            collect(i, item, task)
+    run_tasks(tasks, jobs, backend, collect, **(backend_options or {}))
     wall = time.perf_counter() - t_start
+    seconds = {k: r.seconds for k, r in results.items()}
 
     fits: dict[tuple[int, str], ModelFit] = {}
     seg_docs = []
@@ -291,7 +349,8 @@ def fit_segments(
             fit = best_of(
                 name,
                 data,
-                results[key],
+                results[key].restarts,
+                results[key].best,
                 alpha=alpha,
                 beta=beta,
                 projection=projection,
@@ -342,6 +401,7 @@ def fit_segments(
             "jobs": int(jobs),
             "volume_projection": projection,
             "max_poses": max_poses,
+            "search_poses": search_poses,
             "surface_tolerance": {"abs": surface_tol[0], "rel": surface_tol[1]},
             "volume_tolerance": {"abs": volume_tol[0], "rel": volume_tol[1]},
             "wall_seconds": round(wall, 3),

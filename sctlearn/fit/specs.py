@@ -12,7 +12,7 @@ restarts k > 0 start from random minimal point sets (three points for a plane or
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -49,6 +49,10 @@ class FitData:
         Principal axes (rows), by decreasing spread.
     idx : (M,)
         Indices of the poses the optimiser evaluates (all, or an even subsample).
+    noise_pos : float
+        Position noise estimate, metres per axis (:func:`noise_estimate`).
+    noise_rot : float
+        Orientation noise estimate, rad per axis (0 without orientation).
     """
 
     p: Array
@@ -59,10 +63,12 @@ class FitData:
     sv: Array
     axes: Array
     idx: NDArray[np.intp] = field(repr=False)
+    noise_pos: float = 0.0
+    noise_rot: float = 0.0
 
     @classmethod
     def from_poses(
-        cls, poses: npt.ArrayLike, has_orientation: bool = True, max_poses: int = 500
+        cls, poses: npt.ArrayLike, has_orientation: bool = True, max_poses: int | None = None
     ) -> FitData:
         H = np.asarray(poses, dtype=np.float64)
         if H.ndim != 3 or H.shape[1:] != (4, 4):
@@ -85,10 +91,21 @@ class FitData:
         n = len(p)
         idx = (
             np.arange(n)
-            if n <= max_poses
+            if max_poses is None or n <= max_poses
             else np.unique(np.linspace(0, n - 1, max_poses).round().astype(np.intp))
         )
-        return cls(p, R, bool(has_orientation), c0, s, sv, axes, idx)
+        sp, sr = noise_estimate(p, R if has_orientation else None)
+        return cls(p, R, bool(has_orientation), c0, s, sv, axes, idx, sp, sr)
+
+    def subset(self, n_max: int | None) -> FitData:
+        """The same segment with the optimiser's poses an even subsample of at most ``n_max``
+        (all poses if None)."""
+        n = self.n
+        if n_max is None or n <= n_max:
+            idx = np.arange(n)
+        else:
+            idx = np.unique(np.linspace(0, n - 1, int(n_max)).round().astype(np.intp))
+        return replace(self, idx=idx)
 
     @property
     def n(self) -> int:
@@ -109,6 +126,40 @@ class FitData:
     def mean_rotation(self) -> Array:
         """Chordal mean of the rotations (SVD projection of their sum)."""
         return se3.orthonormalize(self.R.sum(axis=0))
+
+
+#: Floors of the noise estimates (0.1 mm, 0.05°): noise-free data is not infinitely certain.
+NOISE_FLOOR = (1e-4, np.deg2rad(0.05))
+
+
+def noise_estimate(p: Array, R: Array | None = None) -> tuple[float, float]:
+    """Per-axis noise of positions (m) and orientations (rad) from second differences.
+
+    For a smooth motion sampled densely plus white noise of σ per axis, the second difference
+    ``x[i+1] − 2x[i] + x[i−1]`` is dominated by the noise and has standard deviation ``√6 σ``;
+    σ is estimated robustly as ``1.4826·median|Δ²x| / √6`` over all axes (the jumps where
+    demonstrations are concatenated are outliers the median ignores). Orientations use the
+    rotation vectors of consecutive relative rotations the same way. Floors:
+    :data:`NOISE_FLOOR`.
+
+    Parameters
+    ----------
+    p : (N, 3)
+    R : (N, 3, 3), optional
+
+    Returns
+    -------
+    sigma_pos, sigma_rot : float
+        ``sigma_rot`` is 0 when ``R`` is None.
+    """
+    k = 1.4826 / np.sqrt(6.0)
+    sp = k * float(np.median(np.abs(p[2:] - 2 * p[1:-1] + p[:-2]))) if len(p) >= 3 else 0.0
+    sr = 0.0
+    if R is not None and len(R) >= 3:
+        w = se3.so3_log(np.swapaxes(R[:-1], -1, -2) @ R[1:])  # body-frame steps
+        sr = k * float(np.median(np.abs(np.diff(w, axis=0))))
+        sr = max(sr, NOISE_FLOOR[1])
+    return max(sp, NOISE_FLOOR[0]), sr
 
 
 # ------------------------------------------------------------------------- helpers
@@ -177,12 +228,32 @@ def check_spread(d: FitData, model: str, planar: bool) -> None:
         )
 
 
+# --------------------------------------------------------------------------- charts
+def _chart(A: Array, n0: Array) -> Array:
+    """Unit directions ``normalize(n0 + a·e1 + b·e2)`` (gnomonic chart of the hemisphere
+    around the anchor ``n0``; ``e1, e2`` of :func:`perp_basis`), ``A`` ``(..., 2)``."""
+    e1, e2 = K.perp_basis(n0)
+    return K.normalize(n0 + A[..., :1] * e1 + A[..., 1:2] * e2)
+
+
+def _fixed(n: int) -> Array:
+    """Steps of ``n`` anchor coordinates (0: CMA-ES never moves them)."""
+    return np.zeros(n)
+
+
 # --------------------------------------------------------------------------- specs
 class ModelSpec:
-    """Search space of one model class (see module docstring)."""
+    """Search space of one model class (see module docstring).
+
+    A candidate ``x`` is ``dim`` numbers: ``free`` optimised coordinates followed by anchor
+    coordinates whose step is 0 (the start's direction or reference rotation, around which
+    the free ones chart the model). The charts are minimal (no direction scale, no point
+    sliding along a line or within a plane), so CMA-ES has no flat directions to wander in.
+    """
 
     name: ClassVar[str]
     dim: ClassVar[int]
+    free: ClassVar[int]
     planar: ClassVar[bool] = True  # needs non-collinear positions
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
@@ -215,7 +286,7 @@ def _point_vector_start(
     n_points: int,
     vector: Callable[[Array], Array],
 ) -> tuple[Array, Array]:
-    """Start ``[point, unit vector]`` ``(6,)`` and its steps for a plane or a line.
+    """A point and unit vector ``(3,), (3,)`` starting a plane or a line.
 
     Restart 0: the centroid and principal axis ``axis`` of the data. Restart k > 0: the mean
     of ``n_points`` random positions ``P`` and ``vector(P)`` normalised; a degenerate
@@ -230,27 +301,50 @@ def _point_vector_start(
         if np.linalg.norm(v) < 1e-9:
             v = d.axes[axis] + 0.3 * rng.standard_normal(3)
         v = v / np.linalg.norm(v)
-    return np.concatenate([_pos_enc(c, d), v]), np.array([0.1] * 3 + [0.1] * 3)
+    return c, v
 
 
 class _ReferenceOrientation(ModelSpec):
     """Mixin of the position models with a fixed reference orientation (Planar, Prismatic).
 
-    Three coordinates after the base model's six: the rotation vector of ``R_ref`` relative to
-    the data's mean rotation. ``finalize`` turns ``R_ref`` into the ``orientation`` quaternion.
+    The base model's free coordinates are followed by ``n_rot`` rotation coordinates and,
+    after the base model's anchors, the anchor rotation vector ``r0``: ``R_ref = exp(w)·
+    exp(r0)``. Prismatic charts all three rotations (``w`` free); Planar only the two swings
+    ``w ⟂ n0`` (a twist of ``R_ref`` about the normal gives the same model).
+    ``finalize`` turns ``R_ref`` into the ``orientation`` quaternion.
     """
 
-    @staticmethod
+    n_rot: ClassVar[int] = 3
+    base_free: ClassVar[int]
+    base_dim: ClassVar[int]
+
     def _orientation_start(
-        x: Array, s: Array, rng: np.random.Generator, k: int
+        self, x: Array, st: Array, d: FitData, rng: np.random.Generator, k: int
     ) -> tuple[Array, Array]:
-        """Append the rotation-vector start (zero at restart 0, random otherwise) and steps."""
-        w = np.zeros(3) if k == 0 else 0.2 * rng.standard_normal(3)
-        return np.concatenate([x, w]), np.concatenate([s, [0.05] * 3])
+        Rm = d.mean_rotation()
+        R0 = Rm if k == 0 else se3.so3_exp(0.2 * rng.standard_normal(3)) @ Rm
+        f, a = self.base_free, x[self.base_free :]
+        x2 = np.concatenate([x[:f], np.zeros(self.n_rot), a, se3.so3_log(R0)])
+        st2 = np.concatenate([st[:f], [0.05] * self.n_rot, st[f:], _fixed(3)])
+        return x2, st2
+
+    def _base(self, X: Array) -> Array:
+        f, r = self.base_free, self.n_rot
+        return np.concatenate([X[:, :f], X[:, f + r : f + r + self.base_dim - f]], axis=1)
+
+    def _w(self, X: Array) -> Array:
+        f, r = self.base_free, self.n_rot
+        w = X[:, f : f + r]
+        if r == 3:
+            return w
+        n0 = X[:, f + r : f + r + 3]  # the plane's normal anchor comes first
+        e1, e2 = K.perp_basis(n0)
+        return w[:, :1] * e1 + w[:, 1:2] * e2
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
-        out = super().decode(X, d)
-        out["R_ref"] = _rot_dec(X[:, 6:9], d.mean_rotation())
+        out = super().decode(self._base(X), d)
+        R0 = se3.so3_exp(X[:, -3:])
+        out["R_ref"] = (se3.so3_exp(self._w(X)) @ R0)[:, None]
         return out
 
     def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
@@ -261,45 +355,68 @@ class _ReferenceOrientation(ModelSpec):
 
 
 class PlaneSpec(ModelSpec):
+    """``[a, b, offset | n0]``: normal ``chart(a, b; n0)``, point ``c₀ + s·offset·n``."""
+
     name = "Plane"
     dim = 6
+    free = 3
 
     def _plane_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
-        return _point_vector_start(d, rng, k, 2, 3, lambda P: np.cross(P[1] - P[0], P[2] - P[0]))
+        c, v = _point_vector_start(d, rng, k, 2, 3, lambda P: np.cross(P[1] - P[0], P[2] - P[0]))
+        x = np.concatenate([[0.0, 0.0, float((c - d.c0) @ v) / d.s], v])
+        return x, np.concatenate([[0.1, 0.1, 0.1], _fixed(3)])
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         return self._plane_start(d, rng, k)
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
-        return {"point": _pos_dec(X[:, None, 0:3], d), "normal": _dir(X[:, None, 3:6])}
+        n = _chart(X[:, None, 0:2], X[:, None, 3:6])
+        return {"point": d.c0 + d.s * X[:, None, 2:3] * n, "normal": n}
 
 
 class PlanarSpec(_ReferenceOrientation, PlaneSpec):
+    """``[a, b, offset, w1, w2 | n0, r0]``."""
+
     name = "Planar"
-    dim = 9
+    dim = 11
+    free = 5
+    n_rot = 2
+    base_free = 3
+    base_dim = 6
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
-        x, s = self._plane_start(d, rng, k)
+        x, st = self._plane_start(d, rng, k)
         if k == 0 and (ax := screw_axis(d.R)) is not None:
             x[3:6] = ax[0]
-        return self._orientation_start(x, s, rng, k)
+            x[2] = 0.0
+        return self._orientation_start(x, st, d, rng, k)
 
 
 class LineSpec(ModelSpec):
+    """``[a, b, u, v | d0]``: direction ``chart(a, b; d0)``, point ``c₀ + s(u·f1 + v·f2)``
+    with ``f1, f2 ⟂ d0`` (where the line crosses the plane through ``c₀`` normal to ``d0``)."""
+
     name = "Line"
-    dim = 6
+    dim = 7
+    free = 4
     planar = False
 
     def _line_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
-        return _point_vector_start(d, rng, k, 0, 2, lambda P: P[1] - P[0])
+        c, v = _point_vector_start(d, rng, k, 0, 2, lambda P: P[1] - P[0])
+        q = c + float((d.c0 - c) @ v) * v - d.c0
+        f1, f2 = K.perp_basis(v)
+        x = np.concatenate([[0.0, 0.0, float(q @ f1) / d.s, float(q @ f2) / d.s], v])
+        return x, np.concatenate([[0.1] * 4, _fixed(3)])
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         return self._line_start(d, rng, k)
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        d0 = X[:, None, 4:7]
+        f1, f2 = K.perp_basis(d0)
         return {
-            "point": _pos_dec(X[:, None, 0:3], d),
-            "direction": _dir(X[:, None, 3:6]),
+            "point": d.c0 + d.s * (X[:, None, 2:3] * f1 + X[:, None, 3:4] * f2),
+            "direction": _chart(X[:, None, 0:2], d0),
             "lo": -np.inf,
             "hi": np.inf,
         }
@@ -323,17 +440,25 @@ class LineSpec(ModelSpec):
 
 
 class PrismaticSpec(_ReferenceOrientation, LineSpec):
+    """``[a, b, u, v, w (3) | d0, r0]``."""
+
     name = "Prismatic"
-    dim = 9
+    dim = 13
+    free = 7
+    base_free = 4
+    base_dim = 7
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
-        x, s = self._line_start(d, rng, k)
-        return self._orientation_start(x, s, rng, k)
+        x, st = self._line_start(d, rng, k)
+        return self._orientation_start(x, st, d, rng, k)
 
 
 class ArcCircleSpec(ModelSpec):
+    """``[centre (3), a, b, radius | n0]``."""
+
     name = "ArcCircle"
-    dim = 7
+    dim = 9
+    free = 6
 
     def _circle_start(
         self, d: FitData, rng: np.random.Generator, k: int, normal: Array | None = None
@@ -355,14 +480,14 @@ class ArcCircleSpec(ModelSpec):
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         c, n, r = self._circle_start(d, rng, k)
-        x = np.concatenate([_pos_enc(c, d), n, [r / d.s]])
-        return x, np.array([0.1] * 3 + [0.1] * 3 + [0.1 * max(1.0, r / d.s)])
+        x = np.concatenate([_pos_enc(c, d), [0.0, 0.0, r / d.s], n])
+        return x, np.concatenate([[0.1] * 5, [0.1 * max(1.0, r / d.s)], _fixed(3)])
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
         return {
             "center": _pos_dec(X[:, None, 0:3], d),
-            "normal": _dir(X[:, None, 3:6]),
-            "radius": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-6),
+            "normal": _chart(X[:, None, 3:5], X[:, None, 6:9]),
+            "radius": d.s * np.maximum(np.abs(X[:, None, 5]), 1e-6),
         }
 
     def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
@@ -371,8 +496,12 @@ class ArcCircleSpec(ModelSpec):
 
 
 class AxialRotationSpec(ArcCircleSpec):
+    """``[centre (3), a, b, radius, w (3) | n0]``; the orientation in the radial frame is the
+    rotation vector ``w`` (absolute, so decoding needs no state from the start)."""
+
     name = "AxialRotation"
-    dim = 10
+    dim = 12
+    free = 9
 
     def _local(self, d: FitData, c: Array, a: Array) -> Array:
         _, _, u = K.axial_decompose(d.p, c, a)
@@ -384,21 +513,17 @@ class AxialRotationSpec(ArcCircleSpec):
         if k == 0 and (ax := screw_axis(d.R)) is not None:
             normal = ax[0]
         c, a, r = self._circle_start(d, rng, k, normal)
-        x = np.concatenate([_pos_enc(c, d), a, [r / d.s], np.zeros(3)])
-        stds = np.array([0.1] * 3 + [0.1] * 3 + [0.1 * max(1.0, r / d.s)] + [0.05] * 3)
-        # the orientation reference is relative to the start's radial frames
-        self._R0 = self._local(d, c, a)
+        w0 = se3.so3_log(self._local(d, c, a))
+        x = np.concatenate([_pos_enc(c, d), [0.0, 0.0, r / d.s], w0, a])
+        stds = np.concatenate([[0.1] * 5, [0.1 * max(1.0, r / d.s)], [0.05] * 3, _fixed(3)])
         return x, stds
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
-        R0 = getattr(self, "_R0", None)
-        if R0 is None:
-            raise RuntimeError("AxialRotationSpec.decode before start")
         return {
             "axis_point": _pos_dec(X[:, None, 0:3], d),
-            "axis_direction": _dir(X[:, None, 3:6]),
-            "radius": d.s * np.abs(X[:, None, 6]),
-            "R_local": _rot_dec(X[:, 7:10], R0),
+            "axis_direction": _chart(X[:, None, 3:5], X[:, None, 9:12]),
+            "radius": d.s * np.abs(X[:, None, 5]),
+            "R_local": se3.so3_exp(X[:, 6:9])[:, None],
         }
 
     def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
@@ -408,7 +533,8 @@ class AxialRotationSpec(ArcCircleSpec):
 
 
 class _RevolutionSpec(ModelSpec):
-    """Shared starts of the solids of revolution: axis, narrow end, extent."""
+    """Shared starts of the solids of revolution: ``[origin (3), a, b, …scalars | d0]``
+    (axis ``chart(a, b; d0)``)."""
 
     planar = False
     #: Scalar parameters of the solid, as named by its model's ``_volume``; ``volume`` passes
@@ -451,10 +577,21 @@ class _RevolutionSpec(ModelSpec):
         h, r, _ = K.axial_decompose(d.p, origin, u)
         return h, r
 
+    def _pack(self, origin: Array, u: Array, scalars: Array, steps: Array, d: FitData):
+        x = np.concatenate([_pos_enc(origin, d), [0.0, 0.0], scalars, u])
+        st = np.concatenate([[0.1] * 5, steps, _fixed(3)])
+        return x, st
+
+    def _axis(self, X: Array, d: FitData) -> tuple[Array, Array]:
+        return _pos_dec(X[:, None, 0:3], d), _chart(X[:, None, 3:5], X[:, None, -3:])
+
 
 class ConeSpec(_RevolutionSpec):
+    """``[apex (3), a, b, aperture, length | d0]``."""
+
     name = "Cone"
-    dim = 8
+    dim = 10
+    free = 7
     scalars = ("aperture_angle", "length")
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
@@ -464,28 +601,29 @@ class ConeSpec(_RevolutionSpec):
         theta = float(np.quantile(np.arctan2(r[ok], h[ok]), 0.9)) if np.any(ok) else 0.3
         theta = float(np.clip(theta, 0.02, 1.4))
         L = max(float(h.max()), 1e-3)
-        x = np.concatenate([_pos_enc(apex, d), u, [theta, L / d.s]])
-        return x, np.array([0.1] * 3 + [0.1] * 3 + [0.05, 0.1 * L / d.s])
+        return self._pack(apex, u, np.array([theta, L / d.s]), np.array([0.05, 0.1 * L / d.s]), d)
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        apex, u = self._axis(X, d)
         return {
-            "apex": _pos_dec(X[:, None, 0:3], d),
-            "direction": _dir(X[:, None, 3:6]),
-            "aperture_angle": np.clip(np.abs(X[:, None, 6]), 1e-3, 1.5),
-            "length": d.s * np.maximum(np.abs(X[:, None, 7]), 1e-3),
+            "apex": apex,
+            "direction": u,
+            "aperture_angle": np.clip(np.abs(X[:, None, 5]), 1e-3, 1.5),
+            "length": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-3),
         }
 
 
 class CylinderSpec(_RevolutionSpec):
+    """``[base centre (3), a, b, radius, length | d0]``."""
+
     name = "Cylinder"
-    dim = 8
+    dim = 10
+    free = 7
     scalars = ("radius", "length")
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         if k == 0:
             origin, u = d.c0, d.axes[0]
-            h, r = self._extent(d, origin, u)
-            origin = origin + h.min() * u
         else:
             P = _sample(d, rng, 3)
             u = P[1] - P[0]
@@ -495,40 +633,47 @@ class CylinderSpec(_RevolutionSpec):
         origin = origin + h.min() * u
         L = max(float(h.max() - h.min()), 1e-3)
         rad = max(float(np.quantile(r, 0.9)), 1e-3)
-        x = np.concatenate([_pos_enc(origin, d), u, [rad / d.s, L / d.s]])
-        return x, np.array([0.1] * 3 + [0.1] * 3 + [0.1 * rad / d.s, 0.1 * L / d.s])
+        return self._pack(
+            origin, u, np.array([rad / d.s, L / d.s]), np.array([0.1 * rad / d.s, 0.1 * L / d.s]), d
+        )
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
+        point, u = self._axis(X, d)
         return {
-            "point": _pos_dec(X[:, None, 0:3], d),
-            "direction": _dir(X[:, None, 3:6]),
-            "radius": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-4),
-            "length": d.s * np.maximum(np.abs(X[:, None, 7]), 1e-3),
+            "point": point,
+            "direction": u,
+            "radius": d.s * np.maximum(np.abs(X[:, None, 5]), 1e-4),
+            "length": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-3),
         }
 
 
 class CurvedFunnelSpec(ConeSpec):
+    """``[apex (3), a, b, length, mouth, neck logit, log exponent | d0]``."""
+
     name = "CurvedFunnel"
-    dim = 10
+    dim = 12
+    free = 9
     scalars = ("length", "mouth_radius", "neck_radius", "exponent")
 
     def start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         x, s = super().start(d, rng, k)
-        theta, L = x[6], x[7]
+        theta, L = x[5], x[6]
         mouth = L * np.tan(theta)
         expo = 0.0 if k == 0 else float(rng.uniform(-0.7, 0.7))
-        x = np.concatenate([x[:6], [L, mouth, -4.0, expo]])
-        return x, np.concatenate([s[:6], [s[7], 0.1 * max(mouth, 1e-3), 1.0, 0.2]])
+        x = np.concatenate([x[:5], [L, mouth, -4.0, expo], x[-3:]])
+        st = np.concatenate([s[:5], [s[6], 0.1 * max(mouth, 1e-3), 1.0, 0.2], _fixed(3)])
+        return x, st
 
     def decode(self, X: Array, d: FitData) -> dict[str, Any]:
-        mouth = d.s * np.maximum(np.abs(X[:, None, 7]), 1e-4)
+        apex, u = self._axis(X, d)
+        mouth = d.s * np.maximum(np.abs(X[:, None, 6]), 1e-4)
         return {
-            "apex": _pos_dec(X[:, None, 0:3], d),
-            "direction": _dir(X[:, None, 3:6]),
-            "length": d.s * np.maximum(np.abs(X[:, None, 6]), 1e-3),
+            "apex": apex,
+            "direction": u,
+            "length": d.s * np.maximum(np.abs(X[:, None, 5]), 1e-3),
             "mouth_radius": mouth,
-            "neck_radius": mouth / (1.0 + np.exp(-np.clip(X[:, None, 8], -30, 30))),
-            "exponent": np.exp(np.clip(X[:, None, 9], -2.0, 2.0)),
+            "neck_radius": mouth / (1.0 + np.exp(-np.clip(X[:, None, 7], -30, 30))),
+            "exponent": np.exp(np.clip(X[:, None, 8], -2.0, 2.0)),
         }
 
     def finalize(self, kw: dict[str, Any], d: FitData) -> dict[str, Any]:
