@@ -10,6 +10,7 @@ import difflib
 import importlib
 import re
 import sys
+from contextlib import nullcontext
 
 import typer
 
@@ -19,6 +20,7 @@ except ImportError:  # pragma: no cover - depends on the installed typer
     from click import exceptions as click_exceptions
 
 from sctlearn import __version__
+from sctlearn.io.atomic import output_group
 
 app = typer.Typer(
     name="sctlearn",
@@ -169,6 +171,10 @@ def _usage_message(exc: click_exceptions.UsageError) -> str:
     return " ".join(exc.format_message().split())
 
 
+#: Commands whose files (``--out``, ``--plot``, ``--record``, meshes) are written as one group.
+GROUPED_OUTPUTS = frozenset({"segment", "fit", "run", "record", "rank", "kmp"})
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point.
 
@@ -177,7 +183,13 @@ def main(argv: list[str] | None = None) -> None:
     """
     args = sys.argv[1:] if argv is None else list(argv)
     try:
-        code = app(args=args, prog_name="sctlearn", standalone_mode=False)
+        # the output files of a writing command replace the old ones together or not at all
+        # (io.atomic.output_group); `demo` swaps a whole report folder in by itself
+        group = output_group() if args[:1] and args[0] in GROUPED_OUTPUTS else nullcontext()
+        with group as outputs:
+            code = app(args=args, prog_name="sctlearn", standalone_mode=False)
+            if outputs is not None and code not in (0, None):
+                outputs.discard()
     except click_exceptions.NoArgsIsHelpError as exc:
         # `sctlearn` or `sctlearn CMD` alone: show the help, as click would
         print(exc.format_message(), file=sys.stderr)

@@ -140,19 +140,21 @@ def recover_outputs(folder: str | os.PathLike[str]) -> None:
 
 
 @contextlib.contextmanager
-def output_group() -> Iterator[None]:
+def output_group() -> Iterator[_Group]:
     """Make every :func:`atomic_path` in the block part of one all-or-nothing output.
 
-    On success the files replace their targets together (journaled); on an exception none
-    does, and the temporaries are removed.
+    On success the files replace their targets together (journaled); on an exception, or
+    after ``group.discard()`` (a command that failed without raising), none does and the
+    temporaries are removed. Nested groups belong to the outermost one.
     """
-    if _GROUP.get() is not None:  # nested: the outer group commits
-        yield
+    outer = _GROUP.get()
+    if outer is not None:
+        yield outer
         return
     group = _Group()
     token = _GROUP.set(group)
     try:
-        yield
+        yield group
     except BaseException:
         group.discard()
         raise
