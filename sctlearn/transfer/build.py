@@ -16,8 +16,8 @@
   with their parameters, input mappings and constraints (and the transitions among the
   transferred states);
 * **transitions** from what opened the next segment in the demos: a contact or gripper event
-  with a force change of ≥ 7 N → a wrench predicate in the object frame, relative to the
-  state's start, at half the observed change (≥ 4.5 N, above the ±3 N noise); a trigger →
+  with a force change of ≥ 10 N → a wrench predicate in the object frame, relative to the
+  state's start, at half the observed change (≥ 6.5 N: two readings of the ±3 N noise differ by up to 6 N); a trigger →
   ``trigger: true``; otherwise the distance to the next segment's first poses; the last state
   exits on the trigger.
 
@@ -46,11 +46,11 @@ __all__ = ["BuiltSkill", "build_skill", "parse_select", "parse_transfer"]
 #: Surfaces/volumes that constrain orientation themselves (no extra DoF fix).
 ORIENTED_MODELS = ("Prismatic", "Planar", "AxialRotation")
 #: Force change (N) at a boundary that makes a wrench transition; below: distance.
-MIN_FORCE_EVENT = 7.0
+MIN_FORCE_EVENT = 10.0
 #: Fraction of the observed force change at which the wrench predicate fires.
 FORCE_MARGIN = 0.5
 #: Lowest wrench threshold (N): above the simulated ±3 N sensor noise.
-MIN_FORCE_THRESHOLD = 4.5
+MIN_FORCE_THRESHOLD = 6.5
 #: Orientation spread (rad) below which a position-only model gets an orientation DoF fix.
 MAX_ORIENTATION_SPREAD = math.radians(20.0)
 #: Extra range beyond the demonstrated extent of Line / Prismatic models.
