@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from sctlearn.kmp.kmp import KMP, check_phase
 from sctlearn.kmp.nullspace import PATTERNS, Adaptation, pattern_actions
+from sctlearn.kmp.orientation import OrientationMap
 from sctlearn.kmp.reference import Reference, gmm_reference
 
 __all__ = [
@@ -25,4 +26,5 @@ __all__ = [
     "PATTERNS",
     "Adaptation",
     "pattern_actions",
+    "OrientationMap",
 ]
