@@ -11,76 +11,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn.errors import ModelError, SkillError
+from sctlearn.errors import ModelError
 from sctlearn.sct._fast import euler_to_matrix, inv1, matrix_to_euler, rot_exp, rot_log
 from sctlearn.sct.feature import _Feature, _interp, _interp_batch, _reattach, _reattach_batch
-from sctlearn.sct.frames import EE_VARIANTS, FrameContext, FrameSpec, split_name
+from sctlearn.sct.frames import EE_VARIANTS, FrameContext, split_name
 from sctlearn.sct.model import ActiveConstraint, Skill
+from sctlearn.sct.refs import FrameValue, KwargRef
 from sctlearn.sct.validate import model_kwargs_names
 
 
-def _resolve_kwarg(
-    v: Any, ctx: FrameContext, attrs: dict[str, dict[str, Any]], ee: NDArray[np.float64]
-) -> Any:
-    if isinstance(v, FrameSpec):
-        return ctx.value(v, ee)
-    if isinstance(v, tuple) and v and isinstance(v[0], str):
-        tag = v[0]
-        if tag == "origin_position":
-            return ctx.pose(v[1], ee)[:3, 3].copy()
-        if tag == "origin_axis":
-            from sctlearn.sct.frames import AXES
-
-            H = ctx.pose(v[1], ee)
-            ax = str(v[2]).upper()
-            if ax not in AXES:
-                raise SkillError(f"Prismatic: unknown axis {v[2]!r} (valid: X, Y, Z, -X, -Y, -Z)")
-            i, s = AXES[ax]
-            return s * H[:3, i]
-        if tag == "origin_quaternion":
-            return se3.quaternions_from_matrices(ctx.pose(v[1], ee)[:3, :3])
-        if tag == "attribute":
-            ent, attr = split_name(v[1])
-            return attrs[ent][attr]
-    if isinstance(v, tuple):
-        return np.asarray(v, dtype=np.float64)
-    return v
-
-
-def _to_local(
-    spec: Any,
-    value: Any,
-    world2ref: NDArray[np.float64],
-    ctx: FrameContext,
-    ee: NDArray[np.float64],
-) -> Any:
-    """Express a frame-valued keyword (resolved in the world) in the model's reference frame."""
-    kind = None
-    if isinstance(spec, FrameSpec):
-        kind = "pose" if spec.axis is None else ("point" if spec.axis == "position" else "dir")
-    elif isinstance(spec, tuple) and spec and isinstance(spec[0], str):
-        kind = {"origin_position": "point", "origin_axis": "dir", "origin_quaternion": "quat"}.get(
-            spec[0]
-        )
-    if kind == "point":
-        return world2ref[:3, :3] @ value + world2ref[:3, 3]
-    if kind == "dir":
-        return world2ref[:3, :3] @ value
-    if kind == "pose":
-        return world2ref @ value
-    if kind == "quat":
-        return se3.quaternions_from_matrices(world2ref[:3, :3] @ ctx.pose(spec[1], ee)[:3, :3])
-    return value
-
-
-def _kwarg_dynamic(v: Any, skill: Skill) -> bool:
-    specs = []
-    if isinstance(v, FrameSpec):
-        specs = [v]
-    elif isinstance(v, tuple) and len(v) > 1 and isinstance(v[1], FrameSpec):
-        specs = [v[1]]
-    for s in specs:
-        for n in s.names():
+def _kwarg_dynamic(v: KwargRef, skill: Skill) -> bool:
+    """True when a keyword changes from one cycle to the next within a state (it reads EE, an
+    end-effector variant or an attached entity), so the model is rebuilt on every use."""
+    for spec in v.frames():
+        for n in spec.names():
             ent, _ = split_name(n)
             if n == "EE.START_OF_STATE":
                 continue  # constant within a state; the cache key includes the state entry
@@ -90,15 +34,6 @@ def _kwarg_dynamic(v: Any, skill: Skill) -> bool:
                 or (ent in skill.entities and skill.entities[ent].attached)
             ):
                 return True
-    return False
-
-
-def _kwarg_moves(v: Any, ctx: FrameContext) -> bool:
-    """True when a keyword value is a frame reference that moves with EE."""
-    if isinstance(v, FrameSpec):
-        return ctx.moves_with_ee(v)
-    if isinstance(v, tuple) and len(v) > 1 and isinstance(v[1], FrameSpec):
-        return ctx.moves_with_ee(v[1])
     return False
 
 
@@ -219,10 +154,10 @@ class _Model(_Constraint):
         self.cls = get_model_class(ac.model)
         self.kwargs = model_kwargs_names(self.cls.name, ac.kwargs)
         self.dynamic = any(_kwarg_dynamic(v, skill) for v in self.kwargs.values()) or (
-            ac.reference is not None and _kwarg_dynamic(ac.reference, skill)
+            ac.reference is not None and _kwarg_dynamic(FrameValue(ac.reference), skill)
         )
         # one model for every pose of a batch unless a keyword or the reference follows EE
-        self.per_pose = any(_kwarg_moves(v, ctx) for v in self.kwargs.values()) or (
+        self.per_pose = any(v.moves_with_ee(ctx.attached) for v in self.kwargs.values()) or (
             ac.reference is not None and ctx.moves_with_ee(ac.reference)
         )
         self.attrs = attrs
@@ -243,10 +178,10 @@ class _Model(_Constraint):
         """The model with its frame keywords resolved with EE = ``H`` (cached unless dynamic)."""
         key = self.version_of()
         if self._model is None or self.dynamic or key != self._key:
-            kw = {k: _resolve_kwarg(v, self.ctx, self.attrs, H) for k, v in self.kwargs.items()}
+            kw = {k: v.resolve(self.ctx, H, self.attrs) for k, v in self.kwargs.items()}
             ref = self._ref(H)
             if ref is not None:
-                kw = {k: _to_local(self.kwargs[k], kw[k], ref[1], self.ctx, H) for k in kw}
+                kw = {k: self.kwargs[k].to_local(kw[k], ref[1], self.ctx, H) for k in self.kwargs}
             if self.ac.projection is not None:
                 kw["projection"] = self.ac.projection
             ori = kw.get("orientation")

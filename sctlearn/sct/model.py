@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from sctlearn.errors import SkillError
 from sctlearn.sct._issues import Issue
 from sctlearn.sct.frames import EE_VARIANTS, WORLD_NAMES, FrameSpec, split_name
+from sctlearn.sct.refs import Attribute
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -280,8 +281,8 @@ def _plain(obj: Any) -> Any:
 def _kwarg_label(v: Any) -> str:
     if isinstance(v, FrameSpec):
         return v.label()
-    if isinstance(v, tuple) and v and v[0] == "attribute":
-        return str(v[1])
+    if isinstance(v, Attribute):
+        return v.label()
     if isinstance(v, tuple):
         return "[" + ", ".join(f"{x:g}" for x in v) + "]"
     if isinstance(v, float):

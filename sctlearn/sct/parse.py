@@ -30,6 +30,7 @@ from sctlearn.sct.model import (
     Transition,
 )
 from sctlearn.sct.odb import library_dir
+from sctlearn.sct.refs import Attribute
 
 __all__ = ["resolve_skill_path"]
 
@@ -336,7 +337,7 @@ def _parse_kwarg(v: Any, path: str, issues: Issues) -> Any:
             if not isinstance(a, str) or "." not in a:
                 issues.error(f"{path}.attribute", f"expected 'entity.attribute_name', got {a!r}")
                 return None
-            return ("attribute", a)
+            return Attribute.parse(a)
         issues.error(
             path,
             "expected a number, a list, a frame {origin_frame: ...} or {attribute: entity.name}",

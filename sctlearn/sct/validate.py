@@ -25,10 +25,11 @@ from sctlearn.errors import (
 )
 from sctlearn.sct._issues import Issue, Issues
 from sctlearn.sct.flatten import _Loader
-from sctlearn.sct.frames import AXES, EE_VARIANTS, WORLD_NAMES, FrameSpec, split_name
+from sctlearn.sct.frames import EE_VARIANTS, WORLD_NAMES, FrameSpec, split_name
 from sctlearn.sct.model import ActiveConstraint, Predicate, Skill, _iter_frames
 from sctlearn.sct.odb import ObjectDatabase
 from sctlearn.sct.parse import resolve_skill_path
+from sctlearn.sct.refs import Attribute, Constant, KwargRef, model_kwargs
 
 __all__ = ["check_skill", "load_skill", "model_kwargs_names"]
 
@@ -43,20 +44,11 @@ def _moves_with_ee(spec: FrameSpec, skill: Skill) -> bool:
     return es is not None and es.attached
 
 
-def model_kwargs_names(model: str, kwargs: dict[str, Any]) -> dict[str, Any]:
-    """Rename skill-file keyword forms to the model's constructor names (Cone ``point`` → ``apex``;
-    Prismatic ``origin``/``axis`` → ``point``, ``direction``, ``orientation``)."""
-    kw = dict(kwargs)
-    low = model.replace("_", "").lower()
-    if low == "cone" and "point" in kw and "apex" not in kw:
-        kw["apex"] = kw.pop("point")
-    if low == "prismatic" and "origin" in kw:
-        origin = kw.pop("origin")
-        axis = kw.pop("axis", "X")
-        kw["point"] = ("origin_position", origin)
-        kw["direction"] = ("origin_axis", origin, axis)
-        kw.setdefault("orientation", ("origin_quaternion", origin))
-    return kw
+def model_kwargs_names(model: str, kwargs: dict[str, Any]) -> dict[str, KwargRef]:
+    """Typed constructor keywords of ``model`` (its declared name) from a skill's kwargs: the
+    model-specific forms of :data:`sctlearn.sct.refs.SKILL_FORMS` (Cone ``point`` → ``apex``;
+    Prismatic ``origin``/``axis`` → ``point``, ``direction``, ``orientation``) applied."""
+    return model_kwargs(model, kwargs)
 
 
 def _check_semantics(skill: Skill, odb: ObjectDatabase | None, issues: Issues) -> None:
@@ -146,9 +138,13 @@ def _check_model(
     except ModelError as exc:
         issues.error(f"{p}.name", str(exc))
         return
-    kw = model_kwargs_names(cls.name, c.kwargs)
+    try:
+        kw: dict[str, Any] = dict(model_kwargs_names(cls.name, c.kwargs))
+    except SkillError as exc:
+        issues.error(f"{p}.kwargs", str(exc))
+        return
     if c.projection is not None:
-        kw["projection"] = c.projection
+        kw["projection"] = Constant(c.projection)
     try:
         sig = inspect.signature(cls.__init__)
     except (TypeError, ValueError):
@@ -177,8 +173,8 @@ def _check_model(
             issues.error(f"{p}.kwargs", f"{cls.name} needs parameter {k!r}")
     _try_model(cls, kw, p, issues)
     for k, v in c.kwargs.items():
-        if isinstance(v, tuple) and v and v[0] == "attribute":
-            ent, attr = split_name(v[1])
+        if isinstance(v, Attribute):
+            ent, attr = v.entity, v.name
             es = skill.entities.get(ent)
             if es is None:
                 issues.error(f"{p}.kwargs.{k}", f"unknown entity {ent!r}")
@@ -191,33 +187,9 @@ def _check_model(
                 issues.error(f"{p}.kwargs.{k}", f"class {es.cls} has no attribute {attr!r}")
 
 
-def _dummy(v: Any) -> Any:
-    """Stand-in for a frame-valued keyword so numeric parameters can be checked statically."""
-    if isinstance(v, FrameSpec):
-        if v.axis == "position":
-            return np.zeros(3)
-        if v.axis is not None:
-            i, s = AXES[v.axis]
-            return s * np.eye(3)[i]
-        return np.eye(4)
-    if isinstance(v, tuple) and v and isinstance(v[0], str):
-        tag = v[0]
-        if tag == "origin_position":
-            return np.zeros(3)
-        if tag == "origin_axis":
-            return np.array([1.0, 0.0, 0.0])
-        if tag == "origin_quaternion":
-            return np.array([0.0, 0.0, 0.0, 1.0])
-        if tag == "attribute":
-            return 1.0
-    if isinstance(v, tuple):
-        return np.asarray(v, dtype=np.float64)
-    return v
-
-
 def _try_model(cls: type, kw: dict[str, Any], p: str, issues: Issues) -> None:
     """Instantiate the model with frame keywords replaced by stand-ins; report bad numbers."""
-    args = {k: _dummy(v) for k, v in kw.items()}
+    args = {k: v.placeholder() for k, v in kw.items()}
     if isinstance(args.get("orientation"), np.ndarray) and args["orientation"].shape == (4, 4):
         args["orientation"] = (
             None if hasattr(cls, "orientation_from_pose") else np.array([0.0, 0, 0, 1])
