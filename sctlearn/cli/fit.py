@@ -12,8 +12,10 @@ from rich.table import Table
 
 from sctlearn.cli import _io_options as io_opt
 from sctlearn.cli._common import console, emit_json, handle_errors, progress
+from sctlearn.constraints.base import BETA
 from sctlearn.errors import ArgumentError
 from sctlearn.io.atomic import write_json
+from sctlearn.se3 import ALPHA
 
 __all__ = ["register", "fit"]
 
@@ -102,10 +104,10 @@ def fit(
     ] = 20,
     alpha: Annotated[
         float, typer.Option("--alpha", help="Metres per radian in the pose distance (eq. 6.1).")
-    ] = 0.2,
+    ] = ALPHA,
     beta: Annotated[
         float, typer.Option("--beta", help="Weight of the volume in the volume cost (eq. 6.3).")
-    ] = 0.4,
+    ] = BETA,
     seed: Annotated[int, typer.Option("--seed", help="Random seed (same seed, same fits).")] = 0,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Worker processes.")] = 1,
     volume_projection: Annotated[

@@ -30,7 +30,10 @@ __all__ = ["ConstraintModel", "register", "get_model_class", "model_names", "fro
 
 _REGISTRY: dict[str, type[ConstraintModel]] = {}
 
+#: How a volume model projects poses (§6.2.2): onto its surface, or pulls them inside/outside.
 PROJECTIONS = ("surface", "inside", "outside")
+#: Weight of the volume in the volume cost (thesis eq. 6.3, §6.4.1).
+BETA = 0.4
 
 
 class ConstraintModel(ABC):

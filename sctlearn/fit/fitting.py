@@ -21,10 +21,11 @@ from numpy.typing import NDArray
 from sctlearn import se3
 from sctlearn.constraints import ConstraintModel, get_model_class
 from sctlearn.constraints import _kernels as K
-from sctlearn.constraints.base import check_projection
+from sctlearn.constraints.base import BETA, check_projection
 from sctlearn.errors import ArgumentError, FitError
 from sctlearn.fit.cmaes import minimize_lockstep
 from sctlearn.fit.specs import FitData, ModelSpec, _RevolutionSpec, check_spread, get_spec
+from sctlearn.se3 import ALPHA
 
 __all__ = [
     "ALPHA",
@@ -43,9 +44,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-#: Defaults of §6.4.1.
-ALPHA = 0.2
-BETA = 0.4
+#: Defaults of §6.4.1 (α and β are defined once, in se3 and constraints).
 RESTARTS = 20
 
 

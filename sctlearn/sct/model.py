@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sctlearn.constraints.base import PROJECTIONS
 from sctlearn.errors import SkillError
 from sctlearn.sct._issues import Issue
 from sctlearn.sct.frames import EE_VARIANTS, WORLD_NAMES, FrameSpec, split_name
@@ -62,7 +63,6 @@ KNOWN_PARAMETERS = (
     "velocity_limit_mode",
 )
 DISTANCE_FUNCTIONS = ("EuclideanDistance", "Displacement", "TiltAngle")
-PROJECTIONS = ("surface", "inside", "outside")
 FUNCTIONAL_MAPPINGS = ("pour",)
 FUNCTIONAL_CONSTRAINTS = ("tilt_towards",)
 
