@@ -48,11 +48,11 @@ def _print_summary(summary: Any) -> None:
     for col in (
         "task",
         "segments",
-        "chosen models (surface/volume)",
-        "top transferred states",
-        "success learned (sm/EMG)",
-        "success library (sm/EMG)",
-        "median time (library)",
+        "models (surface/volume)",
+        "transferred",
+        "learned (sm/EMG)",
+        "library (sm/EMG)",
+        "median",
         "shared/direct",
     ):
         table.add_column(col)
@@ -62,21 +62,17 @@ def _print_summary(summary: Any) -> None:
 
     for t in summary.tasks:
         models = ", ".join(f"{m['surface'] or '—'}/{m['volume'] or '—'}" for m in t.models)
-        top = (
-            ", ".join(str(b["state"]) for b in t.top_transferred)
-            if t.top_transferred
-            else "n/a in this version"
-        )
+        top = ", ".join(str(b["state"]) for b in t.top_transferred) if t.top_transferred else "n/a"
         cells = {}
         for role in ("learned", "library"):
             sm, emg = t.trials.get(f"{role}/spacemouse"), t.trials.get(f"{role}/emg")
             cells[role] = (
-                "n/a in this version"
+                "n/a"
                 if sm is None
                 else f"{pct(sm['success_rate'])}/{pct(emg['success_rate'] if emg else None)}"
             )
-        lib = t.trials.get("library/spacemouse") or {}
-        med = lib.get("median_time_s")
+        sm = t.trials.get("learned/spacemouse") or t.trials.get("library/spacemouse") or {}
+        med = sm.get("median_time_s")
         ratio = t.shared_direct_ratio.get("learned") or t.shared_direct_ratio.get("library")
         table.add_row(
             t.task,
@@ -89,6 +85,12 @@ def _print_summary(summary: Any) -> None:
             "—" if ratio is None else f"{ratio:.2f}",
         )
     con.print(table)
+    con.print(
+        "models: suggested per segment; transferred: best library state per segment (L_IM+AC); "
+        "learned/library: success rate of the spacemouse / EMG trials; median: spacemouse time "
+        "of the learned (else library) skill; shared/direct: that median over direct control; "
+        "n/a: not available in this version."
+    )
     con.print(f"report: open {Path(summary.out) / 'index.html'} ({summary.wall_seconds:.0f} s)")
 
 
