@@ -31,34 +31,58 @@ from scipy.signal import find_peaks
 
 from sctlearn.errors import SegmentationError
 from sctlearn.io.demonstration import Demonstration
+from sctlearn.se3 import so3_log
+from sctlearn.segment.noise import smoothed_noise_std, white_noise_std
 
 __all__ = [
     "Candidate",
     "SIGNALS",
     "PRIORITY",
+    "FAMILY",
     "PathCurvature",
     "path_speed",
+    "pose_speed",
+    "slowest_middle",
     "path_curvature",
     "curvature_candidates",
     "contact_state",
     "contact_candidates",
+    "wrench_informative",
+    "NOISE_CONTRAST_FACTOR",
     "event_candidates",
     "enforce_min_length",
 ]
 
-#: Candidate signals. Consensus matches candidates of the same signal only.
+#: Candidate signals, in priority order.
 SIGNALS = (
     "trigger",
     "gripper_close",
     "gripper_open",
     "contact_on",
     "contact_off",
+    "contact_change",
     "curvature",
+    "orientation",
 )
 
 #: Priority when two candidates compete for one place (lower wins): discrete events are
-#: exact, contact edges are sharper in time than a turn of the path.
+#: exact, contact edges are sharper in time than a turn of the path; the position curvature
+#: comes before the combined pose turn (which also sees every translation corner).
 PRIORITY = {s: i for i, s in enumerate(SIGNALS)}
+
+#: Consensus matches candidates of the same family: one physical change can show as a turn
+#: of the position path, of the combined pose path or of the motion direction inside a
+#: contact, depending on the demo (a slightly different grip, a stop just before contact).
+FAMILY = {
+    "trigger": "trigger",
+    "gripper_close": "gripper_close",
+    "gripper_open": "gripper_open",
+    "contact_on": "contact_on",
+    "contact_off": "contact_off",
+    "contact_change": "turn",
+    "curvature": "turn",
+    "orientation": "turn",
+}
 
 
 @dataclass(frozen=True)
@@ -91,6 +115,10 @@ class Candidate:
             "time": round(self.time, 6),
             "strength": round(self.strength, 6),
         }
+
+
+#: Automatic contact detection needs a force contrast of at least this many noise levels.
+NOISE_CONTRAST_FACTOR = 10.0
 
 
 def _sigma_samples(t: NDArray[np.float64], seconds: float) -> float:
@@ -226,8 +254,8 @@ def curvature_candidates(
         one turn; the most prominent is kept).
 
     speed_smooth : float
-        Gaussian smoothing (s) of the positions for the speed used to place the boundary in
-        time, default 0.1 s.
+        Gaussian smoothing (s) of the poses for the speed (:func:`pose_speed`, eq. 6.1: a
+        rotation counts as motion) used to place the boundary in time, default 0.1 s.
 
     Returns
     -------
@@ -248,7 +276,7 @@ def curvature_candidates(
         prominence=np.deg2rad(min_turn_deg),
         distance=max(1, int(round(min_distance / step))),
     )
-    speed = path_speed(demo, speed_smooth)
+    speed = pose_speed(demo, speed_smooth)
     out = []
     m = pc.node_index.shape[0]
     for k, prom in zip(peaks, props["prominences"], strict=True):
@@ -257,14 +285,48 @@ def curvature_candidates(
         # pause further along the stroke, beyond one node, does not pull it)
         a = int(pc.node_index[max(k - 1, 0)])
         b = int(pc.node_index[min(k + 1, m - 1)])
-        v = speed[a : b + 1]
-        low = v <= v.min() + 0.15 * (v.max() - v.min())
-        j = int(np.argmin(v))
-        lo = j - int(np.argmin(low[j::-1])) + 1 if not low[: j + 1].all() else 0
-        hi = j + int(np.argmin(low[j:])) if not low[j:].all() else len(v)
-        idx = a + (lo + hi - 1) // 2
+        idx = slowest_middle(speed, a, b)
         out.append(Candidate(demo_index, idx, float(demo.t[idx]), "curvature", float(prom)))
     return out
+
+
+def slowest_middle(speed: NDArray[np.float64], a: int, b: int) -> int:
+    """Middle of the slowest stretch of ``speed[a:b+1]`` (within 15 % of its range above the
+    minimum): where a turn between the samples ``a`` and ``b`` happens (a pause there puts it
+    in the middle of the pause)."""
+    v = speed[a : b + 1]
+    low = v <= v.min() + 0.15 * (v.max() - v.min())
+    j = int(np.argmin(v))
+    lo = j - int(np.argmin(low[j::-1])) + 1 if not low[: j + 1].all() else 0
+    hi = j + int(np.argmin(low[j:])) if not low[j:].all() else len(v)
+    return a + (lo + hi - 1) // 2
+
+
+def pose_speed(demo: Demonstration, time_smooth: float, alpha: float = 0.2) -> NDArray[np.float64]:
+    """Speed of the pose in the distance of eq. 6.1, ``‖v‖ + α‖ω‖`` (m/s, α in m/rad), from
+    poses smoothed in time (Gaussian, ``time_smooth`` s); ``‖v‖`` for position-only demos.
+
+    A pure rotation is motion, not a pause: the position curvature places a turn at the
+    slowest stretch of this speed, so a turn followed by a rotation is placed where the
+    translation stops, not in the middle of the rotation. The angular part counts only above
+    three times its own noise level (estimated from the recording), so orientation noise
+    does not blur the slow stretches of a translation."""
+    v = path_speed(demo, time_smooth)
+    if not demo.has_orientation or demo.n < 3:
+        return v
+    R = demo.poses[:, :3, :3]
+    inc = so3_log(np.einsum("nij,nkj->nik", R[1:], R[:-1]))
+    rho = np.concatenate([np.zeros((1, 3)), np.cumsum(inc, axis=0)], axis=0)
+    sig = _sigma_samples(demo.t, time_smooth)
+    dt = float(np.median(np.diff(demo.t)))
+    rs = gaussian_filter1d(rho, sig, axis=0, mode="nearest") if sig > 0 else rho
+    w = np.linalg.norm(np.gradient(rs, demo.t, axis=0), axis=1)
+    r = int(np.ceil(4 * max(sig, 1.0))) + 2
+    imp = np.zeros(2 * r + 1)
+    imp[r] = 1.0
+    g = np.gradient(gaussian_filter1d(imp, sig, mode="nearest") if sig > 0 else imp, dt)
+    noise = float(np.linalg.norm(white_noise_std(rho))) * float(np.sqrt(np.sum(g**2)))
+    return v + alpha * np.maximum(w - 3.0 * noise, 0.0)
 
 
 def path_speed(demo: Demonstration, time_smooth: float) -> NDArray[np.float64]:
@@ -315,6 +377,8 @@ def contact_state(
     time_smooth: float = 0.03,
     min_contrast: float = 2.0,
     min_duration: float = 0.2,
+    min_gap: float | None = None,
+    noise_factor: float = NOISE_CONTRAST_FACTOR,
 ) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
     """Contact state from the force magnitude ``‖f‖`` with hysteresis.
 
@@ -329,9 +393,19 @@ def contact_state(
     time_smooth : float
         Gaussian smoothing of ``‖f‖`` in time (s), default 30 ms.
     min_contrast : float
-        With automatic thresholds, no contact is detected unless ``c - b`` ≥ this (N).
+        With automatic thresholds, no contact is detected unless ``c - b`` ≥ this (N) and
+        ≥ ``noise_factor`` × the noise of the smoothed ``‖f‖`` (estimated from the recording,
+        :func:`~sctlearn.segment.noise.white_noise_std`): the release threshold is then at
+        least ``0.2 · noise_factor`` = 2 noise levels above the baseline, so noise alone
+        does not flicker across it.
     min_duration : float
-        Contacts and gaps shorter than this (s) are ignored.
+        Contacts shorter than this (s) are ignored.
+    min_gap : float, optional
+        Gaps between contacts shorter than this (s) are filled (one physical contact whose
+        force dips below the release threshold for a moment): the pipeline passes the
+        minimum segment length. Default: ``min_duration``.
+    noise_factor : float
+        See ``min_contrast``, default :data:`NOISE_CONTRAST_FACTOR`.
 
     Returns
     -------
@@ -345,19 +419,37 @@ def contact_state(
         raise SegmentationError(f"{demo.source.path or 'demo'}: no wrench for contact detection")
     f = np.linalg.norm(demo.wrench[:, :3], axis=1)
     sig = _sigma_samples(demo.t, time_smooth)
+    noise = smoothed_noise_std(float(white_noise_std(f)), sig)
     if sig > 0:
         f = gaussian_filter1d(f, sig, mode="nearest")
     if on is None or off is None:
         b, c = np.percentile(f, [5, 99])
-        if c - b < min_contrast:
+        if c - b < max(min_contrast, noise_factor * noise):
             return np.zeros(demo.n, dtype=bool), f, float("nan"), float("nan")
         on = b + 0.3 * (c - b) if on is None else on
         off = b + 0.2 * (c - b) if off is None else off
     if off > on:
         raise SegmentationError(f"contact thresholds: off ({off}) must not exceed on ({on})")
     state = _hysteresis(f, float(on), float(off))
-    state = _debounce(state, demo.t, min_duration, min_duration)
+    state = _debounce(state, demo.t, min_duration, min_duration if min_gap is None else min_gap)
     return state, f, float(on), float(off)
+
+
+def wrench_informative(demo: Demonstration) -> tuple[bool, str]:
+    """Whether a demo's wrench can carry contact information
+    (:func:`sctlearn.io.checks.check_wrench`, without its warning).
+
+    Returns
+    -------
+    ok : bool
+        False when there is no wrench, or it is all zero, constant or held at one value.
+    reason : str
+        ``"no wrench"``, ``"all zero"``, ``"constant"``, ``"held"`` or ``""``.
+    """
+    from sctlearn.io.checks import check_wrench
+
+    res = check_wrench(demo, warn=False)
+    return res.informative, res.reason
 
 
 def contact_candidates(
@@ -437,23 +529,51 @@ def event_candidates(demo: Demonstration, demo_index: int = 0) -> list[Candidate
     return out
 
 
-def _rank(c: Candidate) -> tuple[int, float]:
-    return PRIORITY[c.signal], -c.strength
+#: Rank of a family when candidates compete (lower wins); inside the ``turn`` family the
+#: strength (turning angle, rad, for all three signals) decides.
+FAMILY_RANK = {
+    "trigger": 0,
+    "gripper_close": 1,
+    "gripper_open": 2,
+    "contact_on": 3,
+    "contact_off": 4,
+    "turn": 5,
+}
+
+
+def _rank(c: Candidate) -> tuple[int, float, int]:
+    return FAMILY_RANK[FAMILY[c.signal]], -c.strength, PRIORITY[c.signal]
 
 
 def enforce_min_length(
-    candidates: Iterable[Candidate], t: NDArray[np.float64], min_length: float
+    candidates: Iterable[Candidate],
+    t: NDArray[np.float64],
+    min_length: float,
+    dropped: list[tuple[Candidate, str]] | None = None,
 ) -> list[Candidate]:
     """Keep candidates at least ``min_length`` seconds from each other and from both ends.
 
-    Competing candidates are resolved by :data:`PRIORITY`, then strength. Returns them sorted
-    by index.
+    Competing candidates are resolved by :data:`FAMILY_RANK` (events, then contact edges,
+    then turns), then strength, then :data:`PRIORITY`. Returns them sorted
+    by index. With ``dropped``, each discarded candidate is appended with the reason.
     """
     kept: list[Candidate] = []
     t0, t1 = float(t[0]), float(t[-1])
     for c in sorted(candidates, key=_rank):
         if c.time - t0 < min_length or t1 - c.time < min_length:
+            if dropped is not None:
+                end = "start" if c.time - t0 < min_length else "end"
+                dropped.append((c, f"within the minimum length {min_length:g} s of the {end}"))
             continue
-        if all(abs(c.time - k.time) >= min_length for k in kept):
+        rival = next((k for k in kept if abs(c.time - k.time) < min_length), None)
+        if rival is None:
             kept.append(c)
+        elif dropped is not None:
+            dropped.append(
+                (
+                    c,
+                    f"within {min_length:g} s of a stronger {rival.signal} candidate at "
+                    f"{rival.time:.2f} s (minimum segment length)",
+                )
+            )
     return sorted(kept, key=lambda c: c.index)

@@ -209,6 +209,10 @@ class SegmentDocument:
     alignment : dict
         ``reference`` (medoid index), ``features``, ``costs`` (pairwise DTW cost matrix per
         aligned step), ``outliers`` and ``phase`` knots per demo (``{"index", "s"}``).
+    explanation : dict, optional
+        With ``segment_demonstrations(..., explain=True)`` (``sctlearn segment --explain``):
+        every candidate of every demo, whether consensus kept or dropped it and why (stored
+        as ``"explain"``; see ``docs/segment.md``).
     base_dir : Path, optional
         Directory the document was read from; relative demo paths are also tried there.
     """
@@ -219,6 +223,7 @@ class SegmentDocument:
     method: str = "auto"
     params: dict[str, Any] = field(default_factory=dict)
     alignment: dict[str, Any] = field(default_factory=dict)
+    explanation: dict[str, Any] | None = None
     base_dir: Path | None = None
     _demos: list[Demonstration] | None = field(default=None, repr=False)
 
@@ -360,6 +365,7 @@ class SegmentDocument:
             "segments": [s.to_dict() for s in self.segments],
             "boundaries": [b.to_dict() for b in self.boundaries],
             "alignment": dict(self.alignment),
+            **({"explain": self.explanation} if self.explanation is not None else {}),
         }
 
     @classmethod
@@ -391,6 +397,7 @@ class SegmentDocument:
             method=str(d.get("method", "auto")),
             params=dict(d.get("params", {})),
             alignment=dict(d.get("alignment", {})),
+            explanation=d.get("explain"),
         )
         doc.validate(where)
         return doc

@@ -13,25 +13,45 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from sctlearn.errors import DataWarning, SegmentationError
+import numpy as np
+
+from sctlearn import se3
+from sctlearn.errors import DataWarning, SegmentationError, UninformativeWrenchWarning
 from sctlearn.io.demonstration import Demonstration
 from sctlearn.segment.align import align
 from sctlearn.segment.candidates import (
+    FAMILY,
     Candidate,
     contact_candidates,
+    contact_state,
     curvature_candidates,
     enforce_min_length,
     event_candidates,
+    wrench_informative,
 )
-from sctlearn.segment.consensus import consensus, single_demo_boundaries
+from sctlearn.segment.changepoints import contact_change_candidates
+from sctlearn.segment.consensus import Decision, consensus, single_demo_boundaries
 from sctlearn.segment.document import Segment, SegmentDocument, demo_record
+from sctlearn.segment.orientation import orientation_candidates
 
 __all__ = ["METHODS", "segment_demonstrations", "detect_candidates"]
 
 log = logging.getLogger(__name__)
 
-#: Segmentation methods: which candidate signals are used.
-METHODS = ("curvature", "contact", "events", "auto")
+#: Segmentation methods: which candidate signals are used (``auto``: all of them).
+METHODS = ("curvature", "orientation", "contact", "contact_change", "events", "auto")
+
+#: Signal groups of :func:`detect_candidates`, in the order ``auto`` runs them.
+GROUPS = ("curvature", "orientation", "contact", "contact_change", "events")
+
+#: Families (consensus) each group can produce.
+GROUP_FAMILIES = {
+    "curvature": {"turn"},
+    "orientation": {"turn"},
+    "contact": {"contact_on", "contact_off"},
+    "contact_change": {"turn"},
+    "events": {"gripper_close", "gripper_open", "trigger"},
+}
 
 #: Default consensus window, as a fraction of the reference demo's duration.
 DEFAULT_WINDOW_FRACTION = 0.10
@@ -65,13 +85,34 @@ def _check_inputs(demos: Sequence[Demonstration], method: str, min_length: float
             f"demonstrations shorter than two minimum segment lengths (2 x {min_length:g} s): "
             + ", ".join(short)
         )
-    if method == "contact":
+    if method in ("contact", "contact_change"):
         missing = [_name(d, i) for i, d in enumerate(demos) if d.wrench is None]
         if missing:
             raise SegmentationError(
-                "--method contact needs a wrench (force/torque) in every demonstration; "
+                f"--method {method} needs a wrench (force/torque) in every demonstration; "
                 f"none in: {', '.join(missing)}"
             )
+        if not any(wrench_informative(d)[0] for d in demos):
+            raise SegmentationError(
+                f"--method {method}: the wrench is zero or constant in every demonstration "
+                "(no contact information); use --method auto, curvature or orientation"
+            )
+    if method == "orientation" and not any(d.has_orientation for d in demos):
+        raise SegmentationError(
+            "--method orientation needs orientations; every demonstration is position-only "
+            "(use --method curvature)"
+        )
+    if method == "events":
+        if not any(_has_events(d) for d in demos):
+            raise SegmentationError(
+                "--method events needs a gripper or trigger signal; none in any "
+                f"demonstration ({', '.join(_name(d, i) for i, d in enumerate(demos))}); "
+                "use --method auto"
+            )
+
+
+def _has_events(d: Demonstration) -> bool:
+    return d.gripper is not None or len(d.triggers) > 0
 
 
 def detect_candidates(
@@ -81,16 +122,57 @@ def detect_candidates(
     *,
     curvature_options: dict[str, Any] | None = None,
     contact_options: dict[str, Any] | None = None,
+    orientation_options: dict[str, Any] | None = None,
+    min_length: float = 0.5,
 ) -> list[Candidate]:
-    """All candidates of one demo for the signal groups ``curvature``, ``contact``, ``events``."""
+    """All candidates of one demo for the signal groups of :data:`GROUPS`.
+
+    ``contact`` and ``contact_change`` share one contact state (:func:`contact_state` with
+    ``contact_options``; gaps shorter than ``min_length`` are filled: one physical contact).
+    ``orientation`` options default to the curvature's ``min_turn_deg``.
+    """
     out: list[Candidate] = []
+    copts = dict(contact_options or {})
+    copts.setdefault("min_gap", min_length)
     if "curvature" in signals:
         out += curvature_candidates(demo, demo_index, **(curvature_options or {}))
+    if "orientation" in signals:
+        oopts = dict(orientation_options or {})
+        if curvature_options and "min_turn_deg" in curvature_options:
+            oopts.setdefault("min_turn_deg", curvature_options["min_turn_deg"])
+        out += orientation_candidates(demo, demo_index, **oopts)
     if "contact" in signals:
-        out += contact_candidates(demo, demo_index, **(contact_options or {}))
+        out += contact_candidates(demo, demo_index, **copts)
+    if "contact_change" in signals:
+        state = contact_state(demo, **copts)[0]
+        turn = (curvature_options or {}).get("min_turn_deg", 20.0)
+        out += contact_change_candidates(
+            demo, demo_index, min_length=min_length, min_turn_deg=turn, state=state
+        )
     if "events" in signals:
         out += event_candidates(demo, demo_index)
     return out
+
+
+def _demo_groups(
+    demos: Sequence[Demonstration], method: str
+) -> tuple[list[list[str]], dict[int, str]]:
+    """Per demo, the signal groups to run; and per demo, why contact signals are off."""
+    wanted = list(GROUPS) if method == "auto" else [method]
+    groups: list[list[str]] = []
+    off: dict[int, str] = {}
+    for i, d in enumerate(demos):
+        g = list(wanted)
+        ok, why = wrench_informative(d)
+        if not ok:
+            off[i] = why
+            g = [x for x in g if x not in ("contact", "contact_change")]
+        if not d.has_orientation:
+            g = [x for x in g if x != "orientation"]
+        if not _has_events(d):
+            g = [x for x in g if x != "events"]
+        groups.append(g)
+    return groups, off
 
 
 def segment_demonstrations(
@@ -103,6 +185,8 @@ def segment_demonstrations(
     records: Sequence[dict[str, Any]] | None = None,
     curvature_options: dict[str, Any] | None = None,
     contact_options: dict[str, Any] | None = None,
+    orientation_options: dict[str, Any] | None = None,
+    explain: bool = False,
     max_samples: int = 300,
     sakoe_chiba_radius: float | None = None,
     backend: str = "numpy",
@@ -159,22 +243,28 @@ def segment_demonstrations(
     if records is not None and len(records) != h:
         raise SegmentationError(f"{len(records)} demo records for {h} demonstrations")
 
-    signals: list[str]
+    groups, off = _demo_groups(demos, method)
+    for i, why in off.items():
+        if why != "no wrench" or method in ("contact", "contact_change"):
+            warnings.warn(
+                f"{_name(demos[i], i)}: wrench is {why} (no contact information); contact "
+                "signals are off for this demo",
+                UninformativeWrenchWarning,
+                stacklevel=2,
+            )
     if method == "auto":
-        signals = ["curvature", "events"]
-        lacking = [_name(d, i) for i, d in enumerate(demos) if d.wrench is None]
-        if not lacking:
-            signals.insert(1, "contact")
-        elif len(lacking) < h:
+        lacking = [_name(demos[i], i) for i, why in off.items() if why == "no wrench"]
+        if lacking and len(lacking) < h:
             warnings.warn(
                 f"contact candidates skipped: no wrench in {', '.join(lacking)}",
                 DataWarning,
                 stacklevel=2,
             )
-    else:
+    signals = [g for g in GROUPS if any(g in gr for gr in groups)]
+    if method != "auto":
         signals = [method]
     if features is None:
-        features = ("position", "wrench") if "contact" in signals else ("position",)
+        features = _default_features(demos, groups, contact_options, min_length)
     if h == 1:
         warnings.warn(
             "only one demonstration: consensus is off, every candidate becomes a boundary "
@@ -204,18 +294,43 @@ def segment_demonstrations(
     win_phase = win_s / ref.duration
 
     cands = []
+    early: list[list[tuple[Candidate, str]]] = []
     for i, d in enumerate(demos):
         c = detect_candidates(
-            d, i, signals, curvature_options=curvature_options, contact_options=contact_options
+            d,
+            i,
+            groups[i],
+            curvature_options=curvature_options,
+            contact_options=contact_options,
+            orientation_options=orientation_options,
+            min_length=min_length,
         )
-        cands.append(enforce_min_length(c, d.t, min_length))
+        dropped: list[tuple[Candidate, str]] = []
+        cands.append(enforce_min_length(c, d.t, min_length, dropped))
+        early.append(dropped)
         if progress is not None:
             progress("candidates", i + 1, h)
     times = [d.t for d in demos]
+    available = [set().union(*(GROUP_FAMILIES[g] for g in gr)) if gr else set() for gr in groups]
+    decisions: list[list[Decision]] = []
     if h == 1:
         boundaries = single_demo_boundaries(cands[0], al.phase[0], demos[0].t)
+        decisions = [[Decision(c, float(al.phase[0][c.index])) for c in cands[0]]]
+        for dd in decisions[0]:
+            dd.status, dd.reason = "kept", "single demonstration: every candidate is kept"
     else:
-        boundaries = consensus(cands, al.phase, times, window=win_phase, min_length=min_length)
+        boundaries = consensus(
+            cands,
+            al.phase,
+            times,
+            window=win_phase,
+            min_length=min_length,
+            available=available,
+            decisions=decisions,
+        )
+    explanation = None
+    if explain:
+        explanation = _explanation(demos, groups, off, early, decisions, boundaries, al.phase)
     if not boundaries:
         counts = ", ".join(str(len(c)) for c in cands)
         warnings.warn(
@@ -263,6 +378,8 @@ def segment_demonstrations(
         "n_candidates": [len(c) for c in cands],
         "curvature_options": dict(curvature_options or {}),
         "contact_options": dict(contact_options or {}),
+        "orientation_options": dict(orientation_options or {}),
+        "signals_per_demo": [list(g) for g in groups],
         "features": list(features),
         "max_samples": max_samples,
         "sakoe_chiba_radius": sakoe_chiba_radius,
@@ -274,7 +391,74 @@ def segment_demonstrations(
         method=method,
         params=params,
         alignment=al.to_dict(),
+        explanation=explanation,
         _demos=demos,
     )
     doc.validate("segmentation result")
     return doc
+
+
+def _default_features(
+    demos: Sequence[Demonstration],
+    groups: Sequence[Sequence[str]],
+    contact_options: dict[str, Any] | None,
+    min_length: float,
+) -> tuple[str, ...]:
+    """DTW features: position; orientation when orientation candidates run on demos that
+    rotate (a pure rotation is invisible to position DTW); wrench when every demo is in
+    contact at some point (contact phases then align on the force too)."""
+    feats = ["position"]
+    if all("orientation" in g for g in groups):
+        turned = [
+            float(np.max(se3.relative_angle(d.poses[:1, :3, :3], d.poses[:, :3, :3])))
+            for d in demos
+        ]
+        if min(turned) > np.deg2rad(20.0):
+            feats.append("orientation")
+    if all(("contact" in g or "contact_change" in g) for g in groups):
+        copts = dict(contact_options or {})
+        copts.setdefault("min_gap", min_length)
+        if all(contact_state(d, **copts)[0].any() for d in demos):
+            feats.append("wrench")
+    return tuple(feats)
+
+
+def _explanation(
+    demos: Sequence[Demonstration],
+    groups: Sequence[Sequence[str]],
+    off: dict[int, str],
+    early: Sequence[Sequence[tuple[Candidate, str]]],
+    decisions: Sequence[Sequence[Decision]],
+    boundaries: Sequence[Any],
+    phase: Sequence[Any],
+) -> dict[str, Any]:
+    """Every candidate of every demo, kept or dropped and why (``--explain``)."""
+    where = {}
+    for k, b in enumerate(boundaries):
+        for m in b.members:
+            where[(m["demo"], m["index"], m["signal"])] = k
+    per_demo = []
+    for i, d in enumerate(demos):
+        rows = []
+        for c, why in early[i]:
+            r = c.to_dict()
+            r.update(phase=round(float(phase[i][c.index]), 6), status="dropped", reason=why)
+            rows.append(r)
+        for dd in decisions[i] if i < len(decisions) else []:
+            r = dd.to_dict()
+            k = where.get((i, dd.candidate.index, dd.candidate.signal))
+            if r["status"] == "kept" and k is not None:
+                r["boundary"] = k
+                r["reason"] = f"boundary {k}: a matching candidate in every demo"
+            rows.append(r)
+        rows.sort(key=lambda r: r["index"])
+        per_demo.append(
+            {
+                "demo": i,
+                "path": d.source.path,
+                "signals": list(groups[i]),
+                "signals_off": off.get(i, ""),
+                "candidates": rows,
+            }
+        )
+    return {"families": dict(FAMILY), "demos": per_demo}

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from segment_generator import drawer_task, make_demos, random_task, score
 
+from sctlearn.segment.candidates import FAMILY
 from sctlearn.segment.pipeline import segment_demonstrations
 
 SEEDS = range(8)
@@ -54,11 +55,15 @@ def test_open_drawer_four_segments(seed):
     doc = segment_demonstrations(sd.demos, method="auto")
     assert doc.n_segments == 4
     # approach -> push forward at the pre-grasp turn, contact with the handle, pull turn
-    assert [s.event for s in doc.segments] == ["start", "curvature", "contact_on", "curvature"]
+    # (the push down -> pull turn happens in contact: a path turn or an in-contact change,
+    # one consensus family, see FAMILY)
+    ev = [s.event for s in doc.segments]
+    assert ev[:3] == ["start", "curvature", "contact_on"]
+    assert FAMILY[ev[3]] == "turn"
     found = _found(doc, 6)
     for f, tr, d in zip(found, sd.boundaries, sd.demos, strict=True):
         np.testing.assert_allclose(f, tr, atol=0.03 * d.duration)
     # every boundary reports which demo and signal produced it, with one member per demo
     for b in doc.boundaries:
         assert 0 <= b.demo < 6 and len(b.members) == 6
-        assert {m["signal"] for m in b.members} == {b.signal}
+        assert {FAMILY[m["signal"]] for m in b.members} == {FAMILY[b.signal]}

@@ -68,12 +68,10 @@ def test_segment_writes_document_json_and_plot(drawer_files, tmp_path):
     )
     assert res.exit_code == 0, res.stderr
     data = json.loads(res.stdout)
-    assert [s["event"] for s in data["segments"]] == [
-        "start",
-        "curvature",
-        "contact_on",
-        "curvature",
-    ]
+    ev = [s["event"] for s in data["segments"]]
+    # push down -> pull: a path turn or an in-contact change (one family)
+    assert ev[:3] == ["start", "curvature", "contact_on"] and len(ev) == 4
+    assert ev[3] in ("curvature", "orientation", "contact_change")
     assert [r["path"] for r in data["demos"]] == [str(p) for p in paths]
     assert all(r["pose_frame"] == "drawer" and r["object"] == "drawer" for r in data["demos"])
     assert json.loads(out.read_text()) == data

@@ -112,7 +112,10 @@ def test_related_demos_have_no_outlier(drawer):
 def test_single_demo_warns_consensus_off(drawer):
     with pytest.warns(DataWarning, match="only one demonstration: consensus is off"):
         doc = segment_demonstrations(drawer.demos[:1], method="auto")
-    assert doc.n_segments == 4  # its own candidates
+    # its own candidates: the three true boundaries are among them
+    found = np.array(doc.boundaries[0].times + [b.times[0] for b in doc.boundaries[1:]])
+    for t in drawer.boundaries[0]:
+        assert np.min(np.abs(found - t)) <= 0.03 * drawer.demos[0].duration
     assert doc.params["consensus"] is False
 
 
@@ -182,9 +185,9 @@ def test_window_controls_consensus(drawer):
     with pytest.warns(DataWarning, match="no boundary found"):
         narrow = segment_demonstrations(drawer.demos, method="curvature", window=0.005)
     assert len(narrow.boundaries) < len(wide.boundaries)
-    with pytest.warns(DataWarning, match=r"no boundary found \(candidates per demo: 0, 0"):
-        doc = segment_demonstrations(drawer.demos, method="events")
-    assert doc.n_segments == 1 and doc.segments[0].ranges[0] == (0, drawer.demos[0].n)
+    # the synthetic drawer has no gripper and no trigger: --method events is named an error
+    with pytest.raises(SegmentationError, match="--method events needs a gripper or trigger"):
+        segment_demonstrations(drawer.demos, method="events")
     with pytest.raises(SegmentationError, match="window must be positive"):
         segment_demonstrations(drawer.demos, window=-1.0)
 

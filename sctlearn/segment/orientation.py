@@ -1,0 +1,224 @@
+"""Orientation candidates: turns of the pose path in the combined distance of eq. 6.1.
+
+A pure rotation (tilting a bottle, turning a key) barely moves the hand, so the position
+curvature of :func:`~sctlearn.segment.candidates.curvature_candidates` cannot see where it
+starts, stops or reverses. This module treats the pose trajectory as one path in
+``R^3 × R^3``, ``X = [p, α ρ]``: ``p`` the position (m) and ``ρ`` the accumulated rotation
+(rad; the sum of the per-sample rotation increments ``log(R_{k+1} R_kᵀ)``, exact for a
+rotation about a fixed axis and continuous everywhere), weighted by the α of eq. 6.1
+(thesis §6.2.1, m/rad, default 0.2 as in §6.4). Then, as for the position curvature:
+
+1. ``X`` is smoothed in time (Gaussian, ``time_smooth``);
+2. nodes are emitted each time the path has moved ``step`` in the distance of eq. 6.1,
+   ``‖Δp‖ + α |Δθ|`` — a pause emits no node, so pauses never split;
+3. the turning angle at a node is the angle between the 6-D chords to the nodes ``chord``
+   behind and ahead: a change from translation to rotation is a 90° turn, a rotation that
+   reverses (tilt → untilt) a 180° turn, a change of rotation axis the angle between the
+   axes, a change of angular speed relative to the translation the change of the chord's
+   direction;
+4. turns whose prominence is at least ``min_turn_deg`` and that are ``min_distance`` apart
+   (combined arc length) are candidates (signal ``orientation``), placed in the middle of the
+   slowest stretch of the combined speed ``‖v‖ + α‖ω‖``
+   (:func:`~sctlearn.segment.candidates.pose_speed`) between the neighbouring nodes.
+
+The node spacing is never below a multiple of the path's own noise level (estimated from the
+recording, :mod:`~sctlearn.segment.noise`), so noisy rotations do not emit nodes while the
+hand rests.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import find_peaks
+
+from sctlearn import se3
+from sctlearn.errors import SegmentationError
+from sctlearn.io.demonstration import Demonstration
+from sctlearn.segment.candidates import Candidate, pose_speed, slowest_middle
+from sctlearn.segment.noise import (
+    sigma_samples,
+    smooth,
+    smoothed_noise_std,
+    white_noise_std,
+)
+
+__all__ = ["PosePath", "pose_path", "orientation_candidates", "NOISE_NODE_FACTOR"]
+
+#: Node spacing is at least this many times the smoothed noise of the combined path
+#: (a resting hand then moves by less than one node with probability ~1 - 1e-9).
+NOISE_NODE_FACTOR = 6.0
+
+
+@dataclass(frozen=True)
+class PosePath:
+    """Combined pose path of one demonstration (see :func:`pose_path`).
+
+    Attributes
+    ----------
+    X : ndarray, shape (N, 6)
+        Smoothed ``[p, α ρ]`` (m).
+    speed : ndarray, shape (N,)
+        ``‖v‖ + α‖ω‖`` (m/s) of the smoothed path.
+    node_index : ndarray, shape (M,)
+        Samples at which arc-length nodes were emitted.
+    turn : ndarray, shape (M,)
+        Turning angle (rad) of the 6-D path at each node.
+    step : float
+        Node spacing used (m of eq. 6.1 distance).
+    noise : float
+        Smoothed noise level of ``X`` (m, root sum of squares over the six coordinates).
+    """
+
+    X: NDArray[np.float64]
+    speed: NDArray[np.float64]
+    node_index: NDArray[np.intp]
+    turn: NDArray[np.float64]
+    step: float
+    noise: float
+
+
+def _accumulated_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``ρ_k = Σ_{j<k} log(R_{j+1} R_jᵀ)`` (rad), shape (N, 3)."""
+    inc = se3.so3_log(np.einsum("nij,nkj->nik", R[1:], R[:-1]))
+    return np.concatenate([np.zeros((1, 3)), np.cumsum(inc, axis=0)], axis=0)
+
+
+def _nodes(X: NDArray[np.float64], step: float) -> NDArray[np.intp]:
+    """Indices where ``X`` has moved ``step`` (eq. 6.1 distance) from the previous node."""
+    n = X.shape[0]
+    idx = [0]
+    i = 0
+    chunk = 256
+    while i < n - 1:
+        j0 = i + 1
+        found = -1
+        while j0 < n:
+            j1 = min(n, j0 + chunk)
+            diff = X[j0:j1] - X[i]
+            d = np.linalg.norm(diff[:, :3], axis=1) + np.linalg.norm(diff[:, 3:], axis=1)
+            hit = np.flatnonzero(d >= step)
+            if hit.size:
+                found = j0 + int(hit[0])
+                break
+            j0 = j1
+        if found < 0:
+            break
+        idx.append(found)
+        i = found
+    return np.asarray(idx, dtype=np.intp)
+
+
+def pose_path(
+    demo: Demonstration,
+    *,
+    alpha: float = se3.ALPHA,
+    step: float = 0.005,
+    chord: float = 0.015,
+    time_smooth: float = 0.05,
+) -> PosePath:
+    """The combined pose path ``[p, α ρ]`` and its turning angle per arc length.
+
+    Parameters
+    ----------
+    demo : Demonstration
+    alpha : float
+        Weight of the rotation (m/rad, eq. 6.1), default 0.2.
+    step : float
+        Smallest node spacing (m of eq. 6.1 distance), default 5 mm; raised to
+        :data:`NOISE_NODE_FACTOR` × the smoothed noise of the path when that is larger.
+    chord : float
+        Half-width of the arc over which the turning angle is measured (m), default 15 mm
+        (at least two nodes).
+    time_smooth : float
+        Gaussian smoothing in time (s), default 50 ms.
+
+    Returns
+    -------
+    PosePath
+    """
+    if not alpha > 0:
+        raise SegmentationError(f"orientation: alpha must be positive (m/rad), got {alpha}")
+    if not (step > 0 and chord >= step):
+        raise SegmentationError(f"orientation: need 0 < step <= chord, got {step}, {chord}")
+    raw = np.concatenate(
+        [demo.positions, alpha * _accumulated_rotation(demo.poses[:, :3, :3])], axis=1
+    )
+    sig = sigma_samples(demo.t, time_smooth)
+    X = smooth(raw, sig)
+    noise = smoothed_noise_std(float(np.linalg.norm(white_noise_std(raw))), sig)
+    step_used = max(step, NOISE_NODE_FACTOR * noise)
+    chord_used = max(chord, 2 * step_used)
+    v = np.gradient(X, demo.t, axis=0) if demo.n > 1 else np.zeros_like(X)
+    speed = np.linalg.norm(v[:, :3], axis=1) + np.linalg.norm(v[:, 3:], axis=1)
+    node_idx = _nodes(X, step_used)
+    nodes = X[node_idx]
+    m = nodes.shape[0]
+    w = max(1, int(round(chord_used / step_used)))
+    turn = np.zeros(m)
+    if m > 2 * w:
+        back = nodes[w:-w] - nodes[: -2 * w]
+        ahead = nodes[2 * w :] - nodes[w:-w]
+        cosang = np.einsum("ij,ij->i", back, ahead) / (
+            np.linalg.norm(back, axis=1) * np.linalg.norm(ahead, axis=1)
+        )
+        turn[w:-w] = np.arccos(np.clip(cosang, -1.0, 1.0))
+    return PosePath(X, speed, node_idx, turn, float(step_used), float(noise))
+
+
+def orientation_candidates(
+    demo: Demonstration,
+    demo_index: int = 0,
+    *,
+    alpha: float = se3.ALPHA,
+    step: float = 0.005,
+    chord: float = 0.015,
+    time_smooth: float = 0.05,
+    min_turn_deg: float = 20.0,
+    min_distance: float = 0.03,
+    speed_smooth: float = 0.1,
+) -> list[Candidate]:
+    """Turns of the combined pose path (signal ``orientation``; see the module docstring).
+
+    Parameters
+    ----------
+    demo : Demonstration
+    demo_index : int
+    alpha, step, chord, time_smooth
+        See :func:`pose_path`.
+    min_turn_deg : float
+        Peak prominence of the turning angle (degrees), default 20°.
+    min_distance : float
+        Minimum combined arc length (m) between two turns, default 3 cm.
+    speed_smooth : float
+        Smoothing (s) of :func:`~sctlearn.segment.candidates.pose_speed`, which places the
+        boundary (as for the position curvature), default 0.1 s.
+
+    Returns
+    -------
+    list of Candidate
+        Strength: the prominence of the turn (rad).
+    """
+    if not (0 < min_turn_deg < 180):
+        raise SegmentationError(
+            f"orientation: min_turn_deg must be in (0, 180) degrees, got {min_turn_deg}"
+        )
+    pp = pose_path(demo, alpha=alpha, step=step, chord=chord, time_smooth=time_smooth)
+    if pp.turn.size < 3:
+        return []
+    peaks, props = find_peaks(
+        pp.turn,
+        prominence=np.deg2rad(min_turn_deg),
+        distance=max(1, int(round(min_distance / pp.step))),
+    )
+    out = []
+    m = pp.node_index.shape[0]
+    speed = pose_speed(demo, speed_smooth, alpha)
+    for k, prom in zip(peaks, props["prominences"], strict=True):
+        a = int(pp.node_index[max(k - 1, 0)])
+        b = int(pp.node_index[min(k + 1, m - 1)])
+        idx = slowest_middle(speed, a, b)
+        out.append(Candidate(demo_index, idx, float(demo.t[idx]), "orientation", float(prom)))
+    return out
