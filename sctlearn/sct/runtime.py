@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -46,7 +46,19 @@ from sctlearn.sct.frames import FrameContext, FrameSpec
 from sctlearn.sct.input_mapping import _Mapping
 from sctlearn.sct.model import Predicate, Skill, Transition
 from sctlearn.sct.odb import WorldModel
-from sctlearn.sct.status import RobotStatus, StepResult
+from sctlearn.sct.status import (
+    Blocked,
+    CorrectionEnd,
+    CorrectionStart,
+    EeConfig,
+    Enter,
+    Event,
+    Exit,
+    ForceWall,
+    RobotStatus,
+    StepResult,
+    TransitionTaken,
+)
 from sctlearn.sct.validate import load_skill
 
 __all__ = ["RobotStatus", "StepResult", "SkillInstance"]
@@ -70,14 +82,31 @@ class _CompiledState:
     ee_config: str | None
     ee_config_params: dict[str, Any]
     max_force: dict[str, tuple[float, float]] | None
-    correction_mapping: NDArray[np.float64] | None = field(default=None)
     limiter: Any = limit_velocity1
     synchronized: bool = False
 
 
+#: Longest cycle time a step may integrate, s: beyond it a velocity limit no longer bounds
+#: the motion of one step in any useful way (the SCT loop runs at 30 Hz, dt ≈ 0.033 s).
+MAX_DT = 1.0
+
+
 def _check_dt(dt: Any, who: str) -> None:
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise DataError(f"{who}: dt must be a finite positive number of seconds, got {dt!r}")
+    ok = isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt)
+    if not (ok and 0 < dt <= MAX_DT):
+        raise DataError(f"{who}: dt must be a number of seconds in (0, {MAX_DT}], got {dt!r}")
+
+
+def _as_commands(u: Any, who: str) -> NDArray[np.float64]:
+    """Commands as float64, refusing strings, complex numbers and other non-real values
+    with a :class:`DataError` (not NumPy's ``ValueError`` / ``TypeError``)."""
+    try:
+        arr = np.asarray(u)
+        if arr.dtype.kind not in "biuf":
+            raise TypeError(arr.dtype)
+        return arr.astype(np.float64)
+    except (TypeError, ValueError):
+        raise DataError(f"{who}: command u must be real numbers, got {u!r}"[:200]) from None
 
 
 # --------------------------------------------------------------------------- the instance
@@ -147,20 +176,20 @@ class SkillInstance:
         self._wrench_start = np.zeros(6)
         self._last_valid = self.H[:3, 3].copy()
         self._compiled: dict[str, _CompiledState] = {}
-        self._events: list[dict[str, Any]] = []
+        corr = self.skill.correction or {}
+        #: (6, 3) mapping of commands in correction mode (§4.6), parsed once
+        self._correction_matrix = parse_mapping_row(
+            corr.get("mapping", ["tx", "ty", "tz", 0, 0, 0])
+        )
+        self._events: list[Event] = []
         self.ctx.ee_start_of_state = self.H.copy()
         self.ctx.ee_frame = self.H
         self.ctx.ee_measured = self.H
         self._cs = self._compile(self.state)
-        self._events.append({"type": "enter", "state": self.state, "t": self.t})
+        self._events.append(Enter(state=self.state, t=self.t))
         if self._cs.ee_config is not None:
             self._events.append(
-                {
-                    "type": "ee_config",
-                    "config": self._cs.ee_config,
-                    "params": self._cs.ee_config_params,
-                    "t": self.t,
-                }
+                EeConfig(config=self._cs.ee_config, params=self._cs.ee_config_params, t=self.t)
             )
 
     @property
@@ -375,7 +404,7 @@ class SkillInstance:
         SkillError
             When ``state`` names no state of the skill.
         """
-        u_arr = np.asarray(u, dtype=np.float64)
+        u_arr = _as_commands(u, "preview_batch")
         if u_arr.ndim != 2 or u_arr.shape[1] != 3 or not np.all(np.isfinite(u_arr)):
             raise DataError(
                 f"preview_batch: commands u must be finite numbers of shape (K, 3), got shape "
@@ -450,7 +479,7 @@ class SkillInstance:
         """E_SCT that command ``u`` would give from ``H`` (default E_SCT) in the active state
         (or ``state``): map → limit → project → limit (§4.5), without walls, transitions or
         any state change. :meth:`preview_batch` asks this for K commands at once."""
-        u_arr = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
+        u_arr = np.clip(_as_commands(u, "preview"), -1.0, 1.0)
         if u_arr.shape != (3,) or not np.all(np.isfinite(u_arr)):
             raise DataError(f"preview: command u must be 3 finite numbers, got {u_arr.tolist()}")
         _check_dt(dt, "preview")
@@ -559,7 +588,7 @@ class SkillInstance:
         DataError
             On a non-finite or wrongly shaped command, a bad ``dt`` or a bad status pose.
         """
-        u_arr = np.asarray(u, dtype=np.float64)
+        u_arr = _as_commands(u, "step")
         if u_arr.shape != (3,):
             raise DataError(f"step: command u must have shape (3,), got {u_arr.shape}")
         if not np.all(np.isfinite(u_arr)):
@@ -620,15 +649,7 @@ class SkillInstance:
                 if any(p.kind == "trigger" for p in tr.predicates):
                     self._latched = True
                 if not self._blocked:
-                    events.append(
-                        {
-                            "type": "blocked",
-                            "state": self.state,
-                            "to": tr.to,
-                            "gap": gap,
-                            "t": self.t,
-                        }
-                    )
+                    events.append(Blocked(state=self.state, to=tr.to, gap=gap, t=self.t))
                 self._blocked = True
         return self._result(events)
 
@@ -637,7 +658,7 @@ class SkillInstance:
         H: NDArray[np.float64],
         H_prev: NDArray[np.float64],
         wrench: NDArray[np.float64],
-        events: list[dict[str, Any]],
+        events: list[Event],
     ) -> NDArray[np.float64]:
         """Maximum-force virtual walls (§4.4.1) in world x, y, z; force applied = −wrench."""
         mf = self._cs.max_force
@@ -654,23 +675,21 @@ class SkillInstance:
             if f > hi and H[i, 3] > self._last_valid[i]:
                 out = out.copy() if out is H else out
                 out[i, 3] = self._last_valid[i]
-                events.append({"type": "force_wall", "axis": ax, "force": f, "t": self.t})
+                events.append(ForceWall(axis=ax, force=f, t=self.t))
             elif f < lo and H[i, 3] < self._last_valid[i]:
                 out = out.copy() if out is H else out
                 out[i, 3] = self._last_valid[i]
-                events.append({"type": "force_wall", "axis": ax, "force": f, "t": self.t})
+                events.append(ForceWall(axis=ax, force=f, t=self.t))
             elif lo <= f <= hi:
                 self._last_valid[i] = H_prev[i, 3]
         return out
 
     def _enter(
-        self, name: str, idx: int | None, wrench: NDArray[np.float64], events: list[dict[str, Any]]
+        self, name: str, idx: int | None, wrench: NDArray[np.float64], events: list[Event]
     ) -> None:
         old = self.state
         old_cfg = self._cs.ee_config
-        events.append(
-            {"type": "transition", "from": old, "to": name, "transition": idx, "t": self.t}
-        )
+        events.append(TransitionTaken(from_state=old, to=name, transition=idx, t=self.t))
         self.state = name
         self.t_state = 0.0
         self._entry += 1
@@ -680,21 +699,16 @@ class SkillInstance:
         self._cs = self._compile(name)
         if name == "exit":
             self.done = True
-            events.append({"type": "exit", "t": self.t})
+            events.append(Exit(t=self.t))
             return
-        events.append({"type": "enter", "state": name, "t": self.t})
+        events.append(Enter(state=name, t=self.t))
         if self._cs.ee_config != old_cfg and self._cs.ee_config is not None:
             events.append(
-                {
-                    "type": "ee_config",
-                    "config": self._cs.ee_config,
-                    "params": self._cs.ee_config_params,
-                    "t": self.t,
-                }
+                EeConfig(config=self._cs.ee_config, params=self._cs.ee_config_params, t=self.t)
             )
         log.debug("skill %s: %s -> %s at t=%.3f", self.skill.name, old, name, self.t)
 
-    def _result(self, events: list[dict[str, Any]]) -> StepResult:
+    def _result(self, events: list[Event]) -> StepResult:
         cs = self._cs
         return StepResult(
             ee_target=self.H.copy(),
@@ -724,14 +738,7 @@ class SkillInstance:
             raise SkillError(f"skill {self.skill.name!r}: no entity {en!r} to correct")
         if not self.correcting:
             self.correcting = True
-            self._events.append(
-                {
-                    "type": "correction_start",
-                    "entity": en,
-                    "instance": self.bindings[en],
-                    "t": self.t,
-                }
-            )
+            self._events.append(CorrectionStart(entity=en, instance=self.bindings[en], t=self.t))
 
     def stop_correction(self) -> None:
         """Leave correction mode; assistance resumes with the corrected target pose."""
@@ -739,18 +746,16 @@ class SkillInstance:
             self.correcting = False
             en = self._correction_entity()
             self._events.append(
-                {
-                    "type": "correction_end",
-                    "entity": en,
-                    "instance": self.bindings[en],
-                    "pose": self.world.pose(self.bindings[en]).copy(),
-                    "t": self.t,
-                }
+                CorrectionEnd(
+                    entity=en,
+                    instance=self.bindings[en],
+                    pose=self.world.pose(self.bindings[en]).copy(),
+                    t=self.t,
+                )
             )
 
     def _correct(self, u: NDArray[np.float64], dt: float) -> None:
-        corr = self.skill.correction or {}
-        M = parse_mapping_row(corr.get("mapping", ["tx", "ty", "tz", 0, 0, 0]))
+        M = self._correction_matrix
         R_u = self.world.user2world[:3, :3]
         v = M @ u
         H_prev = self.H
