@@ -174,7 +174,6 @@ class SkillInstance:
         self._latched = False
         self._blocked = False
         self._wrench_start = np.zeros(6)
-        self._last_valid = self.H[:3, 3].copy()
         self._compiled: dict[str, _CompiledState] = {}
         corr = self.skill.correction or {}
         #: (6, 3) mapping of commands in correction mode (§4.6), parsed once
@@ -479,9 +478,10 @@ class SkillInstance:
         """E_SCT that command ``u`` would give from ``H`` (default E_SCT) in the active state
         (or ``state``): map → limit → project → limit (§4.5), without walls, transitions or
         any state change. :meth:`preview_batch` asks this for K commands at once."""
-        u_arr = np.clip(_as_commands(u, "preview"), -1.0, 1.0)
+        u_arr = _as_commands(u, "preview")
         if u_arr.shape != (3,) or not np.all(np.isfinite(u_arr)):
             raise DataError(f"preview: command u must be 3 finite numbers, got {u_arr.tolist()}")
+        u_arr = np.clip(u_arr, -1.0, 1.0)
         _check_dt(dt, "preview")
         H_arr = self.H if H is None else se3.check_poses(H, "H")
         if H_arr.shape != (4, 4):
@@ -660,28 +660,25 @@ class SkillInstance:
         wrench: NDArray[np.float64],
         events: list[Event],
     ) -> NDArray[np.float64]:
-        """Maximum-force virtual walls (§4.4.1) in world x, y, z; force applied = −wrench."""
+        """Maximum-force virtual walls (§4.4.1) in world x, y, z; force applied = −wrench.
+
+        A wall blocks motion further in the direction of a force beyond its limit: the axis
+        keeps its previous value. Walls never move the hand themselves — with no command
+        nothing moves (§4.5), and moving away from the wall stays free.
+        """
         mf = self._cs.max_force
         if not mf:
-            self._last_valid = H[:3, 3].copy()
             return H
         out = H
         for i, ax in enumerate("xyz"):
             if ax not in mf:
-                self._last_valid[i] = H[i, 3]
                 continue
             lo, hi = mf[ax]
             f = -wrench[i]
-            if f > hi and H[i, 3] > self._last_valid[i]:
+            if (f > hi and H[i, 3] > H_prev[i, 3]) or (f < lo and H[i, 3] < H_prev[i, 3]):
                 out = out.copy() if out is H else out
-                out[i, 3] = self._last_valid[i]
+                out[i, 3] = H_prev[i, 3]
                 events.append(ForceWall(axis=ax, force=f, t=self.t))
-            elif f < lo and H[i, 3] < self._last_valid[i]:
-                out = out.copy() if out is H else out
-                out[i, 3] = self._last_valid[i]
-                events.append(ForceWall(axis=ax, force=f, t=self.t))
-            elif lo <= f <= hi:
-                self._last_valid[i] = H_prev[i, 3]
         return out
 
     def _enter(
@@ -695,7 +692,6 @@ class SkillInstance:
         self._entry += 1
         self._wrench_start = np.array(wrench)
         self.ctx.ee_start_of_state = self.H.copy()
-        self._last_valid = self.H[:3, 3].copy()
         self._cs = self._compile(name)
         if name == "exit":
             self.done = True

@@ -6,10 +6,20 @@ Every mutator takes a ``numpy.random.Generator`` so a failing case is reproduced
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def cases(default: int) -> int:
+    """Cases per input kind: ``SCTLEARN_FUZZ_CASES`` if set (the slow run uses 10 000)."""
+    return int(os.environ.get("SCTLEARN_FUZZ_CASES", default))
+
 
 #: Values swapped in for a node: wrong types, non-finite and absurd numbers, odd strings.
 ODD_VALUES: tuple[Any, ...] = (

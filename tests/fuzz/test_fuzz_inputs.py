@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import REPO, cases
-from mutate import mutate_bytes, mutate_tree, run_cases
+from mutate import REPO, cases, mutate_bytes, mutate_tree, run_cases
 
 from sctlearn.errors import SctlearnError
 from sctlearn.textfiles import load_json, load_yaml
