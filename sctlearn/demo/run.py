@@ -337,6 +337,16 @@ def _run_task(
 
     learned: str | None = None
     summ.learned = {"available": False, "skill": None, "reason": NOT_AVAILABLE}
+    if transfer_available()["build"]:
+        with stage("build") as info:
+            built = stages.build(doc, report.document, task)
+            rel = f"{task.name}/{task.name}.learned.yaml"
+            built.write(tmp / rel)
+            learned = str(tmp / rel)
+            summ.learned = {"available": True, "skill": rel, "reason": ""}
+            summ.files["learned_yaml"] = rel
+            info["detail"] = f"{built.skill.name}: states {', '.join(built.states)}"
+        data["skills_learned"] = built.skill
 
     with stage("validate") as info:
         summ.validation["library"] = stages.validate(task.library_skill)
@@ -351,6 +361,8 @@ def _run_task(
 
     lib = load_skill(task.library_skill)
     data["skills"] = {"library": lib}
+    if "skills_learned" in data:
+        data["skills"]["learned"] = data.pop("skills_learned")
     lib_yaml = f"{task.name}/{lib.name}.library.yaml"
     write_text(tmp / lib_yaml, skill_yaml(lib))
     summ.files["library_yaml"] = lib_yaml

@@ -33,6 +33,7 @@ __all__ = [
     "validate",
     "rank",
     "RANK_MAX_DISPLACEMENTS",
+    "build",
     "trial_jobs",
     "run_trial_job",
 ]
@@ -263,6 +264,40 @@ def rank(
         max_displacements=max_displacements,
     )
     return res.to_json()
+
+
+def build(doc: Any, fits: dict[str, Any], task: DemoTask) -> Any:
+    """Build the learned skill from the segments and their fits (``sctlearn build`` with the
+    suggested models, §6.4.1): one state per segment, transitions from what opened the next
+    segment, no state transferred — which library states to reuse is the designer's call,
+    guided by the ranking (§6.3.4), so the demo shows the ranking and builds from the fits.
+
+    Parameters
+    ----------
+    doc : SegmentDocument
+    fits : dict
+        The ``fits.json`` document of the same segments.
+    task : DemoTask
+        Names the skill (``<library skill>_learned``) and its simulator task (the library
+        skill's), stored as the file's ``task:`` key.
+
+    Returns
+    -------
+    BuiltSkill
+        ``text`` (the YAML with provenance comments), ``skill`` (validated), ``states``.
+    """
+    from sctlearn.sct import load_skill
+    from sctlearn.sim.tasks import task_for
+    from sctlearn.transfer.build import build_skill
+
+    lib = load_skill(task.library_skill)
+    return build_skill(
+        doc,
+        fits,
+        name=f"{lib.name}_learned",
+        task=task_for(lib).name,
+        source=f"sctlearn demo {task.name}",
+    )
 
 
 def validate(skill: str | Path) -> dict[str, Any]:
