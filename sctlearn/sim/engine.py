@@ -28,7 +28,7 @@ from scipy.special import erf
 from sctlearn import se3
 from sctlearn.sim.config import SAFETY, WRENCH_NOISE, WRENCH_SIGN, SafetyLevels, impedance_wrench
 from sctlearn.sim.interpolator import FrameInterpolator
-from sctlearn.sim.robot import HOME_Q, WholeBodyController, forward_kinematics
+from sctlearn.sim.robot import HOME_Q, JOINT_LIMITS, WholeBodyController, forward_kinematics
 from sctlearn.sim.world import SimWorld
 
 __all__ = ["EdanSim", "SimStatus", "SAFETY_LEVELS", "WRENCH_SIGN"]
@@ -122,14 +122,36 @@ class EdanSim:
         self.reset(seed)
 
     # ------------------------------------------------------------------ state
-    def reset(self, seed: int | None = None) -> None:
-        """Reset robot, wheelchair, world and noise generator."""
+    def reset(
+        self,
+        seed: int | None = None,
+        chair_offset: NDArray[np.float64] | None = None,
+        q_offset: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Reset robot, wheelchair, world and noise generator.
+
+        Parameters
+        ----------
+        seed : int, optional
+        chair_offset : (3,) array, optional
+            Start of the wheelchair relative to the world file's, ``(dx, dy, dyaw)`` (m, rad).
+        q_offset : (8,) array, optional
+            Start configuration of the arm relative to :attr:`home_q`, rad (clipped to the
+            joint limits).
+        """
         if seed is not None:
             self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         self._noise_state = self.rng.normal(size=6)
         self.world.reset()
-        self.ctrl = WholeBodyController(chair=self.world.chair_start.copy(), q=self.home_q.copy())
+        chair = self.world.chair_start.copy()
+        if chair_offset is not None:
+            chair = chair + np.asarray(chair_offset, float)
+        q = self.home_q.copy()
+        if q_offset is not None:
+            q = np.clip(q + np.asarray(q_offset, float), -JOINT_LIMITS, JOINT_LIMITS)
+        self.ctrl = WholeBodyController(chair=chair, q=q)
+        self._recovery = 0.0
         ee = self.ctrl.ee2world()
         self.interp = FrameInterpolator(ee, self.v_max, self.w_max, self.rate, self.sct_rate)
         self.t = 0.0
@@ -205,6 +227,7 @@ class EdanSim:
             if f > self.safety.threshold(self.safety_level):
                 stop = True
                 self.safety_stops += 1
+                self._recovery = self.safety.recovery_s
                 self.interp.reset(A)  # maximally compliant: the desired pose yields
                 self.desired = A.copy()
                 wrench = np.zeros(6)
@@ -265,6 +288,16 @@ class EdanSim:
         linear, frame : (n, 4, 4) arrays
             The 1 kHz interpolator samples (before / after the filter).
         """
+        if self._recovery > 0:
+            # after a safety stop the arm stays compliant for the recovery time (§3.4.3): it
+            # holds where it is, whatever is commanded, and the time counts in the trial
+            self._recovery -= 1.0 / self.sct_rate
+            here = self.status.ee_measured
+            self.interp.reset(here)
+            n = self.interp.samples_per_period()
+            frame = np.repeat(here[None], n, axis=0)
+            status = self._control(frame[-1:], n / self.rate)
+            return status, frame, frame
         linear, frame = self.interp.period(ee_sct, v_max=v_max, w_max=w_max)
         m = self._substeps()
         idx = np.linspace(0, frame.shape[0] - 1, m + 1)[1:].round().astype(int)
@@ -284,6 +317,9 @@ class EdanSim:
             Desired angular velocity in the world, rad/s.
         """
         dt = 1.0 / self.sct_rate
+        if self._recovery > 0:  # compliant after a safety stop: no motion for the recovery time
+            self._recovery -= dt
+            velocity, angular = np.zeros(3), None
         D = self.desired.copy()
         if len(self.world.boundaries):
             p, _ = self.world.boundaries.integrate_velocity(D[:3, 3], velocity, dt)

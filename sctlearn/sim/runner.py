@@ -27,10 +27,11 @@ import numpy as np
 
 from sctlearn.errors import ArgumentError, WorldError
 from sctlearn.sim.engine import EdanSim
+from sctlearn.sim.perception import PERCEPTION, PerceptionError
 from sctlearn.sim.results import RunReport, TrialResult
 from sctlearn.sim.tasks import DIRECT_TASKS, TASKS, task_for
 from sctlearn.sim.trace import Recorder
-from sctlearn.sim.trials import direct_trial, shared_trial
+from sctlearn.sim.trials import direct_trial, draw_trial, shared_trial
 from sctlearn.sim.users import USER_MODELS, DirectUser, make_user
 from sctlearn.sim.world import SimWorld, resolve_world
 
@@ -105,6 +106,10 @@ def run_trials(
     controller_hz: float = 30.0,
     progress: Callable[[int], None] | None = None,
     notice_force: float = 20.0,
+    perception: PerceptionError = PERCEPTION,
+    perception_bias: dict[str, Any] | None = None,
+    user_overrides: dict[str, Any] | None = None,
+    vary: bool = True,
 ) -> RunReport:
     """Run ``trials`` seeded trials of ``skill`` in ``world`` with a simulated user.
 
@@ -132,6 +137,16 @@ def run_trials(
     notice_force : float
         Direct control: lateral force (N) at which the user notices a sideways strain and
         steers against it (:class:`~sctlearn.sim.users.DirectUser`); ``inf``: never.
+    perception : PerceptionError
+        σ of the robot's object-pose error drawn per trial (:mod:`sctlearn.sim.perception`).
+    perception_bias : dict, optional
+        Object id → a fixed extra position error (3,), m, on top of the drawn one.
+    user_overrides : dict, optional
+        Fields of each trial's sampled user parameters to replace, e.g.
+        ``{"uses_correction": False}``.
+    vary : bool
+        Draw the person, start pose and perception error from each trial's seed (default);
+        ``False`` gives the nominal trial (SPEC user, file start pose, exact perception).
 
     Raises
     ------
@@ -163,22 +178,22 @@ def run_trials(
     sim = EdanSim(sw, seed=seed, controller_hz=controller_hz)
     rec = Recorder() if record is not None else None
     results = []
+    ids = [oid for oid in sw.objects if oid in wm.instances]
     for k in range(trials):
         tseed = int(np.random.SeedSequence([seed, k]).generate_state(1)[0])
-        iface = make_user("spacemouse" if user == "direct" else user, tseed)
+        setup = None
+        if vary:
+            setup = draw_trial(tseed, user, ids, perception, perception_bias, user_overrides)
+        iface = make_user(
+            "spacemouse" if user == "direct" else user,
+            tseed,
+            params=None if setup is None else setup.user,
+        )
         if control == "direct":
-            res = direct_trial(
-                sk,
-                sim,
-                b,
-                task,
-                DirectUser(tseed, inner=iface, notice_force=notice_force),
-                tseed,
-                max_time,
-                rec,
-            )
+            person = DirectUser(tseed, inner=iface, notice_force=notice_force)
+            res = direct_trial(sk, sim, b, task, person, tseed, max_time, rec, setup)
         else:
-            res = shared_trial(sk, wm, sim, b, task, iface, tseed, max_time, rec)
+            res = shared_trial(sk, wm, sim, b, task, iface, tseed, max_time, rec, setup)
         res.trial = k
         results.append(res)
         if rec is not None:

@@ -1,117 +1,167 @@
-"""The simulated user in shared control: probing the active state's pipeline.
+"""The simulated person in shared control: intent + what they see → a 3-axis command.
 
-Each update the user probes the state's pipeline (map → constrain, §4.5) with the three unit
-commands and picks the command that best advances the state's first forward transition.
+The person never reads the skill (its state, predicates, look-ahead). Each update (≈ 10 Hz)
+they look at the scene (:class:`~sctlearn.sim.perception.Observation`), their task's intent
+(:meth:`sctlearn.sim.tasks.Task.goal`) says how they want the hand to move (a world twist),
+and they pick the command they believe produces it. That belief is learnt the way a person
+learns an interface: by watching how the hand responds. :class:`SharedUser` keeps a linear
+model ``twist ≈ B·u`` (6×3), starts from "the stick moves the hand in my (wheelchair) frame"
+and refines it by recursive least squares with forgetting from the hand motion it sees after
+each command (so a state whose input mapping differs — the pour mapping tilts the bottle — is
+learnt within about a second). While pushing into a contact (the hand does not move, by
+intent) the belief is not updated. When nothing they try makes progress for their patience,
+or the belief says the wanted motion is out of reach, they wiggle the stick.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-from typing import Any
+from collections import deque
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sctlearn.errors import SctlearnError
-from sctlearn.sim.tasks import DT, TaskContext
+from sctlearn._rotations import rot_log1
+from sctlearn.sim.perception import Observation
+from sctlearn.sim.users import UserParams
+
+__all__ = ["Goal", "SharedUser"]
+
+#: Weight of rotation (m per rad) when the person trades position against orientation.
+ROT_WEIGHT = 0.3
 
 
-def _forward_transition(inst: Any, visited: list[str]) -> Any:
-    trs = list(inst.transitions)
-    if not trs:
-        return None
-    for tr in trs:
-        if tr.to == "exit" or tr.to not in visited:
-            return tr
-    return trs[0]
+@dataclass
+class Goal:
+    """What the person wants this instant.
+
+    Attributes
+    ----------
+    twist : (6,) array
+        Wanted hand velocity in the world, m/s and rad/s (zeros: hold still).
+    trigger : bool
+        Press the trigger.
+    contact : bool
+        Pushing into something on purpose: no motion is expected (the belief is not updated).
+    correction : {None, "start", "stop"}
+        Enter / leave target pose correction (§4.6).
+    err : float
+        How far the person judges they are from the current sub-goal (progress measure).
+    """
+
+    twist: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
+    trigger: bool = False
+    contact: bool = False
+    correction: str | None = None
+    err: float = 0.0
+
+    def __post_init__(self) -> None:
+        tw = np.asarray(self.twist, float).reshape(-1)
+        self.twist = np.r_[tw, np.zeros(6 - tw.size)] if tw.size < 6 else tw
 
 
-def _closes_fingers(inst: Any, state: str) -> bool:
-    """True when entering ``state`` closes the hand (its EE config is not an open one)."""
-    if state == "exit":
-        return False
-    try:
-        _, cfg = inst.state_ee_config(state)
-    except SctlearnError:  # unknown state: no hint
-        return False
-    fingers = cfg.get("fingers")
-    return fingers is not None and "open" not in str(fingers)
+class SharedUser:
+    """A person steering a skill (see the module docstring).
 
+    Parameters
+    ----------
+    task : sctlearn.sim.tasks.Task
+    ctx : sctlearn.sim.tasks.TaskContext
+        The trial (object ids of the entities; the person's memory lives in ``ctx.memory``).
+    params : UserParams
+        One trial's person.
+    seed : int
+    k_trans : float
+        The hand speed (m/s) the person first expects from a full deflection.
+    dt : float
+        Time between updates, s.
+    """
 
-def _probe(inst: Any, fn: Callable[[NDArray], float], excess: float) -> NDArray[np.float64]:
-    """Command that decreases ``fn`` fastest through the state's pipeline (central probes)."""
-    H0 = inst.ee_target
-    grad = np.empty(3)
-    for i in range(3):
-        e = np.zeros(3)
-        e[i] = 1.0
-        grad[i] = 0.5 * (fn(inst.preview(e, H0, DT)) - fn(inst.preview(-e, H0, DT)))
-    gn = float(np.linalg.norm(grad))
-    if gn < 1e-9:
-        return np.zeros(3)
-    u = -grad / gn * min(1.0, excess / gn)  # slow down near the goal (a precise user)
-    return np.clip(u / max(1.0, float(np.abs(u).max())), -1.0, 1.0)
+    def __init__(
+        self,
+        task,
+        ctx,
+        params: UserParams,
+        seed: int,
+        k_trans: float = 0.08,
+        dt: float = 0.1,
+    ) -> None:
+        self.task = task
+        self.ctx = ctx
+        self.p = params
+        self.rng = np.random.default_rng([seed, 11])
+        self.dt = float(dt)
+        R = ctx.sim.user2world()[:3, :3]
+        self.B = np.zeros((6, 3))
+        self.B[:3] = k_trans * R
+        self.P = np.eye(3) * 4.0
+        self.forget = 0.85
+        lag = max(1, int(round(params.delay_s / dt)))
+        self._past = deque([np.zeros(3)] * (lag + 1), maxlen=lag + 1)
+        self._prev: NDArray[np.float64] | None = None
+        self._explore = 0.0
+        self._explore_u = np.zeros(3)
+        self._best = np.inf
+        self._since = 0.0
+        self.explorations = 0
+        self._held = 0
 
+    def _learn(self, obs: Observation, contact: bool) -> None:
+        if self._prev is not None and not contact:
+            y = np.empty(6)
+            y[:3] = (obs.hand[:3, 3] - self._prev[:3, 3]) / self.dt
+            y[3:] = rot_log1(obs.hand[:3, :3] @ self._prev[:3, :3].T) / self.dt
+            u = self._past[0]
+            if float(np.abs(u).max()) > 0.15:
+                Pu = self.P @ u
+                k = Pu / (self.forget + float(u @ Pu))
+                self.B += np.outer(y - self.B @ u, k)
+                self.P = (self.P - np.outer(k, Pu)) / self.forget
+                tr = float(np.trace(self.P))
+                if tr > 30.0:
+                    self.P *= 30.0 / tr
+        self._prev = obs.hand.copy()
 
-def _shared_intention(inst: Any, ctx: TaskContext, visited: list[str], wrench: NDArray) -> tuple:
-    """Ideal command ``u*`` and trigger wish for the active state (probing the pipeline)."""
-    tr = _forward_transition(inst, visited)
-    H0 = inst.ee_target
-    objectives: list[tuple[Callable[[NDArray], float], float]] = []
-    want_trigger = False
-    task_obj, met = ctx.task.intention(ctx)
-    state = inst.state
-    if ctx.task.name == "pour" and ctx.phase == "go" and "pour" in state and task_obj is not None:
-        excess = task_obj(H0)
-        if excess > 0.02:  # keep the stream going until the requested volume is in
-            objectives.append((task_obj, excess))
+    def _solve(self, v: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+        W = np.r_[np.ones(3), np.full(3, ROT_WEIGHT)]
+        A = W[:, None] * self.B
+        b = W * v
+        u = np.linalg.solve(A.T @ A + 1e-4 * np.eye(3), A.T @ b)
+        reach = float(np.linalg.norm(A @ u)) / max(float(np.linalg.norm(b)), 1e-9)
+        m = float(np.abs(u).max())
+        if m > self.p.speed:
+            u *= self.p.speed / m
+        return u, reach
+
+    def update(self, obs: Observation) -> tuple[NDArray[np.float64], bool, str | None]:
+        """This update's ideal command ``u*`` (3,), trigger wish and correction request."""
+        goal = self.task.goal(obs, self.ctx, self.p)
+        self._learn(obs, goal.contact)
+        wants_motion = bool(np.any(goal.twist))
+        # progress: the sub-goal's error shrinking
+        if goal.err < self._best - 0.003 or not wants_motion or goal.contact:
+            self._best = min(goal.err, self._best) if wants_motion else np.inf
+            self._since = 0.0
         else:
-            return np.zeros(3), False
-    elif tr is not None:
-        for p in tr.predicates:
-            if p.kind == "trigger":
-                if _closes_fingers(inst, tr.to) and ctx.target and ctx.sim.world.attached is None:
-                    # grasp on trigger: first bring the hand to the target's grasp frame
-                    g = ctx.sim.world.get(ctx.target)
-                    G = g.pose() @ g.grasp2obj()
-                    d = float(np.linalg.norm(H0[:3, 3] - G[:3, 3]))
-                    want_trigger = d < 0.01
-                    if not want_trigger:
-                        objectives.append(
-                            (lambda H, G=G: float(np.linalg.norm(H[:3, 3] - G[:3, 3])), d - 0.004)
-                        )
-                    continue
-                want_trigger = met
-                if not met and task_obj is not None:
-                    objectives.append((task_obj, 10.0))
-            elif p.kind == "distance":
-                lo, hi = p.range
-
-                def f(H: NDArray, p: Any = p) -> float:
-                    return inst.predicate_value(p, H, wrench)
-
-                if math.isfinite(lo):
-                    excess = f(H0) - 0.4 * lo
-                    if excess > 0:
-                        objectives.append((f, excess))
-                elif math.isfinite(hi):
-                    objectives.append((lambda H, f=f: -f(H), 10.0))
-            elif p.kind == "wrench":
-                lo, hi = p.range
-                R = np.eye(3)
-                if p.wrench_frame is not None:
-                    R = inst.frame_pose(p.wrench_frame, H0)[:3, :3]
-                d = R @ np.asarray(p.weights[:3], float)
-                sgn = 1.0 if math.isfinite(hi) else -1.0  # env force along +d ⇒ push along −d
-                objectives.append(
-                    (lambda H, d=d, s=sgn: s * float((H[:3, 3] - H0[:3, 3]) @ d), 10.0)
-                )
-    elif task_obj is not None and not met:
-        objectives.append((task_obj, 10.0))
-    if not objectives:
-        return np.zeros(3), want_trigger
-    u = _probe(inst, *objectives[0])
-    if not np.any(u) and objectives[0][1] >= 10.0:
-        u = np.array([0.0, 0.0, 1.0])  # no local gradient (e.g. move away): lift the hand
-    return u, want_trigger
+            self._since += self.dt
+        u = np.zeros(3)
+        if wants_motion:
+            u, reach = self._solve(goal.twist)
+            stuck = self._since > self.p.patience_s
+            if self._explore <= 0 and not goal.contact and (stuck or reach < 0.3):
+                # a person wiggles: small moves near the goal, bolder ones far from it
+                self._explore = 0.4
+                d = self.rng.normal(size=3)
+                amp = 0.3 if goal.err < 0.02 else 0.7
+                self._explore_u = amp * d / np.linalg.norm(d)
+                self.explorations += 1
+                self._since = 0.0
+                self._best = np.inf
+            if self._explore > 0:
+                self._explore -= self.dt
+                u = self._explore_u
+        self._past.append(u.copy())
+        # a button is pressed and released: a wish that lasts becomes a press every 0.3 s
+        self._held = self._held + 1 if goal.trigger else 0
+        press = goal.trigger and (self._held - 1) % 3 == 0
+        return np.clip(u, -1.0, 1.0), press, goal.correction

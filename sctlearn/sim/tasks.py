@@ -1,7 +1,8 @@
 """The task registry: what "doing the task" means, per task (SPEC "Task success", §3.3.2).
 
-One class per task holds the user's intention (a task-level objective minimised over
-candidate ``E_SCT`` and whether it is met), the success test of a trial, the direct-control
+One class per task holds the person's intent (:meth:`Task.goal`: from what they see —
+:class:`~sctlearn.sim.perception.Observation` — the hand motion, trigger or target pose
+correction they want; never the skill's internals), the success test of a trial, the direct-control
 plan of the baseline (§3.4.4, where there is one) and the thresholds of each as named fields.
 :func:`task_for` looks a skill's task up by the skill file's ``task:`` key (learned skills carry
 it), falling back to the skill's name; a skill of no known task succeeds by reaching ``exit``.
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -20,6 +21,8 @@ from numpy.typing import NDArray
 from sctlearn import se3
 from sctlearn.errors import SkillError
 from sctlearn.sim.engine import EdanSim
+from sctlearn.sim.perception import Observation
+from sctlearn.sim.shared_user import Goal
 
 __all__ = [
     "TASKS",
@@ -68,6 +71,8 @@ class TaskContext:
         Where the mug's rim should go (drink).
     min_rim : float
         Closest approach of the rim to the drink point so far, m.
+    memory : dict
+        The simulated person's own notes (their phase of the task, what they saw last).
     """
 
     sim: EdanSim
@@ -80,6 +85,7 @@ class TaskContext:
     phase: str = "go"
     drink_point: NDArray[np.float64] | None = None
     min_rim: float = math.inf
+    memory: dict[str, Any] = field(default_factory=dict)
 
     def held_tilt(self) -> float:
         """Tilt of the held object, rad (0 without one)."""
@@ -98,9 +104,6 @@ class TaskContext:
         return None
 
 
-Objective = Callable[[NDArray], float]
-
-
 @dataclass(frozen=True)
 class Task:
     """A task of the registry. Subclasses set :attr:`name` and override the methods."""
@@ -109,9 +112,9 @@ class Task:
     #: True when the task has a direct-control baseline (:meth:`direct_plan`).
     direct: ClassVar[bool] = False
 
-    def intention(self, ctx: TaskContext) -> tuple[Objective | None, bool]:
-        """Task-level objective (to minimise over candidate ``E_SCT``) and whether it is met."""
-        return None, True
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        """What the person wants now, from what they see and their intent (never the skill)."""
+        return Goal(trigger=True)
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         """Whether the trial succeeded, and the outcome figures (``reached_exit`` and more)."""
@@ -126,7 +129,36 @@ class Task:
         return False
 
 
-def _toward(goal: NDArray, tol: float, slow: float = 0.03) -> Callable:
+def _twist(v: NDArray, w: NDArray | None = None) -> NDArray[np.float64]:
+    return np.r_[np.asarray(v, float), np.zeros(3) if w is None else np.asarray(w, float)]
+
+
+def _toward(
+    obs: Observation,
+    goal: NDArray,
+    gain: float = 1.5,
+    vmax: float = 0.1,
+    point: NDArray | None = None,
+) -> NDArray:
+    """Twist that moves ``point`` (default: the hand) towards ``goal`` (world, m), slowing
+    down near it."""
+    here = obs.hand[:3, 3] if point is None else np.asarray(point, float)
+    d = np.asarray(goal, float) - here
+    n = float(np.linalg.norm(d))
+    speed = min(vmax, gain * n)
+    return _twist(d / n * speed if n > 1e-9 else np.zeros(3))
+
+
+def _hand_speed(obs: Observation, mem: dict) -> float:
+    """Speed (m/s) of the hand since the person's previous look."""
+    prev = mem.get("_hand")
+    mem["_hand"] = (obs.t, obs.hand[:3, 3].copy())
+    if prev is None or obs.t <= prev[0]:
+        return np.inf
+    return float(np.linalg.norm(obs.hand[:3, 3] - prev[1])) / (obs.t - prev[0])
+
+
+def _toward_plan(goal: NDArray, tol: float, slow: float = 0.03) -> Callable:
     def fn(ee: NDArray, ctx: TaskContext) -> tuple[NDArray, bool]:
         d = goal - ee[:3, 3]
         n = float(np.linalg.norm(d))
@@ -142,6 +174,14 @@ class ReachExit(Task):
     """A skill of no known task: it succeeds by reaching ``exit``."""
 
     name: ClassVar[str] = "reach_exit"
+
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        # no known intent: bring the hand to the target's grasp frame, then press the trigger
+        if not ctx.target or ctx.target not in obs.objects:
+            return Goal(trigger=True)
+        G = obs.frame(ctx.target, "grasp_frame")[:3, 3]
+        d = float(np.linalg.norm(G - obs.hand[:3, 3]))
+        return Goal(_toward(obs, G), trigger=d < 0.01, err=d)
 
 
 @dataclass(frozen=True)
@@ -161,12 +201,42 @@ class OpenDrawer(Task):
     success_opening_m: float = 0.25
     intent_opening_m: float = 0.30
 
-    def intention(self, ctx: TaskContext) -> tuple[Objective | None, bool]:
-        if not ctx.target:
-            return None, True
-        o = ctx.sim.world.get(ctx.target)
-        axis = o.base[:3, 0]
-        return (lambda H: -float(H[:3, 3] @ axis)), o.q >= self.intent_opening_m
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        oid = ctx.target
+        if not oid:
+            return Goal(trigger=True)
+        m = ctx.memory
+        H = obs.objects[oid]
+        axis = H[:3, 0]  # out of the drawer front, towards the person
+        G = obs.frame(oid, "grasp_frame")[:3, 3]
+        hand = obs.hand[:3, 3]
+        if obs.held == oid:  # the hand holds the handle: pull it open
+            if obs.opening[oid] >= self.intent_opening_m:
+                return Goal(trigger=True)
+            return Goal(0.08 * axis, err=-obs.opening[oid])
+        if obs.fingers_closed:  # closed on nothing: the grasp missed, give up
+            m["missed"] = True
+            return Goal(trigger=True)
+        rel = hand - G
+        along = float(rel @ axis)
+        lateral = rel - along * axis
+        phase = m.setdefault("phase", "reach")
+        if phase == "reach":
+            pre = G + 0.10 * axis
+            if float(np.linalg.norm(hand - pre)) < 0.015 or (
+                0.0 < along < 0.12 and float(np.linalg.norm(lateral)) < 0.012
+            ):
+                m["phase"], m["still"] = "push", 0.0
+            else:
+                return Goal(_toward(obs, pre), err=float(np.linalg.norm(hand - pre)))
+        speed = _hand_speed(obs, m)
+        if m["phase"] == "push":  # onto the handle, centred on it, until the hand stops
+            m["still"] = m["still"] + 0.1 if speed < 0.004 else 0.0
+            if m["still"] >= 0.6 and along < 0.05:
+                m["phase"] = "press"
+            v = -0.05 * axis - 1.5 * lateral
+            return Goal(_twist(v), contact=along < 0.05)
+        return Goal(_twist(-0.04 * np.array([0.0, 0.0, 1.0]) - 0.01 * axis), contact=True)
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)
@@ -194,8 +264,8 @@ class OpenDrawer(Task):
             return R_user.T @ d, o.q >= self.intent_opening_m
 
         return [
-            ("to_pre_grasp", "translation", _toward(pre, 0.01)),
-            ("to_grasp", "translation", _toward(grasp, 0.006, 0.02)),
+            ("to_pre_grasp", "translation", _toward_plan(pre, 0.01)),
+            ("to_grasp", "translation", _toward_plan(grasp, 0.006, 0.02)),
             ("close", "gripper", lambda ee, c: (np.array([-1.0, 0, 0]), False)),
             ("pull", "translation", pull),
             ("open", "gripper", lambda ee, c: (np.array([1.0, 0, 0]), False)),
@@ -218,20 +288,37 @@ class OpenCabinet(Task):
     success_angle_deg: float = 60.0
     intent_angle_deg: float = 65.0
 
-    def intention(self, ctx: TaskContext) -> tuple[Objective | None, bool]:
-        if not ctx.target:
-            return None, True
-        o = ctx.sim.world.get(ctx.target)
-        hinge_obj, sign = o.hinge()
-        inv = se3.inv(o.base @ hinge_obj)
-        r0 = -hinge_obj[:3, 3]
-
-        def ang(H: NDArray) -> float:  # minus the door angle the hand position implies
-            p = (inv @ np.r_[H[:3, 3], 1.0])[:3]
-            a = math.atan2(r0[0] * p[1] - r0[1] * p[0], r0[0] * p[0] + r0[1] * p[1])
-            return -sign * a
-
-        return ang, o.q >= math.radians(self.intent_angle_deg)
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        oid = ctx.target
+        if not oid:
+            return Goal(trigger=True)
+        m = ctx.memory
+        hand = obs.hand[:3, 3]
+        hinge = obs.frame(oid, "hinge_frame")[:3, 3]
+        if obs.held == oid:  # swing the door open about its hinge
+            if obs.opening[oid] >= math.radians(self.intent_angle_deg):
+                return Goal(trigger=True)
+            r = hand - hinge
+            r[2] = 0.0
+            t = np.cross([0.0, 0.0, 1.0], r)
+            t *= m.setdefault("sign", 1.0) / max(float(np.linalg.norm(t)), 1e-9)
+            radial = float(np.linalg.norm(r)) - m.setdefault("radius", float(np.linalg.norm(r)))
+            v = 0.07 * t - 1.0 * radial * r / max(float(np.linalg.norm(r)), 1e-9)
+            return Goal(_twist(v), err=-obs.opening[oid])
+        if obs.fingers_closed:
+            m["missed"] = True
+            return Goal(trigger=True)
+        Gf = obs.frame(oid, "grasp_frame")
+        G = Gf[:3, 3]
+        x_obj = obs.objects[oid][:3, 0]
+        r0 = G - hinge
+        m["sign"] = 1.0 if float(np.cross([0.0, 0.0, 1.0], r0) @ x_obj) > 0 else -1.0
+        pre = G + 0.10 * x_obj
+        phase = m.setdefault("phase", "reach")
+        if phase == "reach" and float(np.linalg.norm(hand - pre)) < 0.012:
+            m["phase"] = phase = "closer"
+        goal = pre if phase == "reach" else G
+        return Goal(_toward(obs, goal), err=float(np.linalg.norm(hand - goal)))
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)
@@ -262,11 +349,29 @@ class Pick(Task):
         o = ctx.sim.world.get(ctx.target)
         return float(o.pose()[2, 3] - ctx.start_pose[ctx.target][2, 3])
 
-    def intention(self, ctx: TaskContext) -> tuple[Objective | None, bool]:
-        if not ctx.target:
-            return None, True
-        held = ctx.sim.world.attached == ctx.target
-        return (lambda H: -float(H[2, 3])), (self._lifted(ctx) >= self.intent_lift_m and held)
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        oid = ctx.target
+        if not oid:
+            return Goal(trigger=True)
+        m = ctx.memory
+        hand = obs.hand[:3, 3]
+        if obs.held == oid:  # lift until done (the skill ends), at most 20 cm
+            z0 = float(ctx.start_pose[oid][2, 3])
+            lifted = float(obs.objects[oid][2, 3]) - z0
+            up = 0.0 if lifted > 0.20 else 0.05
+            return Goal(_twist(np.array([0.0, 0.0, up])), err=-lifted)
+        if obs.fingers_closed:  # closed beside it: press the trigger to reopen, approach again
+            m["phase"] = "reach"
+            return Goal(trigger=True)
+        Gf = obs.frame(oid, "grasp_frame")
+        G, approach = Gf[:3, 3], Gf[:3, 2]
+        pre = G - 0.10 * approach
+        phase = m.setdefault("phase", "reach")
+        if phase == "reach" and float(np.linalg.norm(hand - pre)) < 0.015:
+            m["phase"] = phase = "closer"
+        goal = pre if phase == "reach" else G
+        d = float(np.linalg.norm(hand - goal))
+        return Goal(_toward(obs, goal), trigger=phase == "closer" and d < 0.008, err=d)
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)
@@ -303,31 +408,70 @@ class Pour(Task):
     upright_deg: float = 15.0
     intent_upright_deg: float = 8.0
 
-    def intention(self, ctx: TaskContext) -> tuple[Objective | None, bool]:
-        if not ctx.grasped:
-            return None, True
-        w = ctx.sim.world
-        src = w.get(ctx.grasped)
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        src = ctx.grasped
         rec = ctx.receiver()
-        received = rec.received_ml if rec is not None else 0.0
-        if ctx.phase == "go" and received >= self.intent_fraction * self.request_ml:
-            ctx.phase = "back"
-        obj_in_ee = w.obj_in_ee if w.obj_in_ee is not None else np.eye(4)
-        th_now = src.tilt()
-        # the user watches the stream: tilt further while it is weak, hold it while it flows
-        # well, ease off when it gushes; after the requested volume, tilt back upright
-        if ctx.phase == "go":
-            q = src.flow_rate
-            goal = th_now + (0.15 if q < 25.0 else (0.0 if q < 70.0 else -0.1))
-        else:
-            goal = 0.0
-
-        def tilt(H: NDArray) -> float:
-            z = (H @ obj_in_ee)[:3, 2]
-            th = math.acos(min(1.0, max(-1.0, float(z[2]))))
-            return abs(th - goal)
-
-        return tilt, ctx.phase == "back" and th_now < math.radians(self.intent_upright_deg)
+        if not src or rec is None:
+            return Goal(trigger=True)
+        m = ctx.memory
+        up = np.array([0.0, 0.0, 1.0])
+        B = obs.objects[src]
+        z = B[:3, 2]
+        tilt = math.acos(min(1.0, max(-1.0, float(z[2]))))
+        tip = obs.frame(src, "tip_frame")[:3, 3]
+        top = obs.frame(rec.id, "tip_frame")[:3, 3]
+        r_open = float(obs.params[rec.id]["opening_radius"])
+        m.setdefault("fill0", obs.fill_ml[rec.id])
+        got = obs.fill_ml[rec.id] - m["fill0"]
+        off = top[:2] - tip[:2]
+        off_n = float(np.linalg.norm(off))
+        phase = m.setdefault("phase", "go")
+        spilling = obs.spilled_ml > m.get("spilled", 0.0) + 0.5
+        m["spilled"] = obs.spilled_ml
+        if phase in ("go", "pour") and got >= self.intent_fraction * self.request_ml:
+            m["phase"] = phase = "back"
+        if phase == "go":
+            if tilt > 0.4:  # the assistance tilts the bottle as it nears the mug
+                m["phase"] = phase = "pour"
+            else:
+                # over the mug, never lower than now: the bottle's foot must clear the table
+                goal = np.r_[top[:2], max(float(top[2]) + 0.06, float(tip[2]))]
+                v = _toward(obs, goal, vmax=0.08, point=tip)
+                return Goal(v, err=float(np.linalg.norm(tip - goal)))
+        if phase == "pour":
+            if off_n > 0.6 * r_open and not spilling:
+                # the spout is beside the mug: steer it over; if the assistance keeps it
+                # there (no progress for 1 s), it aims beside the real mug
+                if off_n < m.get("best_off", np.inf) - 0.002:
+                    m["best_off"], m["t_off"] = off_n, obs.t
+                if obs.t - m.get("t_off", obs.t) < 1.0:
+                    goal = np.r_[top[:2], max(float(top[2]) + 0.04, float(tip[2]))]
+                    return Goal(_toward(obs, goal, vmax=0.06, point=tip), err=off_n)
+            if p.uses_correction and (off_n > 0.6 * r_open or spilling):
+                m["phase"] = "correct"  # the assistance aims beside the real mug (§4.6)
+                m.pop("best_off", None)
+                return Goal(correction="start")
+            if spilling:
+                m["phase"] = phase = "back"
+            else:
+                d = top - B[:3, 3]
+                d[2] = 0.0
+                a = np.cross(up, d / max(float(np.linalg.norm(d)), 1e-9))  # tips z towards d
+                q = obs.flow_ml_s[src]
+                rate = 0.25 if q < 25.0 else (0.0 if q < 70.0 else -0.15)
+                return Goal(_twist(np.zeros(3), rate * a), err=-got)
+        if phase == "correct":
+            if off_n < 0.25 * r_open:
+                m["phase"] = "pour"
+                return Goal(correction="stop")
+            v = np.r_[1.5 * off, 0.0]
+            return Goal(_twist(v), err=off_n)
+        # back upright, then done
+        a = np.cross(z, up)
+        n = float(np.linalg.norm(a))
+        if tilt < math.radians(self.intent_upright_deg) or n < 1e-9:
+            return Goal(trigger=True)
+        return Goal(_twist(np.zeros(3), 0.35 * a / n), err=tilt)
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)
@@ -361,7 +505,7 @@ class Pour(Task):
             # an expert pre-compensates where the spout will be after tilting
             want = top + np.array([0.0, 0.0, 0.03])
             goal = ee[:3, 3] + (want - spout_after(ee, theta0 + 0.25))
-            return _toward(goal, 0.01)(ee, c)
+            return _toward_plan(goal, 0.01)(ee, c)
 
         def tilt_to(target: float, tol: float) -> Callable:
             def fn(ee: NDArray, c: TaskContext) -> tuple[NDArray, bool]:
@@ -441,10 +585,22 @@ class Release(Task):
     upright_deg: float = 10.0
     on_surface_m: float = 0.01
 
-    def intention(self, ctx: TaskContext) -> tuple[Objective | None, bool]:
-        if not ctx.grasped:
-            return None, True
-        return (lambda H: float(H[2, 3])), ctx.sim.world.attached is None
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        oid = ctx.grasped
+        if not oid:
+            return Goal(trigger=True)
+        m = ctx.memory
+        if obs.held == oid:  # lower it onto the table, press until the hand lets go
+            speed = _hand_speed(obs, m)
+            m["still"] = m.get("still", 0.0) + 0.1 if speed < 0.004 else 0.0
+            return Goal(
+                _twist(np.array([0.0, 0.0, -0.04])),
+                trigger=m["still"] > 2.5,
+                contact=m["still"] > 0.3,
+            )
+        # let go: back off along the palm
+        m.setdefault("back", -obs.hand[:3, 2].copy())
+        return Goal(_twist(0.06 * m["back"]), err=-obs.t)
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)
@@ -476,20 +632,29 @@ class Drink(Task):
     rim_m: float = 0.03
     max_tilt_deg: float = 20.0
 
-    def intention(self, ctx: TaskContext) -> tuple[Objective | None, bool]:
-        if ctx.drink_point is None or not ctx.grasped:
-            return None, True
-        w = ctx.sim.world
-        mouth = ctx.drink_point
-        o = w.get(ctx.grasped)
-        obj_in_ee = w.obj_in_ee if w.obj_in_ee is not None else np.eye(4)
-        h = float(o.params["height"])
-
-        def rim(H: NDArray) -> float:
-            O = H @ obj_in_ee
-            return float(np.linalg.norm(O[:3, 3] + h * O[:3, 2] - mouth))
-
-        return rim, rim(ctx.sim.status.ee_frame) < self.rim_m
+    def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
+        oid = ctx.grasped
+        if not oid or ctx.drink_point is None:
+            return Goal(trigger=True)
+        m = ctx.memory
+        tip = obs.frame(oid, "tip_frame")[:3, 3]
+        d = float(np.linalg.norm(tip - ctx.drink_point))  # the person knows their own mouth
+        phase = m.setdefault("phase", "bring")
+        if phase == "bring":
+            if d < m.get("best", np.inf) - 0.002:
+                m["best"], m["t_best"] = d, obs.t
+            # at the lips, or close and the mug comes no closer: sip
+            if d < 0.02 or (d < 0.05 and obs.t - m["t_best"] > 1.0):
+                m["phase"], m["t_sip"] = "sip", obs.t
+            else:
+                return Goal(_toward(obs, ctx.drink_point, gain=1.2, point=tip), err=d)
+        if m["phase"] == "sip":
+            if obs.t - m["t_sip"] > 1.0:
+                m["phase"] = "away"
+                return Goal(trigger=True)
+            return Goal()
+        away = ctx.drink_point + 0.25 * obs.user2world[:3, 0]
+        return Goal(_toward(obs, away, point=tip), err=float(np.linalg.norm(tip - away)))
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -9,13 +11,20 @@ from numpy.typing import NDArray
 
 from sctlearn.errors import DataError
 from sctlearn.sim.engine import EdanSim
+from sctlearn.sim.perception import (
+    PERCEPTION,
+    PerceptionError,
+    apply_offset,
+    observe,
+    perception_offsets,
+)
 from sctlearn.sim.results import TrialResult
-from sctlearn.sim.shared_user import _shared_intention
-from sctlearn.sim.tasks import DT, USER_UPDATE, TaskContext
-from sctlearn.sim.users import DirectUser, UserModel
+from sctlearn.sim.shared_user import SharedUser
+from sctlearn.sim.tasks import DT, USER_UPDATE, Task, TaskContext
+from sctlearn.sim.users import DirectUser, UserModel, UserParams, sample_params
 from sctlearn.sim.world import SimWorld
 
-__all__ = ["shared_trial", "direct_trial"]
+__all__ = ["shared_trial", "direct_trial", "draw_trial", "TrialSetup", "failure_reason"]
 
 
 def _hold_start(sim: EdanSim, oid: str, lift: float = 0.08) -> NDArray[np.float64]:
@@ -97,36 +106,159 @@ def _trial_result(
     )
 
 
-def shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, rec) -> TrialResult:
+@dataclass(frozen=True)
+class TrialSetup:
+    """What one trial's seed draws: the person, the start pose, the perception error.
+
+    Attributes
+    ----------
+    user : UserParams
+        The person (sampled per user model, :func:`~sctlearn.sim.users.sample_params`).
+    chair_offset : (3,) array
+        Wheelchair start relative to the world file, ``(dx, dy, dyaw)``: ±5 cm, ±5 cm, ±3°.
+    q_offset : (8,) array
+        Arm start relative to the home configuration, rad (σ 0.03 per joint).
+    perception : dict of str → (4, 4)
+        The robot's pose error per object (:func:`~sctlearn.sim.perception.perception_offsets`).
+    vision : dict of str → (3,)
+        The person's own position error per object, m (σ = ``user.vision_sigma_m``).
+    """
+
+    user: UserParams
+    chair_offset: NDArray[np.float64]
+    q_offset: NDArray[np.float64]
+    perception: dict[str, NDArray[np.float64]]
+    vision: dict[str, NDArray[np.float64]]
+
+
+def draw_trial(
+    tseed: int,
+    user: str,
+    object_ids: list[str],
+    perception: PerceptionError = PERCEPTION,
+    bias: dict[str, NDArray[np.float64]] | None = None,
+    user_overrides: dict[str, Any] | None = None,
+    vary_start: bool = True,
+) -> TrialSetup:
+    """The :class:`TrialSetup` of seed ``tseed``.
+
+    Parameters
+    ----------
+    tseed : int
+    user : str
+        User model name (``spacemouse``, ``emg``, ``direct``).
+    object_ids : list of str
+        Objects that get a perception error.
+    perception : PerceptionError
+        σ of the robot's pose error.
+    bias : dict of str → (3,), optional
+        A fixed extra position error per object (m, world), e.g. 5 cm on the pour target.
+    user_overrides : dict, optional
+        Fields of the sampled user parameters to replace (``{"uses_correction": False}``).
+    vary_start : bool
+        Draw the chair / arm start offsets (else zero).
+    """
+    rng = np.random.default_rng([tseed, 3])
+    params = sample_params(user, rng)
+    if user_overrides:
+        params = replace(params, **user_overrides)
+    chair = np.r_[rng.uniform(-0.05, 0.05, 2), math.radians(3.0) * rng.uniform(-1, 1)]
+    q = rng.normal(0.0, 0.03, 8)
+    if not vary_start:
+        chair, q = np.zeros(3), np.zeros(8)
+    offs = perception_offsets(object_ids, rng, perception)
+    for oid, d in (bias or {}).items():
+        if oid in offs:
+            offs[oid][:3, 3] += np.asarray(d, float)
+    vision = {oid: rng.normal(0.0, params.vision_sigma_m, 3) for oid in object_ids}
+    return TrialSetup(params, chair, q, offs, vision)
+
+
+#: A hand pressed onto a support (table) harder than this fails the trial, N.
+HAND_CONTACT_FAIL_N = 15.0
+
+
+def failure_reason(
+    ok: bool, outcome: dict[str, Any], sim: EdanSim, done: bool, memory: dict[str, Any]
+) -> str | None:
+    """Why a trial failed (None when it succeeded): the first of ``safety_stop``,
+    ``hand_contact:<id>``, ``spilled``, ``missed_grasp``, ``timeout``, ``task_not_achieved``."""
+    if ok:
+        return None
+    if outcome.get("safety_mode"):
+        return "safety_stop"
+    hard = [k for k, f in sim.world.hand_contacts.items() if f > HAND_CONTACT_FAIL_N]
+    if hard:
+        return f"hand_contact:{sorted(hard)[0]}"
+    if sim.world.spilled_ml > 0:
+        return "spilled"
+    if memory.get("missed"):
+        return "missed_grasp"
+    if not done:
+        return "timeout"
+    return "task_not_achieved"
+
+
+def shared_trial(
+    sk: Any,
+    wm: Any,
+    sim: EdanSim,
+    b: dict[str, str],
+    task: Task,
+    iface: UserModel,
+    tseed: int,
+    max_time: float,
+    rec: Any = None,
+    setup: TrialSetup | None = None,
+) -> TrialResult:
+    """One trial of skill ``sk`` in shared control with a simulated person.
+
+    The world model ``wm`` (what the skill sees) gets the perceived object poses of
+    ``setup`` (true pose with the perception error); the physics keeps the true ones. The
+    person (:class:`~sctlearn.sim.shared_user.SharedUser`) sees the hand and the real scene
+    with their own error, never the skill's internals. Without ``setup`` the trial is the
+    nominal one (SPEC user, no start offsets, no perception error).
+    """
     from sctlearn.sct import RobotStatus, SkillInstance
 
-    sim.reset(tseed)
+    ids = [oid for oid in sim.world.objects if oid in wm.instances]
+    if setup is None:
+        setup = TrialSetup(iface.params, np.zeros(3), np.zeros(8), {}, {})
+    sim.reset(tseed, setup.chair_offset, setup.q_offset)
     grasped = _grasped_entity(sk, b)
     target = b.get("target")
     start_pose = {oid: o.pose().copy() for oid, o in sim.world.objects.items()}
-    for oid, H in start_pose.items():  # perception at the start of the trial
-        if oid in wm.instances:
-            wm.update_pose(oid, H)
+    for oid in ids:  # the robot's perception at the start of the trial
+        off = setup.perception.get(oid)
+        H = start_pose[oid] if off is None else apply_offset(start_pose[oid], off)
+        wm.update_pose(oid, H)
     if grasped is not None:
         _hold_start(sim, grasped)
-        wm.update_pose(grasped, sim.world.get(grasped).pose())
+        wm.update_pose(grasped, sim.world.get(grasped).pose())  # held: known from the hand
     wm.set_user2world(sim.user2world())
     inst = SkillInstance(sk, wm, b, sim.status.ee_frame, t0=0.0)
     ctx = TaskContext(sim, b, task, target if target != grasped else None, grasped, start_pose)
     ctx.drink_point = _drink_point(wm, b, sim.world)
+    k_trans = float(sk.parameters.get("k_trans", 0.08))
+    person = SharedUser(task, ctx, setup.user, tseed, k_trans=k_trans, dt=USER_UPDATE * DT)
     visited = [inst.state]
     t = 0.0
     done = False
     chair_prev = sim.ctrl.chair.copy()
-    tick, last_state = 0, None
+    tick = 0
     u_star, want = np.zeros(3), False
     safety_mode = False
+    corrections = 0
     while t < max_time:
         st = sim.status
         status = RobotStatus(ee_frame=st.ee_frame, ee_measured=st.ee_measured, wrench=st.wrench)
-        if tick % USER_UPDATE == 0 or inst.state != last_state:  # a person updates at ~10 Hz
-            u_star, want = _shared_intention(inst, ctx, visited, st.wrench)
-            last_state = inst.state
+        if tick % USER_UPDATE == 0:  # a person updates at ~10 Hz
+            u_star, want, corr = person.update(observe(sim, setup.vision))
+            if corr == "start" and inst.skill.correction is not None:
+                inst.start_correction()
+                corrections += 1
+            elif corr == "stop":
+                inst.stop_correction()
         tick += 1
         u, trig = iface.command(u_star, want)
         res = inst.step(u, trig, status, DT)
@@ -153,8 +285,13 @@ def shared_trial(sk, wm, sim, b, task, iface: UserModel, tseed: int, max_time, r
             done = True
             break
     ok, outcome = ctx.task.success(ctx, done)
-    ok = ok and not safety_mode
     outcome["safety_mode"] = safety_mode
+    hard = any(f > HAND_CONTACT_FAIL_N for f in sim.world.hand_contacts.values())
+    ok = ok and not safety_mode and not hard
+    outcome["hand_contacts"] = {k: round(f, 2) for k, f in sim.world.hand_contacts.items()}
+    outcome["target_corrections"] = corrections
+    outcome["explorations"] = person.explorations
+    outcome["failure"] = failure_reason(ok, outcome, sim, done, ctx.memory)
     return _trial_result(sim, tseed, ok, t, visited, outcome)
 
 
@@ -171,8 +308,26 @@ def _in_safety_mode(sim: EdanSim) -> bool:
     return sim.world.get(sim.world.attached).kind in ("prismatic", "revolute")
 
 
-def direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec) -> TrialResult:
-    sim.reset(tseed)
+def direct_trial(
+    sk: Any,
+    sim: EdanSim,
+    b: dict[str, str],
+    task: Task,
+    user: DirectUser,
+    tseed: int,
+    max_time: float,
+    rec: Any = None,
+    setup: TrialSetup | None = None,
+) -> TrialResult:
+    """One trial of the skill's task in direct control (no skill; the baseline, §3.4.4).
+
+    The person sees the real scene; ``setup`` varies the start pose (the perception error
+    does not matter: nothing uses the world model).
+    """
+    if setup is None:
+        sim.reset(tseed)
+    else:
+        sim.reset(tseed, setup.chair_offset, setup.q_offset)
     grasped = _grasped_entity(sk, b)
     target = b.get("target")
     start_pose = {oid: o.pose().copy() for oid, o in sim.world.objects.items()}
@@ -239,4 +394,6 @@ def direct_trial(sk, sim, b, task, user: DirectUser, tseed: int, max_time, rec) 
     ok = ok and not safety_mode
     outcome["safety_mode"] = safety_mode
     outcome["strain_corrections"] = user.corrections
+    outcome["hand_contacts"] = {k: round(f, 2) for k, f in sim.world.hand_contacts.items()}
+    outcome["failure"] = failure_reason(ok, outcome, sim, done, ctx.memory)
     return _trial_result(sim, tseed, ok, t, visited, outcome, user.mode_switches)

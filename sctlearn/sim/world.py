@@ -253,6 +253,8 @@ class SimWorld:
         self.spilled_ml = 0.0
         self.poured_ml = 0.0
         self.stiffness = IMPEDANCE.stiffness
+        #: Hand–support contacts since the last reset: object id → largest force, N.
+        self.hand_contacts: dict[str, float] = {}
         self.supported = False
 
     # ------------------------------------------------------------------ loading
@@ -396,6 +398,7 @@ class SimWorld:
         self.obj_in_ee = None
         self.spilled_ml = 0.0
         self.poured_ml = 0.0
+        self.hand_contacts = {}
 
     def get(self, oid: str) -> SimObject:
         if oid not in self.objects:
@@ -405,22 +408,31 @@ class SimWorld:
         return self.objects[oid]
 
     # ------------------------------------------------------------------ contact
-    def _supports(self) -> list[tuple[NDArray, NDArray, float]]:
+    def _supports(self) -> list[tuple[str, NDArray, NDArray, float]]:
         out = []
         for o in self.objects.values():
             if o.kind == "fixed":
                 sx, sy, _ = o.params["size"]
-                out.append((o.base, np.array([sx / 2, sy / 2]), float(o.params["top"])))
+                out.append((o.id, o.base, np.array([sx / 2, sy / 2]), float(o.params["top"])))
         return out
+
+    def record_contact(self, oid: str, force: float) -> None:
+        """Note that the hand pressed on ``oid`` with ``force`` N (the largest is kept)."""
+        self.hand_contacts[oid] = max(self.hand_contacts.get(oid, 0.0), float(force))
 
     def support_height(self, p: NDArray[np.float64]) -> float:
         """Height (m) of the highest support surface below the point (0 = floor)."""
-        h = 0.0
-        for H, half, top in self._supports():
+        return self.support_below(p)[0]
+
+    def support_below(self, p: NDArray[np.float64]) -> tuple[float, str | None]:
+        """Height (m) and id of the highest support surface below the point (0, None: floor)."""
+        h, sid = 0.0, None
+        for oid, H, half, top in self._supports():
             local = H[:3, :3].T @ (p - H[:3, 3])
             if abs(local[0]) <= half[0] and abs(local[1]) <= half[1] and p[2] >= top - 0.06:
-                h = max(h, H[2, 3] + top)
-        return h
+                if H[2, 3] + top > h:
+                    h, sid = H[2, 3] + top, oid
+        return h, sid
 
     def _push_out_obstacles(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         for o in self.objects.values():
@@ -502,8 +514,9 @@ class SimWorld:
             return M
         M = desired.copy()
         M[:3, 3] = self._push_out_obstacles(desired[:3, 3])
-        h = self.support_height(M[:3, 3])
+        h, sid = self.support_below(M[:3, 3])
         if h > 0 and M[2, 3] < h + 0.005:  # fingertips on a table top
+            self.record_contact(str(sid), K * (h + 0.005 - M[2, 3]))
             M[2, 3] = h + 0.005
         return M
 
