@@ -117,17 +117,32 @@ def test_help_has_no_type_placeholders():
 def test_top_level_descriptions_end_at_a_sentence_end():
     import typer
 
-    from sctlearn.cli import app
+    from sctlearn.cli import _first_sentence, app
 
     for name, cmd in typer.main.get_command(app).commands.items():
-        short = cmd.short_help
+        # what the command list shows: short_help, else the help's first paragraph
+        short = cmd.short_help or " ".join((cmd.help or "").split("\n\n")[0].split())
         assert short and short.endswith((".", ")", "?", "!")) and "\n" not in short, (name, short)
-        assert short.rstrip(").").count(". ") == 0, (name, short)  # one sentence
+        assert _first_sentence(short) == short, (name, short)  # one sentence
+
+
+def test_first_sentence_skips_abbreviations():
+    from sctlearn.cli import _first_sentence
+
+    text = "Fit KMPs (thesis ch. 7, eq. 7.1), e.g. on a pour. Then more.\n\nOther paragraph."
+    assert _first_sentence(text) == "Fit KMPs (thesis ch. 7, eq. 7.1), e.g. on a pour."
+    assert _first_sentence("No full stop here") == "No full stop here"
 
 
 def test_every_command_help_has_an_example():
-    for cmd in _command_names():
-        assert "Example" in _help(cmd), cmd
+    import typer
+
+    from sctlearn.cli import app
+
+    for name, cmd in typer.main.get_command(app).commands.items():
+        if getattr(cmd, "commands", None):  # a group (kmp): its own page lists its commands
+            continue
+        assert "Example" in _help(name), name
 
 
 def test_json_commands_are_listed_in_the_top_level_help():

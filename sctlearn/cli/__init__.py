@@ -78,8 +78,15 @@ for _name in COMMAND_MODULES:
 def _first_sentence(text: str) -> str:
     """The first sentence of a docstring's first paragraph, on one line."""
     para = " ".join(text.strip().split("\n\n", 1)[0].split())
-    m = re.search(r"(?<!\be\.g)(?<!\bi\.e)(?<!\bcf)(?<!\bvs)[.!?](?=\s|$)", para)
-    return para[: m.end()] if m else para
+    for m in re.finditer(r"[.!?](?=\s|$)", para):
+        word = para[: m.start()].rsplit(None, 1)[-1].lower() if para[: m.start()].strip() else ""
+        if word.lstrip("(") not in _ABBREVIATIONS:
+            return para[: m.end()]
+    return para
+
+
+#: Words ending in a full stop that do not end a sentence ("e.g.", "thesis ch. 7", "eq. 6.1").
+_ABBREVIATIONS = {"e.g", "i.e", "cf", "vs", "ch", "eq", "eqs", "fig", "figs", "sec", "no", "approx"}
 
 
 def _short_helps(typer_app: typer.Typer) -> None:
@@ -89,6 +96,9 @@ def _short_helps(typer_app: typer.Typer) -> None:
             doc = info.help or (info.callback.__doc__ if info.callback else None) or ""
             if doc.strip():
                 info.short_help = _first_sentence(doc)
+    for group in typer_app.registered_groups:  # sub-commands of groups (``sctlearn kmp …``)
+        if group.typer_instance is not None:
+            _short_helps(group.typer_instance)
 
 
 _short_helps(app)
