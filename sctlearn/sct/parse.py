@@ -482,7 +482,11 @@ def _parse_parameters(p: Any, path: str, issues: Issues) -> dict[str, Any]:
         )
     if "EE_config" in p:
         e = p["EE_config"]
-        if not isinstance(e, dict) or set(e) != {"entity", "config_name"}:
+        if (
+            not isinstance(e, dict)
+            or set(e) != {"entity", "config_name"}
+            or not all(isinstance(v, str) for v in e.values())
+        ):
             issues.error(f"{path}.EE_config", "expected {entity: NAME, config_name: NAME}")
     if "max_force" in p:
         mf = p["max_force"]

@@ -107,7 +107,11 @@ def _check_semantics(skill: Skill, odb: ObjectDatabase | None, issues: Issues) -
             if c.kind == "model":
                 _check_model(c, f"{p}.explicit_model", skill, odb, issues)
         cfg = st.parameters.get("EE_config")
-        if isinstance(cfg, dict) and set(cfg) == {"entity", "config_name"}:
+        if (
+            isinstance(cfg, dict)
+            and set(cfg) == {"entity", "config_name"}
+            and all(isinstance(v, str) for v in cfg.values())
+        ):
             en = cfg["entity"]
             if en not in skill.entities:
                 issues.error(f"{base}.parameters.EE_config.entity", f"unknown entity {en!r}")

@@ -16,6 +16,7 @@ Examples
 from __future__ import annotations
 
 import logging
+import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -385,6 +386,10 @@ class SegmentDocument:
         for i, r in enumerate(records):
             if not isinstance(r, dict) or "n_poses" not in r or "path" not in r:
                 raise SegmentationError(f"{where}: demos[{i}] needs 'path' and 'n_poses'")
+            _check_record(r, f"{where}: demos[{i}]")
+        for key in ("params", "alignment"):
+            if not isinstance(d.get(key, {}), dict):
+                raise SegmentationError(f"{where}: {key}: expected an object")
         try:
             segments = [Segment.from_dict(s) for s in d["segments"]]
             boundaries = [Boundary.from_dict(b) for b in d.get("boundaries", [])]
@@ -427,6 +432,55 @@ class SegmentDocument:
         for i, (e, ni) in enumerate(zip(prev_end, n, strict=True)):
             if self.segments and e != ni:
                 raise SegmentationError(f"{where}: demo {i}: segments end at {e}, not {ni}")
+
+
+#: Types of the fields of a ``demos[i]`` record, checked before any is used (one path-qualified
+#: error instead of a ``TypeError`` deep in a loader).
+_RECORD_FIELDS: dict[str, tuple[type, ...]] = {
+    "path": (str, type(None)),
+    "pose_frame": (str, type(None)),
+    "object": (str, type(None)),
+    "loader": (str,),
+    "pose_topic": (str,),
+    "wrench_topic": (str,),
+    "trigger_topic": (str,),
+    "gripper_topic": (str,),
+    "frame": (str,),
+    "time_base": (str,),
+    "format": (str,),
+    "columns": (str, list),
+    "objects": (list,),
+    "allow_truncated": (bool,),
+    "has_wrench": (bool,),
+}
+
+#: Largest resampling rate a record may ask for, Hz: what a pose sensor can deliver; a rate
+#: far above it would allocate gigabytes of interpolated samples.
+MAX_RATE_HZ = 10_000.0
+
+
+def _check_record(r: dict[str, Any], where: str) -> None:
+    """Types and ranges of a demo record's fields (``where`` prefixes every message)."""
+    for key, types in _RECORD_FIELDS.items():
+        if key in r and not isinstance(r[key], types):
+            names = " or ".join("null" if t is type(None) else t.__name__ for t in types)
+            raise SegmentationError(f"{where}.{key}: expected {names}, got {r[key]!r}"[:200])
+    for key in ("objects", "columns"):
+        if isinstance(r.get(key), list) and not all(isinstance(v, str) for v in r[key]):
+            raise SegmentationError(f"{where}.{key}: expected a list of names")
+    n = r["n_poses"]
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise SegmentationError(f"{where}.n_poses: expected a non-negative integer, got {n!r}")
+    if "rate" in r:
+        rate = r["rate"]
+        ok = isinstance(rate, (int, float)) and not isinstance(rate, bool)
+        if not (ok and math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
+            raise SegmentationError(
+                f"{where}.rate: expected a positive number of Hz up to {MAX_RATE_HZ:g}, "
+                f"got {rate!r}"
+            )
+    if "item" in r and (isinstance(r["item"], bool) or not isinstance(r["item"], int)):
+        raise SegmentationError(f"{where}.item: expected an integer, got {r['item']!r}")
 
 
 def _check_count(i: int, rec: dict[str, Any], demo: Demonstration) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -273,4 +274,53 @@ def test_fuzz_regression_non_utf8_skill(tmp_path):
     p = tmp_path / "latin1.yaml"
     p.write_bytes(SKILLS[0].read_bytes().replace(b"name:", b"n\xe4me:", 1))
     with pytest.raises(SctlearnError, match=r"latin1\.yaml: not UTF-8 text \(byte 0xe4"):
+        load_skill(p)
+
+
+def _segments_tree(tmp_path):
+    from sctlearn.io import load_demonstrations
+    from sctlearn.segment import segment_demonstrations
+    from sctlearn.segment.document import write_segments
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        demos = load_demonstrations([DEMO], object="drawer_handle$0")
+        p = tmp_path / "segs.json"
+        write_segments(segment_demonstrations(demos), p)
+    return json.loads(p.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize(
+    "edit, fragment",
+    [
+        (lambda t: t["demos"][0].__setitem__("rate", 0), "demos[0].rate: expected a positive"),
+        (lambda t: t["demos"][0].__setitem__("rate", "30"), "demos[0].rate: expected a positive"),
+        (lambda t: t["demos"][0].__setitem__("rate", 1e6), "up to 10000"),
+        (lambda t: t["demos"][0].__setitem__("pose_topic", ["/a"]), "demos[0].pose_topic: exp"),
+        (lambda t: t["demos"][0].__setitem__("n_poses", -3), "demos[0].n_poses: expected a non"),
+        (lambda t: t.__setitem__("params", 5), "params: expected an object"),
+    ],
+    ids=["rate-0", "rate-str", "rate-huge", "topic-list", "n-negative", "params-int"],
+)
+def test_fuzz_regression_segments_record_fields(tmp_path, edit, fragment):
+    """Found by fuzzing: each was a ZeroDivisionError / TypeError / an 11 GB allocation."""
+    from sctlearn.fit.pipeline import load_segments
+
+    tree = _segments_tree(tmp_path)
+    edit(tree)
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(tree), encoding="utf-8")
+    with pytest.raises(SctlearnError, match=re.escape(fragment)):
+        load_segments(p)
+
+
+def test_fuzz_regression_ee_config_names_must_be_strings(tmp_path):
+    """Found by fuzzing: a mapping as config_name was an unhashable-type TypeError."""
+    from sctlearn.sct import load_skill
+
+    tree = yaml.safe_load((REPO / "library" / "skills" / "open_drawer.yaml").read_text())
+    tree["states"]["approach"]["parameters"]["EE_config"]["config_name"] = {"a": 1}
+    p = tmp_path / "open_drawer.yaml"
+    p.write_text(yaml.safe_dump(tree), encoding="utf-8")
+    with pytest.raises(SctlearnError, match=r"EE_config: expected \{entity: NAME"):
         load_skill(p)
