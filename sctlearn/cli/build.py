@@ -41,7 +41,8 @@ def build(
         typer.Option(
             "--transfer",
             metavar="LIST",
-            help="Copy library states for segments, e.g. '1=open_drawer.approach'.",
+            help="Copy states for segments: '1=open_drawer.approach' (library) or "
+            "'1=my.yaml:approach' (a skill file).",
         ),
     ] = None,
     name: Annotated[str, typer.Option("--name", help="Skill name.")] = "learned",

@@ -15,11 +15,13 @@
 * **transferred states** (``--transfer "1=open_drawer.approach"``) are copied from the library
   with their parameters, input mappings and constraints (and the transitions among the
   transferred states);
-* **transitions** from what opened the next segment in the demos: a contact or gripper event
-  with a force change of ≥ 10 N → a wrench predicate in the object frame, relative to the
-  state's start, at half the observed change (≥ 6.5 N: two readings of the ±3 N noise differ by up to 6 N); a trigger →
-  ``trigger: true``; otherwise the distance to the next segment's first poses; the last state
-  exits on the trigger.
+* **transitions** from what opened the next segment in the demos: a contact or gripper-close
+  event with a force change of ≥ 10 N → a wrench predicate in the object frame, relative to
+  the state's start, at half the observed change (≥ 6.5 N: two readings of the ±3 N noise
+  differ by up to 6 N); a trigger or gripper-open (the person lets go when satisfied) →
+  ``trigger: true``; after the release, the demos' median segment duration (``timeout``);
+  otherwise the distance to the next segment's first poses (radius 2× their spread over the
+  demos, within [1.5, 3] cm); the last state exits on the trigger.
 
 The YAML carries comments on where each number came from; it is validated before writing.
 """
@@ -53,7 +55,7 @@ FORCE_MARGIN = 0.5
 MIN_FORCE_THRESHOLD = 6.5
 #: Orientation spread (rad) below which a position-only model gets an orientation DoF fix.
 MAX_ORIENTATION_SPREAD = math.radians(20.0)
-#: Extra range beyond the demonstrated extent of Line / Prismatic models.
+#: Extra range at both ends of the demonstrated extent of Line / Prismatic models.
 RANGE_MARGIN = 0.15
 #: Contact force (N, p95 of |f|) above which a state asks for the high torque level.
 HIGH_FORCE = 20.0
@@ -143,7 +145,8 @@ def parse_select(text: str | None, fits: dict[str, Any]) -> dict[int, str | None
 def parse_transfer(
     text: str | None, n_segments: int, odb: ObjectDatabase | None = None
 ) -> dict[int, tuple[Skill, str]]:
-    """``"3=open_drawer.push_down"`` → {3: (skill, "push_down")}; skills load from the library.
+    """``"3=open_drawer.push_down"`` → {3: (skill, "push_down")}; skills load from the library,
+    or from a file with ``"3=learned.yaml:segment_3"``.
 
     Raises
     ------
@@ -155,15 +158,18 @@ def parse_transfer(
     out: dict[int, tuple[Skill, str]] = {}
     cache: dict[str, Skill] = {}
     for k, ref in _numbered(text, n_segments, "--transfer").items():
-        if "." not in ref:
-            raise ArgumentError(f"--transfer {k}={ref}: expected SKILL.STATE")
-        name, state = ref.split(".", 1)
+        if ":" in ref:  # a skill file: path/to/skill.yaml:state
+            name, state = ref.rsplit(":", 1)
+        elif "." in ref:
+            name, state = ref.split(".", 1)
+        else:
+            raise ArgumentError(f"--transfer {k}={ref}: expected SKILL.STATE or FILE.yaml:STATE")
         if name not in cache:
             cache[name] = load_skill(name, odb)
         sk = cache[name]
         if state not in sk.states:
             raise ArgumentError(
-                f"--transfer {k}={ref}: skill {name!r} has no state {state!r} "
+                f"--transfer {k}={ref}: skill {sk.name!r} has no state {state!r} "
                 f"(states: {', '.join(sk.states)})"
             )
         out[k] = (sk, state)
@@ -295,8 +301,12 @@ def _constraint(
     ]
     if model in ("Line", "Prismatic") and "range" in kwargs:
         lo, hi = kwargs["range"]
-        kwargs["range"] = [lo, hi * (1 + RANGE_MARGIN)]
-        notes.append(f"range: demonstrated extent {hi:.3f} m, +{100 * RANGE_MARGIN:.0f} % margin")
+        m = RANGE_MARGIN * (hi - lo)
+        kwargs["range"] = [lo - m, hi + m]
+        notes.append(
+            f"range: demonstrated extent {hi - lo:.3f} m, {100 * RANGE_MARGIN:.0f} % margin at "
+            "both ends (the user's view of the object is not the demos')"
+        )
     em: dict[str, Any] = {"name": model, "frame": "EE", "reference": "target", "kwargs": kwargs}
     if fit.get("projection"):
         em["projection"] = fit["projection"]

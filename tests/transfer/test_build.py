@@ -108,6 +108,7 @@ def test_build_select_and_transfer(drawer):
         (["--transfer", "9=open_drawer.approach"], "there is no segment 9"),
         (["--transfer", "1=open_drawer.fly"], "has no state 'fly'"),
         (["--transfer", "1=open_drawer"], "expected SKILL.STATE"),
+        (["--transfer", "1=nowhere.yaml:approach"], "nowhere.yaml"),
         (["--transfer", "1=no_such_skill.approach"], "no_such_skill"),
     ],
 )

@@ -1,0 +1,167 @@
+"""The §6.4 experiment on the bundled recordings (thesis §6.4.1-6.4.2, Table 6.2).
+
+Learn ``open_drawer`` from 3 bundled ``demos/open_drawer`` recordings (segment → fit → build
+with the suggested models), rank 1 bundled ``open_cabinet`` recording against it, and build
+``open_cabinet`` from the transferred approach / push states plus a fitted door swing.
+
+Segments are found by time (the segmenter is allowed to change its count): the cabinet's
+approach holds t = 3 s, the push onto the handle t = 7 s and the door swing t = 12 s of the
+recording (truth.json: approach 0.44-6.07 s, grasp 6.07-8.63 s, open 8.63-16.55 s); the
+drawer's approach t = 2 s and push t = 5.5 s of ``open_drawer_00`` (truth: approach
+0.44-4.40 s, push_forward 4.40-7.16 s).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from sctlearn.cli import app
+from sctlearn.sct import load_skill
+from sctlearn.segment.document import read_segments
+from sctlearn.transfer.rank import rank_segments, segments_from_document
+
+REPO = Path(__file__).resolve().parents[2]
+MODELS = "Plane,Line,Prismatic,ArcCircle,AxialRotation,Cone,Cylinder"
+runner = CliRunner()
+pytestmark = pytest.mark.slow
+
+
+def _segment_at(doc: dict, t: float) -> int:
+    """1-based number of the segment holding time ``t`` of the first demo."""
+    for s in doc["segments"]:
+        a, b = s["times"][0]
+        if a <= t <= b:
+            return s["index"] + 1
+    raise AssertionError(f"no segment holds t = {t}")
+
+
+def _fit(segs: Path, out: Path) -> None:
+    from sctlearn.fit.pipeline import fit_segments, load_segments
+
+    report = fit_segments(load_segments(segs), models=MODELS, restarts=2, seed=0)
+    out.write_text(json.dumps(report.document))
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory) -> dict:
+    d = tmp_path_factory.mktemp("sec64")
+    dsegs, dfits, learned = d / "drawer_segs.json", d / "drawer_fits.json", d / "drawer.yaml"
+    files = [str(REPO / "demos" / "open_drawer" / f"open_drawer_0{i}.mcap") for i in range(3)]
+    res = runner.invoke(
+        app, ["segment", *files, "--object", "drawer_handle$0", "--out", str(dsegs)]
+    )
+    assert res.exit_code == 0, res.stderr
+    _fit(dsegs, dfits)
+    res = runner.invoke(
+        app,
+        [
+            "build", str(dsegs), "--fits", str(dfits), "--name", "learned_drawer",
+            "--task", "open_drawer", "--out", str(learned),
+        ],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    csegs = d / "cabinet_segs.json"
+    cabinet = REPO / "demos" / "open_cabinet" / "open_cabinet_00.mcap"
+    res = runner.invoke(
+        app,
+        [
+            "segment", str(cabinet), "--object", "cabinet_door$0", "--force-on", "8",
+            "--out", str(csegs),
+        ],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    segs, frame = segments_from_document(read_segments(csegs))
+    ranked = rank_segments(segs, frame, [load_skill(learned)], max_displacements=150)
+    return {
+        "dir": d,
+        "learned": learned,
+        "drawer_doc": json.loads(dsegs.read_text()),
+        "cabinet_doc": json.loads(csegs.read_text()),
+        "csegs": csegs,
+        "rank": ranked,
+    }
+
+
+def _argmin(res, row: int, mat) -> str:
+    cols = [j for j, c in enumerate(res.constrained) if c]
+    return res.states[min(cols, key=lambda j: mat[row, j])]
+
+
+@pytest.mark.parametrize(
+    ("t_cab", "t_drawer"),
+    [
+        pytest.param(
+            3.0,
+            2.0,
+            marks=pytest.mark.xfail(
+                strict=False,
+                reason=(
+                    "the bundled cabinet approach starts 0.5 m to the side of and 0.15 m below "
+                    "the handle, the drawer approaches come from 0.25 m above it: every learned "
+                    "state is 0.20-0.31 m from the cabinet approach poses, and whether the "
+                    "approach state or the push state is nearest depends on the fits "
+                    "(measured: 0.270 vs 0.289 with restarts 3, 0.265 vs 0.199 with restarts 2)"
+                ),
+            ),
+            id="approach",
+        ),
+        pytest.param(7.0, 5.5, id="push_forward"),
+    ],
+)
+def test_cabinet_segments_match_the_learned_drawer_states(experiment, t_cab, t_drawer):
+    res, cab, dr = experiment["rank"], experiment["cabinet_doc"], experiment["drawer_doc"]
+    row = _segment_at(cab, t_cab) - 1
+    want = f"learned_drawer.segment_{_segment_at(dr, t_drawer)}"
+    assert _argmin(res, row, res.l_ac) == want, (t_cab, res.l_ac[row])
+    assert _argmin(res, row, res.l_im_ac) == want, (t_cab, res.l_im_ac[row])
+
+
+def test_door_swing_matches_no_state(experiment):
+    res, cab, dr = experiment["rank"], experiment["cabinet_doc"], experiment["drawer_doc"]
+    push_row = _segment_at(cab, 7.0) - 1
+    push_col = res.states.index(f"learned_drawer.segment_{_segment_at(dr, 5.5)}")
+    matched = max(res.l_ac[push_row, push_col], res.l_im_ac[push_row, push_col])
+    swing = _segment_at(cab, 12.0) - 1
+    cols = [j for j, c in enumerate(res.constrained) if c]
+    best_swing = min(min(res.l_ac[swing, j], res.l_im_ac[swing, j]) for j in cols)
+    assert best_swing >= 3.0 * matched, (best_swing, matched)
+
+
+def test_build_open_cabinet_from_transferred_states_and_a_fitted_swing(experiment):
+    d, cab, dr = experiment["dir"], experiment["cabinet_doc"], experiment["drawer_doc"]
+    cfits = d / "cabinet_fits.json"
+    _fit(experiment["csegs"], cfits)
+    k_app, k_push, k_swing = (_segment_at(cab, t) for t in (3.0, 7.0, 12.0))
+    learned = experiment["learned"]
+    transfer = (
+        f"{k_app}={learned}:segment_{_segment_at(dr, 2.0)},"
+        f"{k_push}={learned}:segment_{_segment_at(dr, 5.5)}"
+    )
+    out = d / "cabinet.yaml"
+    res = runner.invoke(
+        app,
+        [
+            "build", str(experiment["csegs"]), "--fits", str(cfits), "--transfer", transfer,
+            "--select", f"{k_swing}=AxialRotation", "--name", "learned_cabinet",
+            "--task", "open_cabinet", "--out", str(out),
+        ],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    data = yaml.safe_load(out.read_text())
+    states = list(data["states"])
+    drawer = yaml.safe_load(learned.read_text())["states"]
+    src = f"segment_{_segment_at(dr, 2.0)}"
+    got = data["states"][states[k_app - 1]]["active_constraints"]
+    assert got == drawer[src]["active_constraints"]
+    swing = data["states"][states[k_swing - 1]]["active_constraints"][-1]["explicit_model"]
+    assert swing["name"] == "AxialRotation"
+    # the fitted hinge axis is vertical (the cabinet door's hinge: truth.json axis_world z)
+    axis = np.asarray(swing["kwargs"]["axis_direction"])
+    assert abs(axis[2]) / np.linalg.norm(axis) > 0.98
+    assert load_skill(out).task == "open_cabinet"
