@@ -3,6 +3,7 @@ states (thesis §6.3.2) and write ``segments.json``."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -59,9 +60,11 @@ def segment(
         str,
         typer.Option(
             "--method",
-            help="Boundary signals: 'curvature' (sharp turns of the path), 'contact' "
-            "(rising/falling edges of the force; needs a wrench), 'events' (gripper and "
-            "trigger), or 'auto' (all that are available).",
+            help="Boundary signals: 'curvature' (sharp turns of the path), 'orientation' "
+            "(turns of the combined pose path: rotations start, stop, reverse or change "
+            "axis), 'contact' (rising/falling edges of the force; needs a wrench), "
+            "'contact_change' (changes of force / motion direction while in contact), "
+            "'events' (gripper and trigger), or 'auto' (all that each demo has).",
         ),
     ] = "auto",
     obj: Annotated[
@@ -128,6 +131,14 @@ def segment(
             "<= --force-on. Default: 20 % between baseline and contact level.",
         ),
     ] = None,
+    explain: Annotated[
+        bool,
+        typer.Option(
+            "--explain",
+            help="List every candidate of every demo and whether the consensus kept or "
+            "dropped it, and why (with --json: an 'explain' entry in the document).",
+        ),
+    ] = False,
     pose_topic: io_opt.PoseTopic = None,
     wrench_topic: io_opt.WrenchTopic = None,
     trigger_topic: io_opt.TriggerTopic = None,
@@ -143,9 +154,11 @@ def segment(
 
     The demos are aligned with dynamic time warping onto the medoid demo.
     Candidate boundaries are found in each demo: sharp turns of the path
-    (in arc length), contact-force edges, gripper and trigger events.
-    A boundary is kept only when every demo has one of the same kind
-    within --window after alignment; segments last at least --min-length.
+    and of the combined pose path (rotations; in arc length), contact-force
+    edges, changes of force / motion direction in contact, gripper and
+    trigger events. A boundary is kept only when every demo has one of the
+    same kind within --window after alignment; segments last at least
+    --min-length. --explain shows why each candidate was kept or dropped.
 
     Example: sctlearn segment demos/open_drawer/*.mcap --object 'drawer_handle$0'
     --out segments.json
@@ -172,7 +185,7 @@ def segment(
         allow_truncated=allow_truncated,
     )
     contact_opts = {k: v for k, v in (("on", force_on), ("off", force_off)) if v is not None}
-    with progress(enabled=not json_out) as bar:
+    with progress(enabled=not json_out and sys.stderr.isatty()) as bar:
         loaded, records = _load(demos, kw, obj, bar)
         tasks: dict[str, Any] = {}
 
@@ -189,6 +202,7 @@ def segment(
             records=records,
             curvature_options={"min_turn_deg": min_turn},
             contact_options=contact_opts,
+            explain=explain,
             progress=on_progress,
         )
     if out is not None:
@@ -204,8 +218,9 @@ def segment(
     con = console()
     ref = doc.alignment.get("reference", 0)
     con.print(
-        f"[bold]{doc.n_demos} demos → {doc.n_segments} segments[/bold] "
-        f"(method {doc.method}, reference demo {ref}, window {doc.params['window_s']:.3g} s)"
+        f"[bold]{_plural(doc.n_demos, 'demo')} → {_plural(doc.n_segments, 'segment')}"
+        f"[/bold] (method {doc.method}, reference demo {ref}, "
+        f"window {doc.params['window_s']:.3g} s)"
     )
     table = Table(show_edge=False, pad_edge=False)
     table.add_column("segment", justify="right")
@@ -217,10 +232,44 @@ def segment(
         src = "" if k == 0 else str(doc.boundaries[k - 1].demo)
         table.add_row(str(k), seg.event, src, f"{min(dur):.2f}–{max(dur):.2f}")
     con.print(table)
+    if explain and doc.explanation is not None:
+        _print_explanation(con, doc.explanation)
     if out is not None:
         con.print(f"wrote {out}")
     if plot is not None:
         con.print(f"wrote {plot}")
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+def _print_explanation(con: Any, explanation: dict[str, Any]) -> None:
+    """Per demo, every candidate: time, signal, strength, kept / dropped and why."""
+    for rec in explanation["demos"]:
+        off = f"; contact signals off: {rec['signals_off']}" if rec["signals_off"] else ""
+        con.print(
+            f"\n[bold]demo {rec['demo']}[/bold] {rec['path'] or ''} "
+            f"(signals: {', '.join(rec['signals']) or 'none'}{off})"
+        )
+        table = Table(show_edge=False, pad_edge=False)
+        table.add_column("time (s)", justify="right")
+        table.add_column("signal")
+        table.add_column("strength", justify="right")
+        table.add_column("status")
+        table.add_column("why")
+        for c in rec["candidates"]:
+            table.add_row(
+                f"{c['time']:.2f}",
+                c["signal"],
+                f"{c['strength']:.3g}",
+                c["status"],
+                c["reason"],
+            )
+        if not rec["candidates"]:
+            con.print("  no candidates")
+        else:
+            con.print(table)
 
 
 def register(app: typer.Typer) -> None:

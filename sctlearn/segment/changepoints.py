@@ -26,7 +26,10 @@ directions are not cut into pieces. The search allows short segments, so that a 
 contact's edge is placed there; changes within ``min_length`` of the contact's ends belong to
 the contact edges and are discarded, and of two changes closer than ``min_length`` the smaller
 turn goes. A change where the mean direction of the segments on either side does not turn by
-``min_turn_deg`` is merged away (weakest first). A motion change is moved back to the slowest
+``min_turn_deg`` is merged away (weakest first), and so is a drift: across a change the
+direction (mean over ``min_length`` on each side) must turn by ``min_turn_deg`` more than twice
+the turn inside either side (between its halves) — a circular wipe turns steadily and is one
+phase. A motion change is moved back to the slowest
 sample of the preceding ``min_length`` (a new stroke's direction only shows once it is fast
 enough); a force change and a motion change closer than ``min_length`` are one change, placed
 at the force change. A candidate's strength is the largest turn (rad), comparable to the
@@ -236,7 +239,21 @@ def _detect(rpt: Any, x: NDArray[np.float64], m: int, delta: float, thr: float) 
         if turns[k] >= thr:
             break
         bk.pop(k)
-    return bk
+    # a change is a step, not a drift: across it, the direction (mean of min_length on each
+    # side) turns by min_turn_deg more than twice the turn inside either side (between its
+    # halves). A circular wipe turns steadily: every cut fails this; a new stroke passes.
+    return [k for k in bk if _sharp(x, k, m, thr)]
+
+
+def _sharp(x: NDArray[np.float64], k: int, m: int, thr: float) -> bool:
+    a, b = x[max(0, k - m) : k], x[k : k + m]
+    h_a, h_b = max(1, a.shape[0] // 2), max(1, b.shape[0] // 2)
+    across = _angle(a.mean(axis=0), b.mean(axis=0))
+    inside = max(
+        _angle(a[:h_a].mean(axis=0), a[h_a:].mean(axis=0)) if a.shape[0] > 1 else 0.0,
+        _angle(b[:h_b].mean(axis=0), b[h_b:].mean(axis=0)) if b.shape[0] > 1 else 0.0,
+    )
+    return across >= thr + 2.0 * inside
 
 
 def _turns3(x: NDArray[np.float64], bk: list[int]) -> list[float]:

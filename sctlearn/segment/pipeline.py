@@ -105,14 +105,21 @@ def _check_inputs(demos: Sequence[Demonstration], method: str, min_length: float
     if method == "events":
         if not any(_has_events(d) for d in demos):
             raise SegmentationError(
-                "--method events needs a gripper or trigger signal; none in any "
+                "--method events needs a gripper that opens or closes, or trigger presses; "
+                "none in any "
                 f"demonstration ({', '.join(_name(d, i) for i, d in enumerate(demos))}); "
                 "use --method auto"
             )
 
 
 def _has_events(d: Demonstration) -> bool:
-    return d.gripper is not None or len(d.triggers) > 0
+    """A trigger press, or a gripper whose opening changes (a constant one has no event)."""
+    if len(d.triggers) > 0:
+        return True
+    if d.gripper is None or not np.size(d.gripper):
+        return False
+    lo, hi = float(np.min(d.gripper)), float(np.max(d.gripper))
+    return hi - lo > 0.05 * max(abs(hi), abs(lo), 1e-9)
 
 
 def detect_candidates(
