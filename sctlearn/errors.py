@@ -31,6 +31,7 @@ __all__ = [
     "DataWarning",
     "UninformativeWrenchWarning",
     "SkillWarning",
+    "WorldWarning",
 ]
 
 
@@ -121,3 +122,7 @@ class UninformativeWrenchWarning(DataWarning):
 
 class SkillWarning(SctlearnWarning):
     """A skill file is valid but suspicious (e.g. transitions that can both hold)."""
+
+
+class WorldWarning(SctlearnWarning):
+    """A world file is valid but suspicious (e.g. fixed objects whose boxes overlap)."""

@@ -16,12 +16,14 @@ poses in Python.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from sctlearn.errors import DataError
+from sctlearn.errors import DataError, DataWarning
 
 __all__ = [
     "ALPHA",
@@ -59,7 +61,14 @@ ALPHA = 0.2
 _EPS = 1e-12
 
 
-def check_poses(H: npt.ArrayLike, name: str = "poses", batch: bool = False) -> NDArray[np.float64]:
+def check_poses(
+    H: npt.ArrayLike,
+    name: str = "poses",
+    batch: bool = False,
+    rigid: bool = False,
+    tol: float = 1e-6,
+    on_error: str = "raise",
+) -> NDArray[np.float64]:
     """Validate and return homogeneous transforms as float64.
 
     Parameters
@@ -70,11 +79,22 @@ def check_poses(H: npt.ArrayLike, name: str = "poses", batch: bool = False) -> N
         Argument name used in the error message.
     batch
         If True, require exactly ``(N, 4, 4)``.
+    rigid
+        Also check that every transform is rigid: ``max |RᵀR − I| ≤ tol``, ``det R > 0`` and a
+        bottom row ``[0, 0, 0, 1]`` within ``tol``.
+    tol
+        Tolerance of the rigidity check (default 1e-6: measured poses stored as float32 or
+        rounded quaternions stay well inside; a scaled or sheared matrix does not).
+    on_error : {"raise", "warn"}
+        What a failed rigidity check does: raise :class:`DataError`, or warn with
+        :class:`~sctlearn.errors.DataWarning` and return the poses unchanged (measured,
+        noisy data, STYLE §6). Shape and finiteness problems always raise.
 
     Raises
     ------
     DataError
-        On a wrong shape or non-finite entries.
+        On a wrong shape, non-finite entries, or (``rigid``, ``on_error="raise"``) a transform
+        that is not rigid; the message names the argument and the first bad index.
     """
     arr = np.asarray(H, dtype=np.float64)
     if arr.ndim < 2 or arr.shape[-2:] != (4, 4):
@@ -83,6 +103,25 @@ def check_poses(H: npt.ArrayLike, name: str = "poses", batch: bool = False) -> N
         raise DataError(f"{name}: expected shape (N, 4, 4), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise DataError(f"{name}: contains NaN or inf")
+    if rigid:
+        if on_error not in ("raise", "warn"):
+            raise DataError(f"check_poses: on_error must be 'raise' or 'warn', got {on_error!r}")
+        R = arr[..., :3, :3]
+        ortho = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+        row = np.abs(arr[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=-1)
+        det = np.linalg.det(R)
+        bad = (ortho > tol) | (row > tol) | (det <= 0.0)
+        if np.any(bad):
+            idx = tuple(int(i) for i in np.argwhere(bad)[0])
+            where = f" at index {idx[0] if len(idx) == 1 else idx}" if idx else ""
+            msg = (
+                f"{name}: not a rigid transform{where}: max |RᵀR − I| = {ortho[idx]:.2g}, "
+                f"det R = {det[idx]:.3g}, bottom row off by {row[idx]:.2g} (tolerance {tol:g}; "
+                f"{int(bad.sum())} of {bad.size} bad)"
+            )
+            if on_error == "raise":
+                raise DataError(msg)
+            warnings.warn(msg, DataWarning, stacklevel=2)
     return arr
 
 

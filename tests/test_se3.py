@@ -289,3 +289,36 @@ def test_euler_matches_scipy(rng):
     rpy = rng.uniform(-np.pi, np.pi, (500, 3))
     expected = Rotation.from_euler("xyz", rpy).as_matrix()
     np.testing.assert_allclose(se3.matrices_from_euler_xyz(rpy), expected, atol=1e-12, rtol=0)
+
+
+# ------------------------------------------------------------------ rigidity check
+def test_check_poses_rigidity_raise_and_warn(rng):
+    import warnings
+
+    from sctlearn.errors import DataWarning
+
+    H = se3.make_pose(se3.so3_exp(rng.normal(size=(5, 3))), rng.normal(size=(5, 3)))
+    assert se3.check_poses(H, "H", rigid=True) is not None  # rigid: accepted silently
+    bad = H.copy()
+    bad[3, :3, :3] *= 1.01  # scaled by 1 %
+    with pytest.raises(DataError, match=r"^H: not a rigid transform at index 3: .*1 of 5 bad"):
+        se3.check_poses(bad, "H", rigid=True)
+    with pytest.warns(DataWarning, match="not a rigid transform at index 3"):
+        out = se3.check_poses(bad, "H", rigid=True, on_error="warn")
+    np.testing.assert_array_equal(out, bad)
+    mirrored = H[0].copy()
+    mirrored[:3, 0] *= -1.0  # orthonormal but det = -1
+    with pytest.raises(DataError, match=r"det R = -1"):
+        se3.check_poses(mirrored, "ee", rigid=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        se3.check_poses(bad, "H")  # rigid=False (default): no check, as before
+        se3.check_poses(H + 1e-9, "H", rigid=True)  # within the 1e-6 tolerance
+    with pytest.raises(DataError, match="on_error must be"):
+        se3.check_poses(H, rigid=True, on_error="ignore")
+
+
+def test_world_warning_is_a_sctlearn_warning():
+    from sctlearn.errors import SctlearnWarning, WorldWarning
+
+    assert issubclass(WorldWarning, SctlearnWarning)

@@ -126,6 +126,17 @@ class FrameSpec:
             out.add(self.align[1])
         return out
 
+    def offset_pose(self) -> NDArray[np.float64] | None:
+        """The rigid offset (4, 4) of ``xyz``/``rpy`` applied in the resolved frame, or None."""
+        if self.offset_xyz is None and self.offset_rpy is None:
+            return None
+        off = np.eye(4)
+        if self.offset_rpy is not None:
+            off[:3, :3] = euler_to_matrix(np.asarray(self.offset_rpy))
+        if self.offset_xyz is not None:
+            off[:3, 3] = self.offset_xyz
+        return off
+
     def is_simple_ee(self) -> bool:
         """True for the plain end-effector ``EE`` (no modifier): feature frame == E_SCT."""
         return self == FrameSpec("EE")
@@ -396,12 +407,8 @@ class FrameContext:
                 a = _axis_vector(H, ax)
                 b = _axis_vector(self.base(ref, ee), ref_ax)
                 H[:3, :3] = _rotation_aligning(a, b) @ H[:3, :3]
-        if spec.offset_xyz is not None or spec.offset_rpy is not None:
-            off = np.eye(4)
-            if spec.offset_rpy is not None:
-                off[:3, :3] = euler_to_matrix(np.asarray(spec.offset_rpy))
-            if spec.offset_xyz is not None:
-                off[:3, 3] = spec.offset_xyz
+        off = spec.offset_pose()
+        if off is not None:
             H = H @ off
         return H
 
@@ -430,12 +437,8 @@ class FrameContext:
                 H[:, :3, :3] = np.eye(3)
             if spec.copy_orientation:
                 H[:, :3, :3] = self.base(spec.copy_orientation, ee)[..., :3, :3]
-        if spec.offset_xyz is not None or spec.offset_rpy is not None:
-            off = np.eye(4)
-            if spec.offset_rpy is not None:
-                off[:3, :3] = euler_to_matrix(np.asarray(spec.offset_rpy))
-            if spec.offset_xyz is not None:
-                off[:3, 3] = spec.offset_xyz
+        off = spec.offset_pose()
+        if off is not None:
             H = H @ off
         return np.broadcast_to(H, ee.shape)
 

@@ -1,16 +1,138 @@
 """What one SCT step exchanges with the robot (§4.5): :class:`RobotStatus` in,
-:class:`StepResult` out.
+:class:`StepResult` out, with the typed :class:`Event` family of what happened in the step.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Iterator
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["RobotStatus", "StepResult"]
+__all__ = [
+    "RobotStatus",
+    "StepResult",
+    "Event",
+    "Enter",
+    "EeConfig",
+    "TransitionTaken",
+    "Blocked",
+    "ForceWall",
+    "Exit",
+    "CorrectionStart",
+    "CorrectionEnd",
+]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Event:
+    """Something that happened in an SCT step, at time ``t`` (s).
+
+    Each kind is a frozen subclass with its own fields and a class-level ``type`` name. Events
+    also read like the mappings they replace (``event["type"]``, ``event["to"]``,
+    :meth:`to_dict`), so code written against ``{"type": ..., "t": ...}`` dicts keeps working.
+    """
+
+    type: ClassVar[str] = "event"
+    #: Field name → mapping key where they differ (``from`` is a Python keyword).
+    _KEYS: ClassVar[dict[str, str]] = {}
+    t: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"type": ..., <fields>..., "t": ...}`` (the historical dict form)."""
+        d: dict[str, Any] = {"type": self.type}
+        for f in fields(self):
+            if f.name != "t":
+                d[self._KEYS.get(f.name, f.name)] = getattr(self, f.name)
+        d["t"] = self.t
+        return d
+
+    def __getitem__(self, key: str) -> Any:
+        try:
+            return self.to_dict()[key]
+        except KeyError:
+            raise KeyError(f"{type(self).__name__} event has no {key!r}") from None
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.to_dict().get(key, default)
+
+    def keys(self) -> Iterator[str]:
+        return iter(self.to_dict())
+
+
+@dataclass(frozen=True, kw_only=True)
+class Enter(Event):
+    """A state was entered (also at the start of the skill)."""
+
+    type: ClassVar[str] = "enter"
+    state: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class EeConfig(Event):
+    """The entered state sets another finger configuration (``EE_config``)."""
+
+    type: ClassVar[str] = "ee_config"
+    config: str
+    params: dict[str, Any]
+
+
+@dataclass(frozen=True, kw_only=True)
+class TransitionTaken(Event):
+    """Transition number ``transition`` of state ``from_state`` fired (§4.4.4)."""
+
+    type: ClassVar[str] = "transition"
+    _KEYS: ClassVar[dict[str, str]] = {"from_state": "from"}
+    from_state: str
+    to: str
+    transition: int | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Blocked(Event):
+    """A transition holds but waits for the interpolator (``gap`` m, §4.4.4.1)."""
+
+    type: ClassVar[str] = "blocked"
+    state: str
+    to: str
+    gap: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class ForceWall(Event):
+    """A maximum-force virtual wall stopped motion along world ``axis`` (§4.4.1); ``force`` N."""
+
+    type: ClassVar[str] = "force_wall"
+    axis: str
+    force: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Exit(Event):
+    """The skill reached ``exit``."""
+
+    type: ClassVar[str] = "exit"
+
+
+@dataclass(frozen=True, kw_only=True)
+class CorrectionStart(Event):
+    """Target pose correction began (§4.6) for ``entity`` bound to ``instance``."""
+
+    type: ClassVar[str] = "correction_start"
+    entity: str
+    instance: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class CorrectionEnd(Event):
+    """Target pose correction ended; ``pose`` (4, 4) is the corrected ``obj2world``."""
+
+    type: ClassVar[str] = "correction_end"
+    entity: str
+    instance: str
+    pose: NDArray[np.float64]
 
 
 @dataclass
@@ -49,10 +171,10 @@ class StepResult:
         E_SCT(t), to send to the frame interpolator.
     state : str
         Active state after the step (``"exit"`` when done).
-    events : list of dict
-        State changes and other events of this step, each with ``type`` (``enter``,
-        ``transition``, ``blocked``, ``force_wall``, ``exit``, ``correction_start``,
-        ``correction_end``) and ``t``.
+    events : list of Event
+        State changes and other events of this step (:class:`Enter`, :class:`EeConfig`,
+        :class:`TransitionTaken`, :class:`Blocked`, :class:`ForceWall`, :class:`Exit`,
+        :class:`CorrectionStart`, :class:`CorrectionEnd`), each with ``type`` and ``t``.
     ee_config : str or None
         Finger configuration name of the active state (``EE_config.config_name``).
     ee_config_params : dict
@@ -75,7 +197,7 @@ class StepResult:
 
     ee_target: NDArray[np.float64]
     state: str
-    events: list[dict[str, Any]]
+    events: list[Event]
     ee_config: str | None
     ee_config_params: dict[str, Any]
     torque_safety_level: str
