@@ -96,7 +96,7 @@ offset = st.tuples(small, small, small, angle, angle, angle)
 unit = st.floats(-1.0, 1.0, allow_nan=False)
 command = st.tuples(unit, unit, unit).map(np.array)
 #: A look-ahead call made before the question; its answer is discarded.
-calls = st.lists(st.tuples(st.sampled_from(range(5)), offset, command), max_size=4)
+calls = st.lists(st.tuples(st.sampled_from(range(7)), offset, command), max_size=4)
 
 
 def _ask(inst: SkillInstance, which: int, H: np.ndarray, u: np.ndarray):
@@ -109,6 +109,10 @@ def _ask(inst: SkillInstance, which: int, H: np.ndarray, u: np.ndarray):
         return inst.frame_pose("grasped.tip_frame", H)
     if which == 3:
         return np.array(inst.constraint_distances(H))
+    if which == 5:
+        return inst.preview_batch(np.stack([u, -u, 0.5 * u]), H)
+    if which == 6:
+        return inst.project_batch(np.stack([H, inst.H]))
     valued = [p for t in inst.transitions for p in t.predicates if p.kind in ("distance", "wrench")]
     if not valued:  # a state with trigger transitions only: the grasped object's origin
         return inst.frame_pose("grasped", H)
@@ -132,7 +136,7 @@ def _pour_instance(world: WorldModel, state: str) -> SkillInstance:
 )
 @given(
     before=calls,
-    which=st.sampled_from(range(5)),
+    which=st.sampled_from(range(7)),
     at=offset,
     u=command,
     skill=st.sampled_from(["grasped", "translational", "tilt_towards_target", "pour", "upright"]),
