@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+from sctlearn import se3
 from sctlearn.constraints import FIT_SURFACES, FIT_VOLUMES, get_model_class
 from sctlearn.errors import ArgumentError, FitError, InputFileError
 from sctlearn.fit.fitting import (
@@ -34,7 +35,7 @@ from sctlearn.fit.fitting import (
     fit_restarts,
     restart_seed,
 )
-from sctlearn.fit.ranking import SURFACE_TOL, VOLUME_TOL, sort_rows, suggest
+from sctlearn.fit.ranking import information, sort_rows, suggest
 from sctlearn.fit.specs import FitData
 from sctlearn.io.demonstration import Demonstration
 
@@ -257,8 +258,6 @@ def fit_segments(
     max_poses: int | None = None,
     maxfevals: int | None = None,
     search_poses: int | None = SEARCH_POSES,
-    surface_tol: tuple[float, float] = SURFACE_TOL,
-    volume_tol: tuple[float, float] = VOLUME_TOL,
     on_progress: Callable[[int, int, TaskResult], None] | None = None,
     backend: str = "loky",
     backend_options: dict[str, Any] | None = None,
@@ -281,8 +280,6 @@ def fit_segments(
         Projection of volume models while fitting and in the output (default ``inside``).
     max_poses, maxfevals, search_poses
         See :func:`sctlearn.fit.fitting.fit_model`.
-    surface_tol, volume_tol
-        ``(abs_tol, rel_tol)`` of the suggestion rule (:mod:`sctlearn.fit.ranking`).
     on_progress
         Called as ``on_progress(done, total, result)`` after each fitted (segment, model).
     backend, backend_options
@@ -341,6 +338,7 @@ def fit_segments(
     seg_docs = []
     for seg in segments:
         data = datas[seg.index]
+        H = se3.make_pose(data.R, data.p)
         surfaces, volumes = [], []
         for name in names:
             key = (seg.index, name)
@@ -358,9 +356,12 @@ def fit_segments(
             )
             fits[key] = fit
             cls = get_model_class(name)
+            info = information(fit.model, H, data.noise_pos, data.noise_rot, data.has_orientation)
             row: dict[str, Any] = {
                 "model": name,
                 "cost": fit.cost,
+                "bic": info["bic"],
+                "loglik": info["loglik"],
                 "params": fit.model.get_params(),
                 "dofs": list(cls.dofs),
                 "n_params": cls.n_params,  # type: ignore[attr-defined]
@@ -383,10 +384,8 @@ def fit_segments(
                 "position_only": not data.has_orientation,
                 "surfaces": surfaces,
                 "volumes": volumes,
-                "suggested": {
-                    "surface": suggest(surfaces, *surface_tol),
-                    "volume": suggest(volumes, *volume_tol),
-                },
+                "noise": {"position_m": data.noise_pos, "rotation_rad": data.noise_rot},
+                "suggested": {"surface": suggest(surfaces), "volume": suggest(volumes)},
                 "skipped": skipped[seg.index],
                 "fit_seconds": round(sum(v for (s, _), v in seconds.items() if s == seg.index), 4),
             }
@@ -402,8 +401,7 @@ def fit_segments(
             "volume_projection": projection,
             "max_poses": max_poses,
             "search_poses": search_poses,
-            "surface_tolerance": {"abs": surface_tol[0], "rel": surface_tol[1]},
-            "volume_tolerance": {"abs": volume_tol[0], "rel": volume_tol[1]},
+            "suggestion": "bic",
             "wall_seconds": round(wall, 3),
         },
         "segments": seg_docs,

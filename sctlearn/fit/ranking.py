@@ -1,18 +1,30 @@
 """Ranking of fitted models within each class (Table 6.1) and the suggested model (§6.5).
 
-Costs of surfaces (eq. 6.2) and volumes (eq. 6.3) are never compared with each other. Within
-a class, rows are sorted by cost. The *suggested* model goes beyond the thesis, which leaves
-the choice to the designer (§6.5 asks for a DoF-aware criterion): among the models whose cost
-is within a tolerance of the best,
+Costs of surfaces (eq. 6.2) and volumes (eq. 6.3) are never compared with each other; within
+a class, rows are sorted by cost. The thesis leaves the choice to the designer (§6.5 asks for
+a DoF-aware criterion); the *suggested* model is the one with the lowest **Bayesian
+information criterion**
 
-    cost ≤ best · (1 + rel_tol) + abs_tol,
+    BIC = −2 ln L + k ln N,
 
-it picks the most constrained one — fewest free DoFs (translational + rotational), then fewest
-geometric parameters, then the lowest cost. So a drawer pull whose plane costs 1.6 mm and whose
-prismatic costs 8 mm (orientation noise counts in eq. 6.1) is suggested as prismatic, while a
-motion that sweeps a plane makes every line-like model cost centimetres and keeps the plane.
-Volumes all leave (3, 3) DoFs, so there the fewest parameters wins (cone/cylinder over the
-funnel that contains both) and then the cost.
+with k the model's geometric parameters and N the poses. The likelihood is a generative model
+of a pose under the constraint, using the data's noise estimate (σ_p, σ_r of
+:func:`sctlearn.fit.specs.noise_estimate`):
+
+* along the c_p constrained translational and c_r constrained rotational dimensions, the
+  residual between the pose and its projection is Gaussian with the per-axis scale
+  ``max(σ_data, σ_model)`` (σ_model: the RMS of the model's own residuals per constrained
+  axis — a model cannot be more certain than the measurement, and is not credited with noise
+  it does not explain);
+* along the free dimensions, the projected poses are uniform over the range they cover
+  (ranges along the principal axes of the projected positions — arc length for circles —
+  and of the projected rotation vectors, each at least ``√(2πe)·σ``, the width of the noise).
+
+So a free dimension costs ``ln(range)`` per pose and a constrained one ``ln(√(2π)σ) + r²/2σ²``:
+constraining a dimension the data really holds still (range ≈ noise) wins by ~0.4 nats per pose
+and dimension, constraining one the data moves along loses by ``r²/2σ²``. Volumes (all (3, 3)
+DoFs) have positions uniform inside the solid (``ln V`` per pose) and a Gaussian fall-off of
+poses outside it.
 """
 
 from __future__ import annotations
@@ -20,13 +32,27 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["SURFACE_TOL", "VOLUME_TOL", "suggest", "sort_rows"]
+import numpy as np
+import numpy.typing as npt
 
-#: (abs_tol, rel_tol) of the suggestion rule for surfaces: 1 cm of eq. 6.1 distance
-#: (= 1 cm, or 2.9° at α = 0.2) plus half the best cost.
-SURFACE_TOL = (0.01, 0.5)
-#: (abs_tol, rel_tol) for volumes, whose costs are dominated by β·volume (smaller numbers).
-VOLUME_TOL = (0.001, 0.25)
+from sctlearn import se3
+from sctlearn.constraints import ConstraintModel
+from sctlearn.constraints._kernels import perp_basis
+
+__all__ = ["information", "suggest", "sort_rows", "LIKELIHOOD_DOFS"]
+
+#: (translational, rotational) free dimensions of each surface model as the likelihood sees
+#: them (AxialRotation moves along its circle with the orientation tied to the angle).
+LIKELIHOOD_DOFS: dict[str, tuple[int, int]] = {
+    "Plane": (2, 3),
+    "Planar": (2, 1),
+    "Line": (1, 3),
+    "Prismatic": (1, 0),
+    "ArcCircle": (1, 3),
+    "AxialRotation": (1, 0),
+}
+_GAUSS_WIDTH = float(np.sqrt(2 * np.pi * np.e))
+MODEL_SIGMA = False
 
 
 def sort_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -34,13 +60,88 @@ def sort_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: (r["cost"], r["model"]))
 
 
-def suggest(rows: Sequence[dict[str, Any]], abs_tol: float, rel_tol: float) -> str | None:
-    """Name of the suggested model among ``rows`` (each with ``model``, ``cost``, ``dofs``,
-    ``n_params``), or None when there are no rows. See the module docstring for the rule."""
+def _ranges(X: npt.NDArray[np.float64], k: int, floor: float) -> npt.NDArray[np.float64]:
+    """Ranges of points ``(N, d)`` along their ``k`` principal axes, each ≥ ``floor``."""
+    if k == 0:
+        return np.zeros(0)
+    Xc = X - X.mean(axis=0)
+    _, _, vt = np.linalg.svd(Xc, full_matrices=False)
+    t = Xc @ vt[:k].T
+    return np.maximum(np.ptp(t, axis=0), floor)
+
+
+def _gauss(r2: npt.NDArray[np.float64], dims: int, sigma_data: float) -> float:
+    """Log-likelihood of squared residuals ``r2`` ``(N,)`` of ``dims`` Gaussian axes."""
+    if dims == 0:
+        return 0.0
+    n = len(r2)
+    sigma = sigma_data
+    if MODEL_SIGMA:
+        sigma = max(sigma, float(np.sqrt(np.sum(r2) / (n * dims))))
+    return float(-np.sum(r2) / (2 * sigma**2) - n * dims * np.log(np.sqrt(2 * np.pi) * sigma))
+
+
+def information(
+    model: ConstraintModel,
+    poses: npt.ArrayLike,
+    sigma_pos: float,
+    sigma_rot: float,
+    has_orientation: bool = True,
+) -> dict[str, float]:
+    """Log-likelihood and BIC of a fitted model on poses ``(N, 4, 4)`` (module docstring).
+
+    Parameters
+    ----------
+    model : ConstraintModel
+        A fitted surface or volume model.
+    poses : (N, 4, 4)
+    sigma_pos, sigma_rot : float
+        Noise estimates, m and rad per axis.
+    has_orientation : bool
+        False: orientation terms are left out (position-only recordings).
+
+    Returns
+    -------
+    dict
+        ``{"loglik", "bic", "k"}`` (nats; BIC is comparable within one class of one segment).
+    """
+    H = se3.check_poses(poses, "poses", batch=True)
+    n = len(H)
+    P = model.project(H)
+    p, p2 = H[:, :3, 3], P[:, :3, 3]
+    R, R2 = H[:, :3, :3], P[:, :3, :3]
+    rp2 = np.sum((p - p2) ** 2, axis=1)
+    rr2 = se3.relative_angle(R2, R) ** 2
+    k = int(getattr(model, "n_params", 0))
+    ll = 0.0
+    if model.kind == "volume":
+        ll += -n * np.log(max(model.volume(), 1e-12)) - float(np.sum(rp2)) / (2 * sigma_pos**2)
+    else:
+        t, r = LIKELIHOOD_DOFS.get(model.name, model.dofs)
+        floor_p = _GAUSS_WIDTH * sigma_pos
+        if model.name in ("ArcCircle", "AxialRotation") and t == 1:
+            params = model.get_params()
+            c = np.asarray(params.get("center", params.get("axis_point")))
+            nrm = np.asarray(params.get("normal", params.get("axis_direction")))
+            e1, e2 = perp_basis(nrm)
+            ang = np.sort(np.arctan2((p2 - c) @ e2, (p2 - c) @ e1))
+            gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+            span = 2 * np.pi - float(np.max(gaps)) if len(ang) > 1 else 0.0
+            widths = np.array([max(span * float(params["radius"]), floor_p)])
+        else:
+            widths = _ranges(p2, t, floor_p)
+        ll += -n * float(np.sum(np.log(widths))) + _gauss(rp2, 3 - t, sigma_pos)
+        if has_orientation:
+            w = se3.so3_log(R2 @ np.swapaxes(se3.orthonormalize(R2.sum(axis=0)), -1, -2))
+            widths_r = _ranges(w, r, _GAUSS_WIDTH * sigma_rot)
+            ll += -n * float(np.sum(np.log(widths_r))) + _gauss(rr2, 3 - r, sigma_rot)
+    return {"loglik": float(ll), "bic": float(-2 * ll + k * np.log(max(n, 1))), "k": k}
+
+
+def suggest(rows: Sequence[dict[str, Any]]) -> str | None:
+    """Name of the suggested model among ``rows`` (each with ``model`` and ``bic``): the
+    lowest BIC (ties: the lower cost), or None when there are no rows."""
     if not rows:
         return None
-    best = min(r["cost"] for r in rows)
-    limit = best * (1.0 + rel_tol) + abs_tol
-    ok = [r for r in rows if r["cost"] <= limit]
-    choice = min(ok, key=lambda r: (sum(r["dofs"]), r["n_params"], r["cost"], r["model"]))
+    choice = min(rows, key=lambda r: (r["bic"], r["cost"], r["model"]))
     return str(choice["model"])

@@ -36,7 +36,7 @@ from sctlearn.errors import ModelError
 
 Array = NDArray[np.float64]
 
-__all__ = ["SyntheticSegment", "make_segment", "parameter_errors", "GENERATED"]
+__all__ = ["SyntheticSegment", "make_segment", "make_approach", "parameter_errors", "GENERATED"]
 
 #: the models the generator can make segments for: the nine fitted ones
 GENERATED = FIT_SURFACES + FIT_VOLUMES
@@ -194,6 +194,64 @@ def make_segment(
         clean.append(cl)
         demos.append(no)
     return SyntheticSegment(truth=truth, demos=demos, clean=clean)
+
+
+def make_approach(
+    model: str,
+    n_poses: int = 600,
+    strokes: int = 8,
+    noise_pos: float = 0.002,
+    noise_rot_deg: float = 1.0,
+    random_state: int | np.random.Generator | None = None,
+) -> SyntheticSegment:
+    """One recording of approach motions filling a solid (``Cone``, ``Cylinder`` or
+    ``CurvedFunnel``): ``strokes`` strokes from the wide end to the narrow one, slowing down
+    at both ends (cosine speed profile). Every other stroke runs along the wall (so the data
+    determine the solid), the others inside it at 20–85 % of the radius; azimuths spread
+    around the axis. Cone: half-angle 12–22°, 0.3 m long; cylinder: radius 4–8 cm, 0.35 m;
+    funnel: mouth 8–14 cm, neck 0.5–2 cm, exponent 1.5–2.5, 0.3 m. Orientation wanders
+    freely; noise as :func:`make_segment`. The result is one demonstration of ``n_poses``.
+    """
+    rng = (
+        random_state
+        if isinstance(random_state, np.random.Generator)
+        else np.random.default_rng(random_state)
+    )
+    if model not in FIT_VOLUMES:
+        raise ModelError(f"no approach generator for {model!r} (have: {', '.join(FIT_VOLUMES)})")
+    c = rng.uniform(-0.3, 0.3, 3) + np.array([0.6, 0.0, 0.7])
+    n = _unit(rng)
+    e1, e2 = perp_basis(n)
+    truth: ConstraintModel
+    if model == "Cone":
+        theta, L = np.deg2rad(rng.uniform(12.0, 22.0)), 0.3
+        truth = Cone(c, n, theta, L)
+    elif model == "Cylinder":
+        rad, L = rng.uniform(0.04, 0.08), 0.35
+        truth = Cylinder(c, n, rad, L)
+    else:
+        L = 0.3
+        mouth, neck, k = rng.uniform(0.08, 0.14), rng.uniform(0.005, 0.02), rng.uniform(1.5, 2.5)
+        truth = CurvedFunnel(c, n, L, mouth, neck, k)
+    per = n_poses // strokes
+    parts = []
+    for j in range(strokes):
+        az = 2 * np.pi * (j + rng.uniform(-0.3, 0.3)) / strokes
+        u = np.cos(az) * e1 + np.sin(az) * e2
+        s = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0.0, 1.0, per))
+        h = L * (1 - s)
+        frac = 1.0 if j % 2 == 0 else rng.uniform(0.2, 0.85)
+        if model == "Cone":
+            r = h * np.tan(theta)
+        elif model == "Cylinder":
+            r = np.full_like(h, rad)
+        else:
+            r = neck + (mouth - neck) * (h / L) ** k
+        parts.append(c + np.outer(h, n) + np.outer(frac * r, u))
+    p = np.concatenate(parts)
+    R = _wander(rng, np.linspace(0.0, 1.0, len(p)))
+    cl, no = _noisy(rng, R, p, noise_pos, noise_rot_deg)
+    return SyntheticSegment(truth=truth, demos=[no], clean=[cl])
 
 
 def _angle(a: Array, b: Array) -> float:

@@ -1,8 +1,12 @@
-"""Accuracy of the fitter on synthetic ground truth (5 demonstrations, 2 mm / 1° noise).
+"""Accuracy of the fitter at its DEFAULT settings (M = 20, ``inside`` projection of volumes,
+BIC suggestion) on synthetic ground truth with 2 mm / 1° noise.
 
-Tolerances are those of issue 5: axis / normal direction < 1°, axis position < 3 mm, radius
-< 3 mm, cone apex < 5 mm, aperture < 2°. The default suite runs two seeds per model with 3
-restarts; ``benchmarks/bench_fit.py`` runs the 100-case study with M = 20.
+Limits are those of issue 12: axis / normal < 1° (cylinder < 2°), position < 3 mm, radius
+< 3 mm, cone apex < 5 mm, aperture < 2°, orientation < 1°; the funnel's mouth radius within
+1 cm (not among the issue's figures). Cases: ``make_segment`` (5 demonstrations per segment;
+volumes followed along the wall) and ``make_approach`` (one recording of approach strokes
+filling the solid). The default suite runs one case per generator and class; the slow test
+runs the 102-case study.
 """
 
 from __future__ import annotations
@@ -10,9 +14,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sctlearn.constraints import FIT_VOLUMES
 from sctlearn.fit.fitting import fit_model
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
-from sctlearn.fit.synthetic import GENERATED, make_segment, parameter_errors
+from sctlearn.fit.synthetic import GENERATED, make_approach, make_segment, parameter_errors
 
 LIMITS = {
     "axis_deg": 1.0,
@@ -22,21 +27,37 @@ LIMITS = {
     "aperture_deg": 2.0,
     "orientation_deg": 1.0,
 }
-# the funnel's mouth radius is not among the issue's figures; its wall is fitted within 1 cm
-FUNNEL_LIMITS = {**LIMITS, "radius_m": 0.01}
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-@pytest.mark.parametrize("model", GENERATED)
-def test_fit_recovers_generator(model, seed):
-    seg = make_segment(model, n_demos=5, noise_pos=0.002, noise_rot_deg=1.0, random_state=seed)
-    # volumes: the demonstrations follow the wall, so they are fitted with surface projection
-    proj = "surface" if seg.truth.kind == "volume" else "inside"
-    fit = fit_model(model, seg.poses, restarts=3, random_state=seed, projection=proj)
+def limits(model: str) -> dict[str, float]:
+    if model == "Cylinder":
+        return {**LIMITS, "axis_deg": 2.0}
+    if model == "CurvedFunnel":
+        return {**LIMITS, "radius_m": 0.01}
+    return LIMITS
+
+
+def case(model: str, generator: str, seed: int):
+    if generator == "approach":
+        return make_approach(model, random_state=seed)
+    return make_segment(model, random_state=seed)
+
+
+def within(model: str, errors: dict[str, float]) -> dict[str, float]:
+    lim = limits(model)
+    return {k: v for k, v in errors.items() if v > lim[k]}
+
+
+CASES = [(m, "segment") for m in GENERATED] + [(m, "approach") for m in FIT_VOLUMES]
+
+
+@pytest.mark.parametrize(("model", "generator"), CASES)
+def test_default_fit_recovers_generator(model, generator):
+    seg = case(model, generator, 0)
+    # default settings but M = 5 (the slow study runs M = 20)
+    fit = fit_model(model, seg.poses, restarts=5, random_state=0)
     errors = parameter_errors(seg.truth, fit.model)
-    limits = FUNNEL_LIMITS if model == "CurvedFunnel" else LIMITS
-    bad = {k: v for k, v in errors.items() if v > limits[k]}
-    assert not bad, f"{model} seed {seed}: {errors}"
+    assert not within(model, errors), f"{model}/{generator}: {errors}"
 
 
 def test_noise_free_fit_is_exact():
@@ -53,18 +74,14 @@ def test_true_model_is_suggested():
         seg = make_segment(model, random_state=10 + i)
         segs.append(SegmentInput(i, seg.poses))
         truths.append(seg.truth)
-    surf = fit_segments(segs[:6], restarts=2, seed=0, jobs=2, models=GENERATED[:6])
-    vol = fit_segments(
-        segs[6:], restarts=2, seed=0, jobs=2, models=GENERATED[6:], projection="surface"
-    )
-    got = [s["suggested"]["surface"] for s in surf.segments]
-    got += [s["suggested"]["volume"] for s in vol.segments]
+    rep = fit_segments(segs, restarts=2, seed=0, jobs=2)
+    got = [s["suggested"][t.kind] for s, t in zip(rep.segments, truths, strict=True)]
     assert got == list(GENERATED)
-    # Table 6.1-like: rows sorted by cost within each class
-    for s in surf.segments:
-        costs = [r["cost"] for r in s["surfaces"]]
-        assert costs == sorted(costs)
-        assert s["volumes"] == []
+    for s in rep.segments:  # Table 6.1-like: rows sorted by cost within each class
+        for cls in ("surfaces", "volumes"):
+            costs = [r["cost"] for r in s[cls]]
+            assert costs == sorted(costs)
+            assert all(np.isfinite(r["bic"]) for r in s[cls])
 
 
 def test_prismatic_pull_suggested_over_lower_cost_plane():
@@ -76,5 +93,33 @@ def test_prismatic_pull_suggested_over_lower_cost_plane():
     s = rep.segments[0]
     assert s["surfaces"][0]["model"] == "Plane"
     assert s["suggested"]["surface"] == "Prismatic"
+    bic = {r["model"]: r["bic"] for r in s["surfaces"]}
+    assert bic["Prismatic"] < bic["Line"] < bic["Plane"]
     pr = next(r for r in s["surfaces"] if r["model"] == "Prismatic")
     assert np.isclose(pr["params"]["range"][0], 0.0) and pr["params"]["range"][1] > 0.15
+    assert 0.0015 < s["noise"]["position_m"] < 0.0025  # the generator's 2 mm
+
+
+@pytest.mark.slow
+def test_accuracy_study_at_default_settings():
+    """102 seeded cases: 8 per class from make_segment, 10 per solid from make_approach."""
+    plan = [(m, "segment", 1000 + i) for m in GENERATED for i in range(8)]
+    plan += [(m, "approach", 2000 + i) for m in FIT_VOLUMES for i in range(10)]
+    segs, truths, bad = [], [], []
+    for j, (m, g, sd) in enumerate(plan):
+        seg = case(m, g, sd)
+        segs.append(SegmentInput(j, seg.poses))
+        truths.append(seg.truth)
+    rep = fit_segments(segs, seed=7, jobs=2)
+    per: dict[str, list[tuple[bool, bool]]] = {}
+    for (m, g, sd), truth, s in zip(plan, truths, rep.segments, strict=True):
+        ok_s = s["suggested"][truth.kind] == m
+        err = within(m, parameter_errors(truth, rep.fits[(s["index"], m)].model))
+        per.setdefault(m, []).append((ok_s, not err))
+        if not (ok_s and not err):
+            bad.append((m, g, sd, s["suggested"][truth.kind], err))
+    assert len(plan) >= 100
+    total_s = sum(a for v in per.values() for a, _ in v) / len(plan)
+    assert total_s >= 0.95, bad
+    for m, v in per.items():
+        assert sum(b for _, b in v) / len(v) >= 0.95, (m, bad)
