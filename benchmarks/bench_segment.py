@@ -1,11 +1,15 @@
-"""Segmentation speed: 10 demonstrations x 3000 samples (issue 6 target: < 5 s on 2 cores).
+"""Segmentation speed: 10 demonstrations x 3000 samples (issues 6 and 11, target: < 5 s on
+2 cores with every signal on).
 
 Run by hand from the repository root::
 
     .venv/bin/python benchmarks/bench_segment.py
 
 Prints the wall time of ``segment_demonstrations`` (method ``auto``: DTW alignment,
-curvature + contact + event candidates, consensus) per DTW backend, as the median of
+curvature + orientation + contact + in-contact change point + event candidates, consensus)
+on synthetic demos that exercise every signal (``--task mixed``, default: an approach, a pure
+rotation, a press with in-contact changes and a retreat, 2 mm / 1° / 1 N noise; ``--task
+drawer`` is the issue-6 case), per DTW backend, as the median of
 ``--repeat`` runs after one warm-up run, plus the first (cold) run of each backend: the
 tslearn backend compiles its numba kernels in every new process.
 """
@@ -22,14 +26,24 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "segment"))
 
-from segment_generator import drawer_task, make_demos, random_task, score  # noqa: E402
+from segment_generator import (  # noqa: E402
+    drawer_task,
+    make_demos,
+    random_mixed_task,
+    random_task,
+    score,
+)
 
 from sctlearn.segment.pipeline import segment_demonstrations  # noqa: E402
 
 
-def make(n_demos: int, n_samples: int, seed: int) -> list:
+def make(n_demos: int, n_samples: int, seed: int, task: str = "mixed") -> list:
     rng = np.random.default_rng(seed)
-    sd = make_demos(drawer_task(), n_demos, rng)
+    if task == "mixed":
+        spec = random_mixed_task(rng)
+        sd = make_demos(spec, n_demos, rng, rot_noise=np.deg2rad(1) / np.sqrt(3), force_noise=1.0)
+    else:
+        sd = make_demos(drawer_task(), n_demos, rng)
     # resample every demo to n_samples samples (the synthetic demos are recorded at 100 Hz)
     out = []
     for d in sd.demos:
@@ -68,6 +82,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=3000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--backends", default="numpy,tslearn")
+    ap.add_argument("--task", choices=("mixed", "drawer"), default="mixed")
     ap.add_argument(
         "--accuracy",
         type=int,
@@ -81,21 +96,24 @@ def main() -> None:
     if args.accuracy:
         accuracy(args.accuracy, args.acc_demos, args.rate)
         return
-    demos = make(args.demos, args.samples, 1)
-    print(f"{len(demos)} demos x {[d.n for d in demos][0]} samples")
+    demos = make(args.demos, args.samples, 1, args.task)
+    print(f"{len(demos)} demos x {[d.n for d in demos][0]} samples, task {args.task}")
     for backend in args.backends.split(","):
         t0 = time.perf_counter()
         doc = segment_demonstrations(demos, method="auto", backend=backend)
         cold = time.perf_counter() - t0
-        runs = []
+        runs, cpu = [], []
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             doc = segment_demonstrations(demos, method="auto", backend=backend)
             runs.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         med = statistics.median(runs)
+        print(f"  CPU time per run (all threads): median {statistics.median(cpu):.2f} s")
         print(
             f"backend {backend:8s} cold {cold:6.2f} s   warm median {med:6.2f} s "
-            f"(runs {', '.join(f'{r:.2f}' for r in runs)})   {doc.n_segments} segments   "
+            f"(runs {', '.join(f'{r:.2f}' for r in runs)})   {doc.n_segments} segments "
+            f"{[s.event for s in doc.segments]}   "
             f"target 5 s: {5.0 / med:.1f}x faster"
         )
 
