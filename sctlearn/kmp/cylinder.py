@@ -159,9 +159,12 @@ class GeneralizedCylinder:
         The covariance is reused: null-space actions change only the mean (§7.2.3).
         """
         s, step = self.s, self.direction_step
-        mu = kmp.predict_mean(s)
-        fwd = kmp.predict_mean(np.minimum(s + step, 1.0))
-        bwd = kmp.predict_mean(np.maximum(s - step, 0.0))
+        q = np.concatenate([s, np.minimum(s + step, 1.0), np.maximum(s - step, 0.0)])
+        if getattr(self, "_k_ref_for", None) is not kmp.s_:  # cache k(grid, s_n)
+            self._k_ref = kmp._k(q, kmp.s_)
+            self._k_ref_for = kmp.s_
+        k_act = kmp._k(q, kmp.action_s_) if kmp.action_s_.size else None
+        mu, fwd, bwd = np.split(kmp.mean_from_kernels(self._k_ref, k_act), 3)
         t = np.where((s + step <= 1.0)[:, None], fwd - mu, mu - bwd)
         norm = np.linalg.norm(t, axis=1)
         if np.any(norm <= 1e-12):
@@ -171,20 +174,21 @@ class GeneralizedCylinder:
         if np.any(norm <= 1e-12):
             raise ModelError("the KMP mean does not move: no directrix direction")
         t = t / norm[:, None]
-        basis = _transported_basis(t)  # (G, 2, 3), rows orthonormal, normal to t
-        # Q = Bᵀ Σ⁻¹ B through a solve (Σ is small and SPD)
-        sinv_b = np.linalg.solve(self._cov, np.swapaxes(basis, 1, 2))  # (G, 3, 2)
-        q = basis @ sinv_b  # (G, 2, 2)
-        q = 0.5 * (q + np.swapaxes(q, 1, 2))
+        basis = _plane_basis(t)  # (G, 2, 3), rows orthonormal, normal to t
+        q = self._plane_forms(basis)
         w, v = np.linalg.eigh(q)  # q = V diag(w) Vᵀ
         self.centers = mu
         self.tangents = t
-        self.basis = basis
         self.axes = np.einsum("gkj,gkd->gjd", v, basis)  # principal directions in 3-D
         self.semi_axes = self.std_threshold / np.sqrt(np.maximum(w, 1e-300))
-        self._q = q
         self._tree = cKDTree(mu)
         return self
+
+    def _plane_forms(self, basis: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Q_i = B_iᵀ Σ_i⁻¹ B_i`` (G, 2, 2) through a solve (Σ_i small and SPD)."""
+        sinv_b = np.linalg.solve(self._cov, np.swapaxes(basis, 1, 2))  # (G, 3, 2)
+        q = basis @ sinv_b
+        return 0.5 * (q + np.swapaxes(q, 1, 2))
 
     # ------------------------------------------------------------------ geometry
     def _local(self, p: NDArray[np.float64]) -> tuple[NDArray[np.intp], ...]:
@@ -310,10 +314,11 @@ class GeneralizedCylinder:
         th = np.linspace(0.0, 2 * np.pi, n_ring, endpoint=False)
         circle = np.stack([np.cos(th), np.sin(th)], axis=1)  # (R, 2)
         # y(θ) = c · Q^{-1/2} (cos θ, sin θ) in the transported basis: smooth along Γ
-        w, v = np.linalg.eigh(self._q)
+        basis = _transported_basis(self.tangents)  # no twist between consecutive rings
+        w, v = np.linalg.eigh(self._plane_forms(basis))
         root = np.einsum("gij,gj,gkj->gik", v, 1.0 / np.sqrt(w), v) * self.std_threshold
         y = np.einsum("gij,rj->gri", root, circle)  # (G, R, 2)
-        verts = self.centers[:, None, :] + np.einsum("grk,gkd->grd", y, self.basis)
+        verts = self.centers[:, None, :] + np.einsum("grk,gkd->grd", y, basis)
         verts = np.concatenate([verts.reshape(-1, 3), self.centers[[0, -1]]])
         r = np.arange(n_ring)
         r1 = (r + 1) % n_ring
@@ -342,6 +347,25 @@ class GeneralizedCylinder:
         mesh = self.mesh(n_ring)
         with atomic_path(path) as tmp:
             mesh.export(str(tmp), file_type=ext)
+
+
+def _plane_basis(t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Orthonormal bases (G, 2, 3) of the planes normal to unit ``t`` (G, 3), vectorised.
+
+    ``e1`` is the axis least aligned with the directrix made normal to ``t``; where ``t``
+    comes close to that axis, the next axis is used (the ellipse does not depend on the basis).
+    """
+    order = np.argsort(np.abs(t).max(axis=0))  # axes by their largest alignment with t
+    ref = np.eye(3)[order[0]]
+    e1 = ref[None] - (t @ ref)[:, None] * t
+    n = np.linalg.norm(e1, axis=1)
+    weak = n < 0.3
+    if np.any(weak):
+        alt = np.eye(3)[order[1]]
+        e1[weak] = alt[None] - (t[weak] @ alt)[:, None] * t[weak]
+        n[weak] = np.linalg.norm(e1[weak], axis=1)
+    e1 /= n[:, None]
+    return np.stack([e1, np.cross(t, e1)], axis=1)
 
 
 def _transported_basis(t: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -11,7 +11,8 @@ Notation (§7.2.1): reference inputs ``s_n``, means ``μ_n ∈ R^D``, covariance
 ``λ2`` and ``α`` change only the covariance; ``λ1`` only the mean. Both systems are solved
 through Cholesky factors computed once at fit time (never an explicit inverse): the mean
 weights ``Ψμ`` with ``Ψ = (K + λ1 Σ)⁻¹``, and the covariance as ``α (k** − VᵀV)`` with
-``V = L2⁻¹ k*ᵀ`` (a triangular solve, ``L2 L2ᵀ = K + λ2 Σ``), batched over all queries.
+``V = L2⁻¹ k*ᵀ`` (``L2 L2ᵀ = K + λ2 Σ``; ``L2⁻¹`` by triangular substitution once per model,
+then applied to ``k*ᵀ = kᵀ ⊗ I`` block-wise), batched over all queries.
 
 Null-space actions (eq. 7.3, 7.6–7.8, :mod:`sctlearn.kmp.nullspace`) change only the mean and
 are kept as data (``action_s_``, ``action_xi_``, ``action_decorrelated_``), so an adapted
@@ -293,21 +294,21 @@ class KMP:
         n, d, m = self.n_inputs_, self.n_dims_, q.shape[0]
         kq = self._k(q, self.s_)  # (M, N)
         kss = self._k(q[:1], q[:1])[0, 0] if m else 0.0  # stationary kernel: k(s, s) = h²
+        if getattr(self, "_chol2_inv", None) is None:
+            # L2⁻¹ by triangular substitution, once per model; V = L2⁻¹ k*ᵀ then exploits
+            # k*ᵀ = kᵀ ⊗ I: column (m, a) of k*ᵀ is k(s_n, s*_m) at rows (n, a)
+            self._chol2_inv = solve_triangular(
+                self._chol2, np.eye(n * d), lower=True, check_finite=False
+            ).reshape(n * d, n, d)
+        linv = self._chol2_inv
         out = np.empty((m, d, d))
         eye = np.eye(d)
-        # k*ᵀ for a chunk of queries: (ND, chunk·D), column (m, a) = k(s_n, s*_m) at row (n, a)
-        chunk = max(1, 4096 // d)
+        chunk = 2048
         for a in range(0, m, chunk):
             kc = kq[a : a + chunk]
-            c = kc.shape[0]
-            rhs = np.zeros((n, d, c, d))
-            for j in range(d):
-                rhs[:, j, :, j] = kc.T
-            v = solve_triangular(
-                self._chol2, rhs.reshape(n * d, c * d), lower=True, check_finite=False
-            )
-            vt = v.reshape(n * d, c, d).transpose(1, 2, 0)  # (c, D, ND)
-            out[a : a + c] = kss * eye - vt @ vt.transpose(0, 2, 1)
+            # v[m, a, r] = Σ_n L2⁻¹[r, (n, a)] k(s*_m, s_n)
+            v = np.stack([kc @ linv[:, :, j].T for j in range(d)], axis=1)  # (c, D, ND)
+            out[a : a + kc.shape[0]] = kss * eye - v @ np.swapaxes(v, 1, 2)
         return float(self.alpha) * out
 
     def predict(self, s_star: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -414,10 +415,33 @@ class KMP:
             raise DataError("xi_hat: NaN or inf in the null-space action")
         dec = np.broadcast_to(np.asarray(decorrelate, dtype=bool), (p,)).copy()
         self._correction = self._correction + action_correction(self, sh, xi, dec)
-        self.action_s_ = np.concatenate([self.action_s_, sh])
-        self.action_xi_ = np.vstack([self.action_xi_, xi])
-        self.action_decorrelated_ = np.concatenate([self.action_decorrelated_, dec])
+        # the mean is linear in ξ̂: an action at the phase (and of the kind) of an earlier one
+        # is merged into it, so repeated commands at one ŝ do not grow the action list
+        new = np.ones(p, dtype=bool)
+        for i in range(p):
+            same = np.flatnonzero(
+                (np.abs(self.action_s_ - sh[i]) <= 1e-12) & (self.action_decorrelated_ == dec[i])
+            )
+            if same.size:
+                self.action_xi_[same[0]] += xi[i]
+                new[i] = False
+        self.action_s_ = np.concatenate([self.action_s_, sh[new]])
+        self.action_xi_ = np.vstack([self.action_xi_, xi[new]])
+        self.action_decorrelated_ = np.concatenate([self.action_decorrelated_, dec[new]])
         return self
+
+    def mean_from_kernels(
+        self, k_ref: NDArray[np.float64], k_act: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Mean from precomputed kernels ``k(s*, s_n)`` (M, N) and ``k(s*, ŝ_i)`` (M, P).
+
+        For callers that query the same phases repeatedly (the generalized cylinder after
+        every adaptation step): ``k_ref`` does not change with null-space actions.
+        """
+        mean = k_ref @ (self.weights_ - self._correction)
+        if self.action_s_.size:
+            mean += k_act @ self.action_xi_
+        return mean
 
     def without_actions(self) -> KMP:
         """A copy with every null-space action removed (the model as learned)."""
