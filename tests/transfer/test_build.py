@@ -131,3 +131,16 @@ def test_build_fit_table_of_other_segments(drawer, tmp_path):
         app, ["build", str(drawer["segs"]), "--fits", str(bad), "--out", str(tmp_path / "x.yaml")]
     )
     one_error(res, "the fit table has 2 segments")
+
+
+def test_build_json_keys_are_documented_in_cli_md(drawer):
+    from test_docs_cli import undocumented
+
+    res, _ = _build(drawer, "--json")
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert undocumented(doc, "build", skip=frozenset({"skill"})) == []
+    assert (
+        undocumented(doc["skill"], "build", skip=frozenset({"entities", "parameters", "states"}))
+        == []
+    )

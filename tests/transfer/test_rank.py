@@ -202,3 +202,11 @@ def test_segments_not_in_an_object_frame(tmp_path):
         runner.invoke(app, ["rank", str(segs), "--skill", "open_drawer", *FAST]),
         "not in an object frame",
     )
+
+
+def test_rank_json_keys_are_documented_in_cli_md(cabinet_segs):
+    from test_docs_cli import undocumented
+
+    res = runner.invoke(app, ["rank", str(cabinet_segs), "--skill", "open_drawer", "--json", *FAST])
+    assert res.exit_code == 0, res.stderr
+    assert undocumented(json.loads(res.stdout), "rank") == []
