@@ -99,10 +99,15 @@ def _boundary_errors(run, truth, k: int) -> list[float]:
                 reason=(
                     "push_forward -> push_down: the boundary is found at the contact_on edge "
                     "(within 0.12 s of |F| first exceeding 5 N, where open_drawer.yaml's own "
-                    "push_forward -> push_down transition fires), but truth.json starts "
+                    "push_forward -> push_down transition fires; test_bundled_push_down_is_"
+                    "the_contact_onset checks that definition), but truth.json starts "
                     "push_down after the simulated user's 0.2-0.5 s hold in contact, 0.8-1.2 s "
-                    "(5.6-7.1 % of the duration) later; the 8 mm press that follows is shorter "
-                    "than the curvature min_distance (3 cm of arc), so no candidate marks it"
+                    "(5.6-7.1 % of the duration) later. Nothing marks the end of that hold: the "
+                    "8 mm press is shorter than the curvature min_distance (3 cm of arc), it is "
+                    "the first motion inside the contact (the rest before it is not a phase, so "
+                    "the in-contact change points see no change of motion direction), and the "
+                    "force direction turns gradually, not as a step; a candidate there would "
+                    "also lie within the consensus window of the stronger contact edge"
                 ),
             ),
         ),
@@ -114,6 +119,22 @@ def _boundary_errors(run, truth, k: int) -> list[float]:
 def test_bundled_boundaries_within_3_percent(run, truth, k):
     errs = _boundary_errors(run, truth, k)
     assert max(errs) <= TOL, [round(100 * e, 2) for e in errs]
+
+
+def test_bundled_push_down_is_the_contact_onset(run, truth):
+    """The push_down boundary under the skill's own definition (open_drawer.yaml: the
+    transition fires when |F| first exceeds 5 N): within ±3 % of each demo's duration."""
+    from scipy.ndimage import gaussian_filter1d
+
+    from sctlearn.io import load_demonstration
+
+    seg = run["segments"]["segments"][2]
+    assert seg["event"] == "contact_on"
+    for i, demo in enumerate(truth["demos"]):
+        d = load_demonstration(DEMOS / demo["file"])
+        f = gaussian_filter1d(np.linalg.norm(d.wrench[:, :3], axis=1), 1.5)  # 30 ms
+        onset = d.t[int(np.flatnonzero(f > 5.0)[0])]
+        assert abs(seg["times"][i][0] - onset) <= TOL * demo["duration_s"], (i, onset)
 
 
 def test_bundled_pull_segment_is_prismatic_along_the_drawer(run, truth):
