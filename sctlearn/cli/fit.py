@@ -10,8 +10,17 @@ from typing import Annotated, Any, Optional
 import typer
 from rich.table import Table
 
+from sctlearn._wording import plural
 from sctlearn.cli import _io_options as io_opt
-from sctlearn.cli._common import console, emit_json, handle_errors, progress
+from sctlearn.cli._common import (
+    Quiet,
+    Verbose,
+    console,
+    emit_json,
+    handle_errors,
+    progress,
+    verbosity,
+)
 from sctlearn.constraints.base import BETA
 from sctlearn.errors import ArgumentError
 from sctlearn.io.atomic import write_json
@@ -25,11 +34,17 @@ def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume
     t.add_column("model")
     t.add_column("cost", justify="right")
     t.add_column("DoF (t,r)", justify="center")
+    t.add_column("BIC", justify="right")
     if volume:
         t.add_column("volume (l)", justify="right")
     t.add_column("")
     for r in rows:
-        cells = [r["model"], f"{r['cost']:.5f}", f"({r['dofs'][0]},{r['dofs'][1]})"]
+        cells = [
+            r["model"],
+            f"{r['cost']:.5f}",
+            f"({r['dofs'][0]},{r['dofs'][1]})",
+            f"{r['bic']:.0f}",
+        ]
         if volume:
             cells.append(f"{1000 * r['volume']:.2f}")
         cells.append("← suggested" if r["model"] == suggested else "")
@@ -38,7 +53,7 @@ def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume
     return t
 
 
-def _print(doc: dict[str, Any], out: Path) -> None:
+def _print(doc: dict[str, Any], written: list[Path]) -> None:
     con = console()
     for seg in doc["segments"]:
         head = f"segment {seg['index']}"
@@ -72,7 +87,7 @@ def _print(doc: dict[str, Any], out: Path) -> None:
     st = doc["settings"]
     con.print(
         f"M={st['restarts']} α={st['alpha']} β={st['beta']} seed={st['seed']}, "
-        f"{st['wall_seconds']:.1f} s; wrote {out}"
+        f"{st['wall_seconds']:.1f} s; wrote {', '.join(str(p) for p in written)}"
     )
 
 
@@ -87,9 +102,14 @@ def fit(
         ),
     ],
     out: Annotated[
-        Path,
-        typer.Option("--out", "-o", help="Write the ranked fits here (JSON).", show_default=False),
-    ],
+        Optional[Path],  # noqa: UP045
+        typer.Option(
+            "--out",
+            "-o",
+            help="Write the ranked fits here (JSON). Needed unless --json prints them.",
+            show_default=False,
+        ),
+    ] = None,
     models: Annotated[
         Optional[str],  # noqa: UP045 - typer needs Optional at runtime on 3.10
         typer.Option(
@@ -129,21 +149,36 @@ def fit(
     json_out: Annotated[
         bool, typer.Option("--json", help="Print the result as JSON on stdout.")
     ] = False,
+    target: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option(
+            "--object",
+            metavar="FRAME",
+            help="Fit demonstration files in this object's frame (a /tf frame), as "
+            "'sctlearn segment --object' does; not with a segments.json (it has its frame).",
+        ),
+    ] = None,
     rate: io_opt.Rate = None,
     columns: io_opt.Columns = None,
     fmt: io_opt.Format = None,
     pose_topic: io_opt.PoseTopic = None,
+    frame: io_opt.Frame = None,
+    quiet: Quiet = False,
+    verbose: Verbose = False,
 ) -> None:
     """Fit constraint models to each segment and rank them (Table 6.1).
 
     For every segment, the nine models of §6.2 are fitted with CMA-ES (best of --restarts
     runs; surfaces start from a closed-form estimate) and ranked by cost within each class:
     surfaces by eq. 6.2, volumes by eq. 6.3. The suggested model of a class is the most
-    constrained one whose cost is within a tolerance of the best (see docs/fit.md), so a
-    drawer pull is suggested as Prismatic even though a Plane fits it slightly better.
+    model with the lowest BIC, from a likelihood that uses the data's noise estimate (see
+    docs/fit.md), so a drawer pull is suggested as Prismatic even though a Plane fits it
+    slightly better.
 
     Position-only recordings skip the orientation models (Planar, Prismatic,
     AxialRotation), said in the output.
+
+    Progress goes to stderr (a bar in a terminal, else a line every few seconds).
 
     Example: sctlearn fit segments.json --out fits.json --plot fits.png
     """
@@ -154,45 +189,60 @@ def fit(
     names = parse_models(models)
     if jobs < 1:
         raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
+    if out is None and not json_out:
+        raise ArgumentError("give --out FILE to write the fits, or --json to print them")
     kw = {
         k: v
         for k, v in io_opt.load_kwargs(
-            rate=rate, columns=columns, format=fmt, pose_topic=pose_topic
+            rate=rate, columns=columns, format=fmt, pose_topic=pose_topic, frame=frame
         ).items()
         if v is not None and v is not False and v != "header"  # keep --rate 0 (an error)
     }
-    segments = load_segments(source, **kw)
-    with progress(not json_out and sys.stderr.isatty()) as bar:
-        task = bar.add_task("fitting", total=None)
+    with verbosity(quiet, verbose) as v:
+        segments = load_segments(source, object=target, **kw)
+        n_seg = len(segments)
+        v.status(f"fitting {len(names)} models to {plural(n_seg, 'segment')}", force=True)
+        with progress(v.progress_bar(json_out)) as bar:
+            task = bar.add_task("fitting", total=None)
 
-        def on_progress(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
+            def on_progress(done: int, total: int, r: Any) -> None:
+                bar.update(task, completed=done, total=total)
+                if not sys.stderr.isatty():
+                    v.status(
+                        f"fitted {done}/{total}: segment {r.segment} {r.model}",
+                        force=done == total,
+                    )
 
-        report = fit_segments(
-            segments,
-            models=names,
-            restarts=restarts,
-            alpha=alpha,
-            beta=beta,
-            seed=seed,
-            jobs=jobs,
-            projection=volume_projection,
-            on_progress=on_progress,
-        )
+            report = fit_segments(
+                segments,
+                models=names,
+                restarts=restarts,
+                alpha=alpha,
+                beta=beta,
+                seed=seed,
+                jobs=jobs,
+                projection=volume_projection,
+                on_progress=on_progress,
+            )
     doc = report.document
-    write_json(out, doc)
+    written: list[Path] = []
+    if out is not None:
+        write_json(out, doc)
+        written.append(out)
     if plot is not None:
         from sctlearn.viz.fit import plot_fits
 
         plot_fits(report, segments, plot)
+        written.append(plot)
     if mesh is not None:
         from sctlearn.viz.fit import export_meshes
 
         export_meshes(report, segments, mesh)
+        written.append(mesh)
     if json_out:
         emit_json(doc)
     else:
-        _print(doc, out)
+        _print(doc, written)
 
 
 def register(app: typer.Typer) -> None:

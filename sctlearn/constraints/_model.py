@@ -151,22 +151,6 @@ class GeometricModel(ConstraintModel):
         v = getattr(self, key)
         return float(v) if np.ndim(v) == 0 else [float(x) for x in v]
 
-    def fit(self, poses: npt.ArrayLike, **options: Any) -> GeometricModel:
-        """Fit the model to demonstrated poses ``(N, 4, 4)`` (thesis §6.3.3).
-
-        Keyword options are those of :func:`sctlearn.fit.fit_model` (``restarts``, ``alpha``,
-        ``beta``, ``random_state``, ``has_orientation``, …). Sets the public parameters and
-        ``cost_`` (eq. 6.2 or 6.3), ``fit_result_``, and returns ``self``.
-        """
-        from sctlearn.fit.fitting import fit_model
-
-        result = fit_model(self.name, poses, **options)
-        fitted = result.model
-        self.__dict__.update(fitted.__dict__)
-        self.cost_ = result.cost
-        self.fit_result_ = result
-        return self
-
 
 class VolumeModel(GeometricModel):
     """A volume model (§6.2.2) with a ``projection`` of ``surface``, ``inside`` or ``outside``."""

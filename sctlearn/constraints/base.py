@@ -1,11 +1,12 @@
 """The one interface of all constraint models (fitted and used at run time alike).
 
 A constraint model is a geometric set in SE(3) or R³ that end-effector poses are projected onto
-(thesis §4.3, §6.2). Models follow the scikit-learn estimator contract (STYLE.md §5):
+(thesis §4.3, §6.2). A model *describes geometry*: its constructor takes the geometric
+parameters (keyword arguments named as in the JSON ``params``) and it has no learned state.
+Fitting is :func:`sctlearn.fit.fitting.fit_model`, which returns a new model (so this package
+never imports ``sctlearn.fit``). Models are not scikit-learn estimators (``sklearn.base.clone``
+is not supported: constructors normalise their arguments, e.g. unit vectors).
 
-* ``__init__`` only stores parameters (keyword arguments named as in the JSON ``params``);
-* ``fit(poses)`` (where the model is fittable) validates, sets learned attributes with a
-  trailing underscore (``cost_``) and the public parameters, and returns ``self``;
 * ``project(H)`` maps ``(N, 4, 4)`` poses to the closest poses satisfying the model;
 * ``distance(H)`` gives ``(N,)`` distances (metres, eq. 6.1 style where orientation matters);
 * ``volume()`` gives the enclosed volume (m³) of volume models, 0 for surfaces;
@@ -17,6 +18,7 @@ kept ``inside`` (projected only when outside) or kept ``outside``.
 
 from __future__ import annotations
 
+import difflib
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -113,7 +115,15 @@ def get_model_class(name: str) -> type[ConstraintModel]:
     for n, cls in _REGISTRY.items():
         if n.replace("_", "").lower() == key:
             return cls
-    raise ModelError(f"unknown constraint model {name!r} (valid: {', '.join(model_names())})")
+    names = model_names()
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.6) or difflib.get_close_matches(
+        name.lower(), [n.lower() for n in names], n=1, cutoff=0.6
+    )
+    hint = ""
+    if close:
+        match = next(n for n in names if n.lower() == close[0].lower())
+        hint = f"did you mean {match!r}? "
+    raise ModelError(f"unknown constraint model {name!r} ({hint}valid: {', '.join(names)})")
 
 
 def from_dict(d: dict[str, Any]) -> ConstraintModel:

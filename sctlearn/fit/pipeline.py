@@ -129,24 +129,50 @@ def _is_segments_json(path: Path) -> bool:
     return True
 
 
-def load_segments(path: str | Path, **load_options: Any) -> list[SegmentInput]:
+def load_segments(
+    path: str | Path,
+    *,
+    object: str | None = None,
+    **load_options: Any,  # noqa: A002
+) -> list[SegmentInput]:
     """Segments from a ``segments.json``, a demonstration file (one segment) or a folder of
     demonstrations (one segment per file).
 
-    Keyword arguments are passed to :func:`sctlearn.io.load_demonstration`.
+    Parameters
+    ----------
+    path
+        The input.
+    object
+        For demonstration files: express each in this object's frame (a /tf frame, as
+        ``sctlearn segment --object``) before fitting. A ``segments.json`` carries its own
+        frame, so giving ``object`` with one is an :class:`ArgumentError`.
+    load_options
+        Passed to :func:`sctlearn.io.load_demonstration`.
     """
     p = Path(path)
     if not p.exists():
         raise InputFileError(f"{p}: no such file or directory")
     if _is_segments_json(p):
+        if object is not None:
+            raise ArgumentError(
+                f"{p.name}: a segments file carries its own frame; object applies to "
+                "demonstration files (segment with --object instead)"
+            )
         from sctlearn.segment.document import read_segments
 
         return segments_from_document(read_segments(p))
     from sctlearn.io import load_demonstration, load_demonstrations  # type: ignore[attr-defined]
 
+    if object is not None:
+        objs = list(load_options.get("objects") or [])
+        load_options["objects"] = objs if object in objs else [*objs, object]
     if p.is_dir() and not (p / "metadata.yaml").is_file():
-        return segments_from_demos(load_demonstrations(p, **load_options))
-    return segments_from_demos([load_demonstration(p, **load_options)])
+        demos = list(load_demonstrations(p, **load_options))
+    else:
+        demos = [load_demonstration(p, **load_options)]
+    if object is not None:
+        demos = [d.to_object_frame(object) for d in demos]
+    return segments_from_demos(demos)
 
 
 def parse_models(models: str | Sequence[str] | None) -> tuple[str, ...]:
@@ -321,6 +347,10 @@ def fit_segments(
             seeds = tuple(restart_seed(seed, seg.index, name, k) for k in range(int(restarts)))
             tasks.append(FitTask(seg.index, name, data, seeds, opts))
 
+    if not tasks:
+        reasons = [f"segment {k}: {r['reason']}" for k, rs in skipped.items() for r in rs]
+        more = f" (and {len(reasons) - 6} more)" if len(reasons) > 6 else ""
+        raise FitError(f"every model was skipped: {'; '.join(reasons[:6])}{more}")
     total = len(tasks)
     results: dict[tuple[int, str], TaskResult] = {}
     t_start = time.perf_counter()

@@ -130,11 +130,13 @@ def information(
             widths = np.array([max(span * float(params["radius"]), floor_p)])
         else:
             widths = _ranges(p2, t, floor_p)
-        ll += -n * float(np.sum(np.log(widths))) + _gauss(rp2, 3 - t, sigma_pos)
+        ll += -n * float(np.sum(np.log(np.maximum(widths, 1e-12)))) + _gauss(rp2, 3 - t, sigma_pos)
         if has_orientation:
             w = se3.so3_log(R2 @ np.swapaxes(se3.orthonormalize(R2.sum(axis=0)), -1, -2))
             widths_r = _ranges(w, r, _GAUSS_WIDTH * sigma_rot)
-            ll += -n * float(np.sum(np.log(widths_r))) + _gauss(rr2, 3 - r, sigma_rot)
+            ll += -n * float(np.sum(np.log(np.maximum(widths_r, 1e-12)))) + _gauss(
+                rr2, 3 - r, sigma_rot
+            )
     return {"loglik": float(ll), "bic": float(-2 * ll + k * np.log(max(n, 1))), "k": k}
 
 

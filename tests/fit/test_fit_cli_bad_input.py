@@ -41,14 +41,44 @@ def test_fit_cli_too_few_points_skips_with_reason(tmp_path):
     assert _skipped(tmp_path)["Plane"] == "Plane: needs at least 3 poses, the segment has 2"
 
 
-def test_fit_cli_identical_points_clear_message(tmp_path):
+def test_fit_cli_every_model_skipped_is_an_error_with_the_reasons(tmp_path):
     f = _table(tmp_path, "same.txt", enumerate([(0.1, 0.2, 0.3)] * 8))
     res = _fit(f, tmp_path, "--models", "Line,Plane,Cone")
-    assert res.exit_code == 0, res.stderr
+    line = one_error(res, "every model was skipped")
     assert "LinAlgError" not in res.output and "Traceback" not in res.output
     for name in ("Line", "Plane", "Cone"):
-        assert f"skipped {name}: all 8 poses are at the same position" in res.stdout
-    assert _skipped(tmp_path)["Line"].startswith("Line: all 8 poses are at the same position")
+        assert f"{name}: all 8 poses are at the same position" in line
+    assert not (tmp_path / "f.json").exists()
+
+
+def test_fit_cli_json_without_out_prints_the_document(tmp_path):
+    f = _table(
+        tmp_path, "line.txt", enumerate([(0.05 * i, 0.001 * (i % 2), 0.0) for i in range(8)])
+    )
+    res = runner.invoke(app, ["fit", str(f), "--restarts", "1", "--models", "Line", "--json"])
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["segments"][0]["suggested"]["surface"] == "Line"
+    assert doc["settings"]["suggestion"] == "bic"
+    one_error(runner.invoke(app, ["fit", str(f), "--restarts", "1"]), "give --out FILE")
+
+
+def test_fit_cli_progress_lines_outside_a_terminal_and_files_named(tmp_path):
+    f = _table(
+        tmp_path, "line.txt", enumerate([(0.05 * i, 0.001 * (i % 2), 0.0) for i in range(8)])
+    )
+    res = _fit(f, tmp_path, "--models", "Line,Plane")
+    assert res.exit_code == 0, res.stderr
+    assert "fitting 2 models to 1 segment" in res.stderr
+    assert "fitted 2/2: segment 0 Plane" in res.stderr  # the last line is always shown
+    assert f"wrote {tmp_path / 'f.json'}" in res.stdout
+    quiet = _fit(f, tmp_path, "--models", "Line", "--quiet")
+    assert quiet.exit_code == 0 and "fitted" not in quiet.stderr
+
+
+def test_fit_cli_model_typo_did_you_mean(tmp_path):
+    f = _table(tmp_path, "line.txt", enumerate([(0.05 * i, 0.0, 0.0) for i in range(8)]))
+    one_error(_fit(f, tmp_path, "--models", "Prismatc"), "did you mean 'Prismatic'?")
 
 
 def test_fit_cli_collinear_points_plane_skipped(tmp_path):

@@ -90,12 +90,11 @@ def test_fit_is_reproducible_and_jobs_independent():
         assert [r["params"] for r in r1.segments[0][k]] == [r["params"] for r in r2.segments[0][k]]
 
 
-def test_estimator_contract_fit_returns_self():
+def test_fit_model_recovers_a_plane():
     seg = make_segment("Plane", random_state=4)
-    m = Plane()
-    assert m.fit(seg.poses, restarts=2, random_state=0) is m
-    assert m.cost_ < 0.003
-    assert abs(abs(m.normal @ seg.truth.normal) - 1) < 1e-3
+    fit = fit_model("Plane", seg.poses, restarts=2, random_state=0)
+    assert fit.cost < 0.003
+    assert abs(abs(fit.model.normal @ seg.truth.normal) - 1) < 1e-3
 
 
 # ----------------------------------------------------------------------------- bad input
@@ -207,16 +206,97 @@ def test_population_cost_matches_the_built_model(name, projection, rng):
         assert model_cost(m, seg.poses, alpha=0.2, beta=0.4) == pytest.approx(c, rel=1e-9)
 
 
-def test_empty_segment_skips_every_model_quietly():
-    import warnings
+def test_every_model_skipped_is_a_fit_error_with_the_reasons():
+    with pytest.raises(
+        FitError,
+        match=r"every model was skipped: segment 0: Line: needs at "
+        r"least 2 poses, the segment has 0; segment 0: Cone: needs at least 3",
+    ):
+        fit_segments([SegmentInput(0, np.zeros((0, 4, 4)))], models="Line,Cone", restarts=1)
+    # one fittable segment is enough: the other keeps its reasons
+    seg = make_segment("Line", random_state=0)
+    rep = fit_segments(
+        [SegmentInput(0, np.zeros((0, 4, 4))), SegmentInput(1, seg.poses)],
+        models="Line",
+        restarts=1,
+    )
+    assert rep.segments[0]["surfaces"] == [] and rep.segments[0]["suggested"]["surface"] is None
+    assert rep.segments[1]["suggested"]["surface"] == "Line"
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        rep = fit_segments([SegmentInput(0, np.zeros((0, 4, 4)))], models="Line,Cone", restarts=1)
-    seg = rep.segments[0]
-    assert seg["n_poses"] == 0 and seg["surfaces"] == [] and seg["volumes"] == []
-    assert seg["suggested"] == {"surface": None, "volume": None}
-    assert [s["reason"] for s in seg["skipped"]] == [
-        "Line: needs at least 2 poses, the segment has 0",
-        "Cone: needs at least 3 poses, the segment has 0",
-    ]
+
+def test_lockstep_stops_duplicate_restarts_and_matches_single_runs():
+    """M runs in lockstep: the same optimum as one run each, and runs that converge to an
+    optimum another run found stop early (fewer evaluations than the budget)."""
+    from sctlearn.fit.cmaes import minimize_lockstep
+
+    target = np.array([0.3, -1.0, 2.0, 0.5])
+
+    def f(X):
+        assert X.ndim == 2
+        return np.sum(((X - target) * [1, 2, 3, 4]) ** 2, axis=1)
+
+    x0 = np.random.default_rng(0).standard_normal((6, 4))
+    rngs = [np.random.default_rng(k) for k in range(6)]
+    r = minimize_lockstep(f, x0, 1.0, rngs=rngs, maxfevals=5000, tolfun=1e-12, tolx=1e-8)
+    np.testing.assert_allclose(r.x, np.broadcast_to(target, r.x.shape), atol=1e-4)
+    one = minimize_lockstep(
+        f, x0[2:3], 1.0, rngs=[np.random.default_rng(2)], maxfevals=5000, tolfun=1e-12, tolx=1e-8
+    )
+    np.testing.assert_array_equal(one.x[0], r.x[2])  # a run does not depend on the others
+    rngs = [np.random.default_rng(k) for k in range(6)]
+    d = minimize_lockstep(
+        f,
+        x0,
+        1.0,
+        rngs=rngs,
+        maxfevals=5000,
+        tolfun=1e-12,
+        tolx=1e-8,
+        same=lambda a, b: np.linalg.norm(a - b, axis=1) < 1e-2,
+        dup_step=0.1,
+    )
+    assert "duplicate" in d.stop and d.nfev.sum() < r.nfev.sum()
+    assert d.fun.min() < 1e-10
+    # anchors: a zero step keeps a coordinate fixed
+    a = minimize_lockstep(
+        f,
+        np.array([[0.0, 0.0, 0.0, 7.0]]),
+        1.0,
+        stds=[1, 1, 1, 0],
+        rngs=[np.random.default_rng(0)],
+        maxfevals=3000,
+    )
+    assert a.x[0, 3] == 7.0
+
+
+def test_noise_estimate_recovers_the_generator_noise():
+    from sctlearn.fit.specs import noise_estimate
+
+    seg = make_segment("Plane", noise_pos=0.003, noise_rot_deg=2.0, random_state=1)
+    sp, sr = noise_estimate(seg.poses[:, :3, 3], seg.poses[:, :3, :3])
+    assert sp == pytest.approx(0.003, rel=0.15)
+    assert np.rad2deg(sr) == pytest.approx(2.0, rel=0.15)
+    clean = np.concatenate(seg.clean)
+    sp0, sr0 = noise_estimate(clean[:, :3, 3], clean[:, :3, :3])
+    assert sp0 < 5e-4 and np.rad2deg(sr0) < 0.3
+
+
+def test_models_describe_geometry_and_fit_model_fits_them():
+    """Issue 10 item 4: no constraints -> fit import, no fit() overwriting a model's state;
+    the models do not claim the scikit-learn estimator contract."""
+    import subprocess
+    import sys
+
+    import sctlearn.constraints.base as base
+
+    assert not hasattr(Plane(), "fit")
+    assert "not scikit-learn estimators" in " ".join(base.__doc__.split())
+    code = (
+        "import sys, sctlearn.constraints; "
+        "print(any(m.startswith('sctlearn.fit') for m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    seg = make_segment("Line", random_state=3)
+    fit = fit_model("Line", seg.poses, restarts=2, random_state=0)
+    assert isinstance(fit.model, Line) and fit.cost > 0
