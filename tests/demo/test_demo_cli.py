@@ -35,7 +35,6 @@ def test_cli_prints_the_summary_table(small_report, monkeypatch):
     assert "open-drawer" in res.stdout and "index.html" in res.stdout
     for col in ("segments", "models", "transferred", "learned", "library", "shared/direct"):
         assert col in res.stdout
-    assert "n/a: not available in this version" in res.stdout  # said, not faked
 
 
 def test_cli_json_is_summary_json(small_report, monkeypatch):

@@ -120,15 +120,22 @@ def test_every_table_is_filled(small_report):
     assert summary[0][0] == "task" and summary[1][0] == "open-drawer"
 
 
-def test_page_draws_the_state_machine_and_holds_the_yaml(small_report):
-    page = _page(small_report["out"])
-    assert page.svgs >= 1
-    yaml_text = page.pres["yaml-open-drawer-library"]
+def test_page_draws_the_state_machines_and_holds_the_yaml(small_report):
     import yaml
 
-    doc = yaml.safe_load(yaml_text)
-    assert doc["name"] == "open_drawer" and "pull_open" in doc["states"]
-    assert "not available in this version" in (small_report["out"] / "index.html").read_text()
+    from sctlearn.sct import load_skill
+
+    out = small_report["out"]
+    page = _page(out)
+    assert page.svgs >= 2  # learned and library skill
+    lib = yaml.safe_load(page.pres["yaml-open-drawer-library"])
+    assert lib["name"] == "open_drawer" and "pull_open" in lib["states"]
+    learned_text = page.pres["yaml-open-drawer-learned"]
+    learned_file = out / "open-drawer" / "open-drawer.learned.yaml"
+    assert learned_text == learned_file.read_text(encoding="utf-8")  # the file, comments kept
+    sk = load_skill(learned_file)
+    assert sk.name == "open_drawer_learned"
+    assert len(sk.states) == small_report["summary"].tasks[0].segments
 
 
 def test_summary_json_is_the_returned_summary(small_report):
@@ -138,13 +145,20 @@ def test_summary_json_is_the_returned_summary(small_report):
     assert doc["settings"]["trials"] == 2 and doc["settings"]["restarts"] == 3
     (t,) = doc["tasks"]
     assert t["segments"] == summary.tasks[0].segments
-    assert set(t["trials"]) == {"library/spacemouse", "library/emg", "direct/direct"}
+    assert set(t["trials"]) == {
+        "learned/spacemouse",
+        "learned/emg",
+        "library/spacemouse",
+        "library/emg",
+        "direct/direct",
+    }
+    assert t["learned"]["available"] and t["validation"]["learned"]["errors"] == []
     for run in t["trials"].values():
         assert run["n"] == 2 and 0.0 <= run["success_rate"] <= 1.0
     for rel in t["files"].values():
         assert (out / rel).is_file(), rel
     stages = [e.stage for e in small_report["events"] if e.seconds is not None]
-    assert stages == ["ingest", "segment", "fit", "rank", "validate", "trials", "report"]
+    assert stages == ["ingest", "segment", "fit", "rank", "build", "validate", "trials", "report"]
     assert set(t["stage_seconds"]) == set(stages) - {"report"}
 
 
