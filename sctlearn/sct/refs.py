@@ -83,6 +83,16 @@ class KwargRef:
 
 
 @dataclass(frozen=True)
+class _SpecRef(KwargRef):
+    """A value read from one frame reference ``spec``."""
+
+    spec: FrameSpec
+
+    def frames(self) -> tuple[FrameSpec, ...]:
+        return (self.spec,)
+
+
+@dataclass(frozen=True)
 class Constant(KwargRef):
     """A number, string or list of numbers (lists become float arrays)."""
 
@@ -97,11 +107,9 @@ class Constant(KwargRef):
 
 
 @dataclass(frozen=True)
-class FrameValue(KwargRef):
+class FrameValue(_SpecRef):
     """A frame reference as written: a pose (4, 4), or a 3-vector when it has an ``axis``
     (``position`` is a point, ``X`` … ``-Z`` a direction)."""
-
-    spec: FrameSpec
 
     def resolve(self, ctx, ee, attrs) -> NDArray[np.float64]:
         return ctx.value(self.spec, ee)
@@ -121,15 +129,10 @@ class FrameValue(KwargRef):
             return s * np.eye(3)[i]
         return np.eye(4)
 
-    def frames(self) -> tuple[FrameSpec, ...]:
-        return (self.spec,)
-
 
 @dataclass(frozen=True)
-class OriginPosition(KwargRef):
+class OriginPosition(_SpecRef):
     """The position (3,) of a frame's origin (a point)."""
-
-    spec: FrameSpec
 
     def resolve(self, ctx, ee, attrs) -> NDArray[np.float64]:
         return ctx.pose(self.spec, ee)[:3, 3].copy()
@@ -140,15 +143,11 @@ class OriginPosition(KwargRef):
     def placeholder(self) -> NDArray[np.float64]:
         return np.zeros(3)
 
-    def frames(self) -> tuple[FrameSpec, ...]:
-        return (self.spec,)
-
 
 @dataclass(frozen=True)
-class OriginAxis(KwargRef):
+class OriginAxis(_SpecRef):
     """One signed axis (3,) of a frame (a direction); ``axis`` is a key of :data:`AXES`."""
 
-    spec: FrameSpec
     axis: str
 
     def resolve(self, ctx, ee, attrs) -> NDArray[np.float64]:
@@ -162,15 +161,10 @@ class OriginAxis(KwargRef):
         i, s = AXES[self.axis]
         return s * np.eye(3)[i]
 
-    def frames(self) -> tuple[FrameSpec, ...]:
-        return (self.spec,)
-
 
 @dataclass(frozen=True)
-class OriginQuaternion(KwargRef):
+class OriginQuaternion(_SpecRef):
     """A frame's orientation as a quaternion (4,) in (x, y, z, w) order."""
-
-    spec: FrameSpec
 
     def resolve(self, ctx, ee, attrs) -> NDArray[np.float64]:
         return se3.quaternions_from_matrices(ctx.pose(self.spec, ee)[:3, :3])
@@ -181,9 +175,6 @@ class OriginQuaternion(KwargRef):
 
     def placeholder(self) -> NDArray[np.float64]:
         return np.array([0.0, 0.0, 0.0, 1.0])
-
-    def frames(self) -> tuple[FrameSpec, ...]:
-        return (self.spec,)
 
 
 @dataclass(frozen=True)

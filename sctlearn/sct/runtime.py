@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from sctlearn import se3
 from sctlearn.errors import DataError, SkillError, WorldError
+from sctlearn.sct import status as ev
 from sctlearn.sct._fast import (
     euler_to_matrix,
     inv1,
@@ -46,19 +47,7 @@ from sctlearn.sct.frames import FrameContext, FrameSpec
 from sctlearn.sct.input_mapping import _Mapping
 from sctlearn.sct.model import Predicate, Skill, Transition
 from sctlearn.sct.odb import WorldModel
-from sctlearn.sct.status import (
-    Blocked,
-    CorrectionEnd,
-    CorrectionStart,
-    EeConfig,
-    Enter,
-    Event,
-    Exit,
-    ForceWall,
-    RobotStatus,
-    StepResult,
-    TransitionTaken,
-)
+from sctlearn.sct.status import Event, RobotStatus, StepResult
 from sctlearn.sct.validate import load_skill
 
 __all__ = ["RobotStatus", "StepResult", "SkillInstance"]
@@ -185,10 +174,10 @@ class SkillInstance:
         self.ctx.ee_frame = self.H
         self.ctx.ee_measured = self.H
         self._cs = self._compile(self.state)
-        self._events.append(Enter(state=self.state, t=self.t))
+        self._events.append(ev.Enter(state=self.state, t=self.t))
         if self._cs.ee_config is not None:
             self._events.append(
-                EeConfig(config=self._cs.ee_config, params=self._cs.ee_config_params, t=self.t)
+                ev.EeConfig(config=self._cs.ee_config, params=self._cs.ee_config_params, t=self.t)
             )
 
     @property
@@ -649,7 +638,7 @@ class SkillInstance:
                 if any(p.kind == "trigger" for p in tr.predicates):
                     self._latched = True
                 if not self._blocked:
-                    events.append(Blocked(state=self.state, to=tr.to, gap=gap, t=self.t))
+                    events.append(ev.Blocked(state=self.state, to=tr.to, gap=gap, t=self.t))
                 self._blocked = True
         return self._result(events)
 
@@ -678,7 +667,7 @@ class SkillInstance:
             if (f > hi and H[i, 3] > H_prev[i, 3]) or (f < lo and H[i, 3] < H_prev[i, 3]):
                 out = out.copy() if out is H else out
                 out[i, 3] = H_prev[i, 3]
-                events.append(ForceWall(axis=ax, force=f, t=self.t))
+                events.append(ev.ForceWall(axis=ax, force=f, t=self.t))
         return out
 
     def _enter(
@@ -686,7 +675,7 @@ class SkillInstance:
     ) -> None:
         old = self.state
         old_cfg = self._cs.ee_config
-        events.append(TransitionTaken(from_state=old, to=name, transition=idx, t=self.t))
+        events.append(ev.TransitionTaken(from_state=old, to=name, transition=idx, t=self.t))
         self.state = name
         self.t_state = 0.0
         self._entry += 1
@@ -695,12 +684,12 @@ class SkillInstance:
         self._cs = self._compile(name)
         if name == "exit":
             self.done = True
-            events.append(Exit(t=self.t))
+            events.append(ev.Exit(t=self.t))
             return
-        events.append(Enter(state=name, t=self.t))
+        events.append(ev.Enter(state=name, t=self.t))
         if self._cs.ee_config != old_cfg and self._cs.ee_config is not None:
             events.append(
-                EeConfig(config=self._cs.ee_config, params=self._cs.ee_config_params, t=self.t)
+                ev.EeConfig(config=self._cs.ee_config, params=self._cs.ee_config_params, t=self.t)
             )
         log.debug("skill %s: %s -> %s at t=%.3f", self.skill.name, old, name, self.t)
 
@@ -734,7 +723,7 @@ class SkillInstance:
             raise SkillError(f"skill {self.skill.name!r}: no entity {en!r} to correct")
         if not self.correcting:
             self.correcting = True
-            self._events.append(CorrectionStart(entity=en, instance=self.bindings[en], t=self.t))
+            self._events.append(ev.CorrectionStart(entity=en, instance=self.bindings[en], t=self.t))
 
     def stop_correction(self) -> None:
         """Leave correction mode; assistance resumes with the corrected target pose."""
@@ -742,7 +731,7 @@ class SkillInstance:
             self.correcting = False
             en = self._correction_entity()
             self._events.append(
-                CorrectionEnd(
+                ev.CorrectionEnd(
                     entity=en,
                     instance=self.bindings[en],
                     pose=self.world.pose(self.bindings[en]).copy(),

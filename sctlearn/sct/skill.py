@@ -21,41 +21,9 @@ This module re-exports the public names of the modules that implement the passes
 
 from __future__ import annotations
 
-from sctlearn.sct.model import (
-    DEFAULT_PARAMETERS,
-    SCHEMA_VERSION,
-    ActiveConstraint,
-    DistanceScaling,
-    EntitySpec,
-    InputMapping,
-    Predicate,
-    Skill,
-    State,
-    Transition,
-)
-from sctlearn.sct.model import DISTANCE_FUNCTIONS as DISTANCE_FUNCTIONS
-from sctlearn.sct.model import FUNCTIONAL_CONSTRAINTS as FUNCTIONAL_CONSTRAINTS
-from sctlearn.sct.model import FUNCTIONAL_MAPPINGS as FUNCTIONAL_MAPPINGS
-from sctlearn.sct.model import KNOWN_PARAMETERS as KNOWN_PARAMETERS
-from sctlearn.sct.model import PROJECTIONS as PROJECTIONS
-from sctlearn.sct.model import TORQUE_LEVELS as TORQUE_LEVELS
-from sctlearn.sct.model import VELOCITY_LIMIT_MODES as VELOCITY_LIMIT_MODES
+from sctlearn.sct import model as _model
+from sctlearn.sct.model import *  # noqa: F403 - the re-export is this module's purpose
 from sctlearn.sct.parse import resolve_skill_path
-from sctlearn.sct.validate import check_skill, load_skill
-from sctlearn.sct.validate import model_kwargs_names as model_kwargs_names
+from sctlearn.sct.validate import check_skill, load_skill, model_kwargs_names
 
-__all__ = [
-    "SCHEMA_VERSION",
-    "DEFAULT_PARAMETERS",
-    "EntitySpec",
-    "Predicate",
-    "Transition",
-    "DistanceScaling",
-    "InputMapping",
-    "ActiveConstraint",
-    "State",
-    "Skill",
-    "load_skill",
-    "check_skill",
-    "resolve_skill_path",
-]
+__all__ = [*_model.__all__, "load_skill", "check_skill", "resolve_skill_path", "model_kwargs_names"]

@@ -40,3 +40,29 @@ def pose(p, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
     from sctlearn import se3
 
     return se3.make_pose(se3.matrices_from_euler_xyz(np.asarray(rpy, float)), np.asarray(p, float))
+
+
+#: The bundled library skills bound to instances of :data:`KITCHEN`.
+LIBRARY_BINDINGS = {
+    "approach": {"target": "red_mug$0"},
+    "pick": {"target": "red_mug$0"},
+    "release": {"grasped": "red_mug$0"},
+    "open_drawer": {"target": "drawer_handle$0"},
+    "open_cabinet": {"target": "cabinet$0"},
+    "open_door": {"target": "room_door$0"},
+    "pour": {"grasped": "thermos$0", "target": "red_mug$0"},
+    "drink": {"grasped": "red_mug$0", "mouth": "mouth$0"},
+}
+LIBRARY_SKILLS = list(LIBRARY_BINDINGS)
+
+
+def distance_transition(to: str, range_: list) -> dict:
+    """A transition on the distance of EE to ``target.pre_grasp_frame`` outside ``range_``."""
+    aux = {
+        "frame": "EE",
+        "reference": "target.pre_grasp_frame",
+        "function": "EuclideanDistance",
+        "mapping": [1, 1, 1, 0, 0, 0],
+        "range": range_,
+    }
+    return {"to": to, "predicates": [{"aux_fct": aux}]}

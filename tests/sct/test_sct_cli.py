@@ -10,17 +10,9 @@ import yaml
 from typer.testing import CliRunner
 
 from sctlearn.cli import app
+from tests.sct.conftest import LIBRARY_SKILLS
 
-LIBRARY = [
-    "approach",
-    "pick",
-    "release",
-    "open_drawer",
-    "open_cabinet",
-    "open_door",
-    "pour",
-    "drink",
-]
+LIBRARY = LIBRARY_SKILLS
 
 
 @pytest.fixture

@@ -21,6 +21,7 @@ from test_sct_skill_errors import BASE
 from typer.testing import CliRunner
 
 from sctlearn.cli import app
+from tests.sct.conftest import distance_transition
 
 runner = CliRunner()
 AC = ("states", "approach", "active_constraints")
@@ -192,22 +193,7 @@ def test_sct_cli_yaml_syntax_error_line_and_column(tmp_path: Path) -> None:
 
 def test_sct_cli_oscillating_pair_is_a_warning(tmp_path: Path) -> None:
     d = copy.deepcopy(BASE)
-    d["states"]["pull"]["transitions"].append(
-        {
-            "to": "approach",
-            "predicates": [
-                {
-                    "aux_fct": {
-                        "frame": "EE",
-                        "reference": "target.pre_grasp_frame",
-                        "function": "EuclideanDistance",
-                        "mapping": [1, 1, 1, 0, 0, 0],
-                        "range": [0.005, "inf"],
-                    }
-                }
-            ],
-        }
-    )
+    d["states"]["pull"]["transitions"].append(distance_transition("approach", [0.005, "inf"]))
     f = _write(tmp_path, "osc", d)
     res = runner.invoke(app, ["validate", str(f), "--json"])
     assert res.exit_code == 0, res.output

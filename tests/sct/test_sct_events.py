@@ -10,15 +10,7 @@ import pytest
 
 from sctlearn.sct import SkillInstance, load_skill
 from sctlearn.sct import runtime as runtime_module
-from sctlearn.sct.status import (
-    CorrectionEnd,
-    CorrectionStart,
-    EeConfig,
-    Enter,
-    Event,
-    Exit,
-    TransitionTaken,
-)
+from sctlearn.sct import status as ev
 from tests.sct.test_sct_runtime import one_state
 
 
@@ -36,14 +28,14 @@ def test_events_are_typed_and_read_like_dicts(world) -> None:
         _at(world, "pre_grasp_frame"),
     )
     first = inst.step([0, 0, 0]).events
-    assert isinstance(first[0], Enter) and first[0].state == "s"
-    cfg = next(e for e in first if isinstance(e, EeConfig))
+    assert isinstance(first[0], ev.Enter) and first[0].state == "s"
+    cfg = next(e for e in first if isinstance(e, ev.EeConfig))
     assert (
         cfg["config"] == "grasp" and cfg.params == world.get("drawer_handle$0").cls.configs["grasp"]
     )
     r = inst.step([0, 0, 0], trigger=True)
     tr, ex = r.events
-    assert isinstance(tr, TransitionTaken) and isinstance(ex, Exit)
+    assert isinstance(tr, ev.TransitionTaken) and isinstance(ex, ev.Exit)
     assert (tr.from_state, tr.to, tr.transition) == ("s", "exit", 0)
     d = tr.to_dict()
     assert d == {"type": "transition", "from": "s", "to": "exit", "transition": 0, "t": tr.t}
@@ -54,7 +46,7 @@ def test_events_are_typed_and_read_like_dicts(world) -> None:
         tr["nope"]
     with pytest.raises(dataclasses.FrozenInstanceError):
         tr.to = "x"  # type: ignore[misc]
-    assert all(isinstance(e, Event) for e in first + r.events)
+    assert all(isinstance(e, ev.Event) for e in first + r.events)
 
 
 def test_exit_and_correction_events(world, monkeypatch) -> None:
@@ -67,13 +59,13 @@ def test_exit_and_correction_events(world, monkeypatch) -> None:
         runtime_module, "parse_mapping_row", lambda row: calls.append(row) or real(row)
     )
     inst.start_correction()
-    ev = []
+    seen = []
     for _ in range(5):
-        ev += inst.step([0, 1, 0]).events
+        seen += inst.step([0, 1, 0]).events
     assert calls == []  # parsed once, at construction
     inst.stop_correction()
-    ev += inst.step([0, 0, 0]).events
-    start = next(e for e in ev if isinstance(e, CorrectionStart))
-    end = next(e for e in ev if isinstance(e, CorrectionEnd))
+    seen += inst.step([0, 0, 0]).events
+    start = next(e for e in seen if isinstance(e, ev.CorrectionStart))
+    end = next(e for e in seen if isinstance(e, ev.CorrectionEnd))
     assert (start.entity, start.instance) == ("target", "red_mug$0")
     np.testing.assert_allclose(end["pose"], world.pose("red_mug$0"))

@@ -10,6 +10,7 @@ import yaml
 
 from sctlearn.errors import SkillError
 from sctlearn.sct import ObjectDatabase, check_skill, load_skill
+from tests.sct.conftest import LIBRARY_BINDINGS
 
 EMPTY_ODB = ObjectDatabase.from_dict({})
 
@@ -308,16 +309,7 @@ def test_warnings_are_emitted_on_load(tmp_path: Path) -> None:
         load_skill(d, EMPTY_ODB)
 
 
-ROUND_TRIP = {
-    "approach": {"target": "red_mug$0"},
-    "pick": {"target": "red_mug$0"},
-    "release": {"grasped": "red_mug$0"},
-    "open_drawer": {"target": "drawer_handle$0"},
-    "open_cabinet": {"target": "cabinet$0"},
-    "open_door": {"target": "room_door$0"},
-    "pour": {"grasped": "thermos$0", "target": "red_mug$0"},
-    "drink": {"grasped": "red_mug$0", "mouth": "mouth$0"},
-}
+ROUND_TRIP = LIBRARY_BINDINGS
 
 
 @pytest.mark.parametrize("name", sorted(ROUND_TRIP))

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from sctlearn import se3
 from sctlearn.errors import DataError, WorldError
 from sctlearn.sct import ObjectDatabase, RobotStatus, SkillInstance, WorldModel, load_skill
-from tests.sct.conftest import KITCHEN, pose
+from tests.sct.conftest import KITCHEN, LIBRARY_BINDINGS, pose
 
 DT = 1 / 30
 TOL = 1e-9  # exact maths up to floating-point round-off
@@ -567,16 +567,8 @@ def test_pour_end_to_end(world) -> None:
     assert np.linalg.norm((mug_tip - tip()[:3, 3])[:2]) < 0.01
 
 
-BINDINGS = {
-    "approach": {"target": "red_mug$0"},
-    "pick": {"target": "red_mug$0"},
-    "release": {"grasped": "red_mug$0"},
-    "open_drawer": {"target": "drawer_handle$0"},
-    "open_cabinet": {"target": "cabinet_door$0"},
-    "open_door": {"target": "room_door$0"},
-    "pour": {"grasped": "thermos$0", "target": "red_mug$0"},
-    "drink": {"grasped": "red_mug$0", "mouth": "mouth$0"},
-}
+#: The library world's cabinet door instance is ``cabinet_door$0``.
+BINDINGS = {**LIBRARY_BINDINGS, "open_cabinet": {"target": "cabinet_door$0"}}
 
 
 @pytest.mark.parametrize("name", sorted(BINDINGS))

@@ -9,17 +9,7 @@ import pytest
 
 from sctlearn.errors import SkillError
 from sctlearn.sct import ObjectDatabase, check_skill, load_skill
-
-LIBRARY_SKILLS = [
-    "approach",
-    "pick",
-    "release",
-    "open_drawer",
-    "open_cabinet",
-    "open_door",
-    "pour",
-    "drink",
-]
+from tests.sct.conftest import LIBRARY_SKILLS, distance_transition
 
 BASE = {
     "schema_version": 1,
@@ -44,22 +34,7 @@ BASE = {
                     }
                 },
             ],
-            "transitions": [
-                {
-                    "to": "pull",
-                    "predicates": [
-                        {
-                            "aux_fct": {
-                                "frame": "EE",
-                                "reference": "target.pre_grasp_frame",
-                                "function": "EuclideanDistance",
-                                "mapping": [1, 1, 1, 0, 0, 0],
-                                "range": [0.005, "inf"],
-                            }
-                        }
-                    ],
-                }
-            ],
+            "transitions": [distance_transition("pull", [0.005, "inf"])],
         },
         "pull": {
             "input_mapping": [{"mapping": ["tx", 0, 0, 0, 0, 0]}],
@@ -298,23 +273,7 @@ def test_unknown_config() -> None:
 
 def test_oscillating_pair_warns() -> None:
     def f(d):
-        d["states"]["pull"]["transitions"].insert(
-            0,
-            {
-                "to": "approach",
-                "predicates": [
-                    {
-                        "aux_fct": {
-                            "frame": "EE",
-                            "reference": "target.pre_grasp_frame",
-                            "function": "EuclideanDistance",
-                            "mapping": [1, 1, 1, 0, 0, 0],
-                            "range": [0.01, "inf"],
-                        }
-                    }
-                ],
-            },
-        )
+        d["states"]["pull"]["transitions"].insert(0, distance_transition("approach", [0.01, "inf"]))
 
     _, issues = check_skill(mutated(f))
     assert issues.errors == []
@@ -325,20 +284,7 @@ def test_hysteresis_pair_does_not_warn() -> None:
     def f(d):
         d["states"]["pull"]["transitions"].insert(
             0,
-            {
-                "to": "approach",
-                "predicates": [
-                    {
-                        "aux_fct": {
-                            "frame": "EE",
-                            "reference": "target.pre_grasp_frame",
-                            "function": "EuclideanDistance",
-                            "mapping": [1, 1, 1, 0, 0, 0],
-                            "range": ["-inf", 0.03],
-                        }
-                    }
-                ],
-            },
+            distance_transition("approach", ["-inf", 0.03]),
         )
 
     _, issues = check_skill(mutated(f))
