@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn.errors import WorldError
+from sctlearn.errors import WorldError, WorldWarning
 from sctlearn.sim.boundaries import Boundaries, boundaries_from_yaml
 from sctlearn.sim.config import IMPEDANCE
 
@@ -58,10 +58,6 @@ def library_worlds() -> Path:
     from sctlearn.sct import library_dir
 
     return library_dir() / "worlds"
-
-
-class WorldWarning(UserWarning):
-    """A suspicious but usable world file (e.g. overlapping fixed objects)."""
 
 
 #: Physics kinds of ``attributes.physics.kind`` in the object database (``library/objects``)
