@@ -51,6 +51,10 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "torque_safety_level": "default",
 }
 TORQUE_LEVELS = ("low", "default", "high")
+#: Largest velocity limits a skill may set (eq. 3.7): far above what an assistive arm moves
+#: near a person, small enough that one 30 Hz step stays a small, finite motion.
+MAX_K_TRANS = 2.0  # m/s
+MAX_K_ROT = 2.0 * math.pi  # rad/s
 VELOCITY_LIMIT_MODES = ("independent", "synchronized")
 #: Parameters the runtime interprets (others pass through to the robot unchanged).
 KNOWN_PARAMETERS = (

@@ -19,6 +19,8 @@ from sctlearn.sct.model import (
     FUNCTIONAL_CONSTRAINTS,
     FUNCTIONAL_MAPPINGS,
     KNOWN_PARAMETERS,
+    MAX_K_ROT,
+    MAX_K_TRANS,
     PROJECTIONS,
     TORQUE_LEVELS,
     VELOCITY_LIMIT_MODES,
@@ -79,7 +81,14 @@ def _is_num(v: Any) -> bool:
 
 
 def _num(
-    v: Any, path: str, issues: Issues, *, positive: bool = False, nonneg: bool = False
+    v: Any,
+    path: str,
+    issues: Issues,
+    *,
+    positive: bool = False,
+    nonneg: bool = False,
+    finite: bool = False,
+    maximum: float | None = None,
 ) -> float | None:
     if isinstance(v, str):
         try:
@@ -95,6 +104,12 @@ def _num(
         return None
     if nonneg and x < 0:
         issues.error(path, f"must be >= 0, got {v!r}")
+        return None
+    if (finite or maximum is not None) and not math.isfinite(x):
+        issues.error(path, f"must be finite, got {v!r}")
+        return None
+    if maximum is not None and x > maximum:
+        issues.error(path, f"must be <= {maximum:g}, got {v!r}")
         return None
     return x
 
@@ -173,6 +188,11 @@ def _parse_predicate(p: Any, path: str, issues: Issues) -> Predicate | None:
                 if isinstance(m, list)
                 else f"expected 6 numeric weights, got {m!r}",
             )
+        elif not all(math.isfinite(float(x)) for x in m):
+            issues.error(f"{path}.mapping", f"weights must be finite, got {m!r}")
+        elif "wrench" not in val and any(float(x) < 0 for x in m):
+            # a distance is a weighted norm: a negative weight has no meaning (and no root)
+            issues.error(f"{path}.mapping", f"distance weights must be >= 0, got {m!r}")
         else:
             weights = tuple(float(x) for x in m)
     if "range" not in val:
@@ -324,7 +344,7 @@ def _parse_dof_entry(v: Any, path: str, issues: Issues) -> Any:
     if isinstance(v, list):
         r = _range(v, path, issues)
         return r
-    x = _num(v, path, issues)
+    x = _num(v, path, issues, finite=True)  # a fixed coordinate: m or rad
     return x
 
 
@@ -410,9 +430,14 @@ def _parse_active_constraint(c: Any, path: str, issues: Issues) -> ActiveConstra
         target = _frame(c["target"], f"{path}.target", issues)
         dist = _range(c.get("distance", [0.0, 1.0]), f"{path}.distance", issues)
         ang = c.get("angle", [0.0, 0.0])
-        if not isinstance(ang, list) or len(ang) != 2 or not all(_is_num(a) for a in ang):
+        if (
+            not isinstance(ang, list)
+            or len(ang) != 2
+            or not all(_is_num(a) and abs(float(a)) <= math.pi for a in ang)
+        ):
             issues.error(
-                f"{path}.angle", f"expected [angle at d0, angle at d1] in rad, got {ang!r}"
+                f"{path}.angle",
+                f"expected [angle at d0, angle at d1] in rad, each in [-pi, pi], got {ang!r}",
             )
             return None
         if frame is None or target is None or dist is None:
@@ -454,9 +479,9 @@ def _parse_parameters(p: Any, path: str, issues: Issues) -> dict[str, Any]:
         issues.error(path, "expected a mapping")
         return {}
     out = dict(p)
-    for k in ("k_trans", "k_rot"):
+    for k, top in (("k_trans", MAX_K_TRANS), ("k_rot", MAX_K_ROT)):
         if k in p:
-            v = _num(p[k], f"{path}.{k}", issues, positive=True)
+            v = _num(p[k], f"{path}.{k}", issues, positive=True, maximum=top)
             if v is not None:
                 out[k] = v
     if "interpolator_transition_threshold" in p:

@@ -13,6 +13,8 @@ from sctlearn.sct.model import (
     DISTANCE_FUNCTIONS,
     FUNCTIONAL_CONSTRAINTS,
     FUNCTIONAL_MAPPINGS,
+    MAX_K_ROT,
+    MAX_K_TRANS,
     PROJECTIONS,
     SCHEMA_VERSION,
     TORQUE_LEVELS,
@@ -210,8 +212,8 @@ def skill_schema() -> dict[str, Any]:
     parameters = {
         "type": "object",
         "properties": {
-            "k_trans": {"type": "number", "exclusiveMinimum": 0},
-            "k_rot": {"type": "number", "exclusiveMinimum": 0},
+            "k_trans": {"type": "number", "exclusiveMinimum": 0, "maximum": MAX_K_TRANS},
+            "k_rot": {"type": "number", "exclusiveMinimum": 0, "maximum": MAX_K_ROT},
             "interpolator_transition_threshold": {
                 "anyOf": [{"type": "number", "minimum": 0}, {"type": "null"}, _NUM_OR_INF]
             },

@@ -324,3 +324,57 @@ def test_fuzz_regression_ee_config_names_must_be_strings(tmp_path):
     p.write_text(yaml.safe_dump(tree), encoding="utf-8")
     with pytest.raises(SctlearnError, match=r"EE_config: expected \{entity: NAME"):
         load_skill(p)
+
+
+_SKILL_EDITS = {
+    "k_trans-inf": ("open_drawer", ("parameters", "k_trans"), float("inf"), "must be finite"),
+    "k_trans-1e308": ("open_drawer", ("parameters", "k_trans"), 1e308, "must be <= 2"),
+    "k_rot-inf": ("open_drawer", ("parameters", "k_rot"), float("inf"), "must be finite"),
+    "tilt-angle-inf": (
+        "pour",
+        ("states", "tilt_towards_target", "active_constraints", 0, "angle"),
+        [float("inf"), 0.0],
+        "each in [-pi, pi]",
+    ),
+    "distance-weight-negative": (
+        "open_drawer",
+        ("states", "approach", "transitions", 0, "predicates", 0, "aux_fct", "mapping"),
+        [-1, 1, 1, 0, 0, 0],
+        "distance weights must be >= 0",
+    ),
+    "dof-fix-inf": (
+        "open_drawer",
+        ("states", "approach", "active_constraints", 0, "mapping"),
+        ["x", "x", "x", float("inf"), 0, 1.5708],
+        "mapping[3]: must be finite",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(_SKILL_EDITS))
+def test_fuzz_regression_skills_that_validated_then_failed(tmp_path, case):
+    """Each of these passed validate and then gave NaN poses or a math domain error."""
+    from sctlearn.sct import load_skill
+
+    name, path, value, fragment = _SKILL_EDITS[case]
+    tree = yaml.safe_load((REPO / "library" / "skills" / f"{name}.yaml").read_text())
+    node = tree
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(yaml.safe_dump(tree), encoding="utf-8")
+    with pytest.raises(SctlearnError, match=re.escape(fragment)):
+        load_skill(p)
+
+
+@pytest.mark.parametrize("name", [f.stem for f in SKILLS])
+def test_fuzz_regression_show_yaml_round_trips(tmp_path, name):
+    """`show -f yaml` writes infinite ranges so that the file validates again."""
+    from sctlearn.sct import load_skill
+    from sctlearn.sct.render import render
+
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(render(load_skill(name), "yaml"), encoding="utf-8")
+    again = load_skill(p)
+    assert sorted(again.states) == sorted(load_skill(name).states)
