@@ -379,6 +379,22 @@ def _task_section(t: Any, data: dict[str, Any], out_root: Path) -> str:
         )
     parts.append("</div>")
 
+    if t.kmp is not None:
+        km = t.kmp
+        seg = km["meta"]["segment"]
+        inside = ", ".join(f"{100 * v:.0f} %" for v in km["meta"]["inside_fraction"])
+        parts.append(f"<h3>KMP generalized cylinder of segment {seg} (Chapter 7)</h3>")
+        parts.append(
+            f"<p>GMM/GMR reference of the {km['meta']['n_demos']} aligned demonstrations, "
+            f"N = {km['n_inputs']} inputs, kernel {_e(km['settings'].get('kernel', ''))}, "
+            f"std threshold {km['std_threshold']:g}; mean path {km['path_length']:.3f} m in "
+            f"<code>{_e(km['frame'])}</code>. Samples inside the cylinder per demonstration: "
+            f"{_e(inside)}. Files: <a href='{_e(f['kmp'])}'>{_e(Path(f['kmp']).name)}</a> · "
+            f"<a href='{_e(f['kmp_mesh'])}'>{_e(Path(f['kmp_mesh']).name)}</a>. The learned "
+            "skill uses the parametric fit of this segment: <code>sctlearn build</code> does "
+            "not take a KMP model in this version.</p>"
+        )
+
     parts.append("<h3>Ranking against the library (§6.3.4, as Table 6.2)</h3>")
     if "rank" in data:
         rk = data["rank"]

@@ -78,6 +78,9 @@ class TaskSummary:
         Per segment ``{"segment", "surface", "volume"}``: the suggested model of each class.
     top_transferred : list of dict or None
         Per segment the best-matching library state, when ranking is available.
+    kmp : dict or None
+        The KMP generalized cylinder of :attr:`DemoTask.kmp_segment` (``sctlearn kmp show
+        --json``'s summary), for tasks that have one.
     learned : dict
         ``{"available": bool, "skill": path or None, "reason": str}``.
     validation : dict
@@ -100,6 +103,7 @@ class TaskSummary:
     events: list[str] = field(default_factory=list)
     models: list[dict[str, Any]] = field(default_factory=list)
     top_transferred: list[dict[str, Any]] | None = None
+    kmp: dict[str, Any] | None = None
     learned: dict[str, Any] = field(default_factory=dict)
     validation: dict[str, Any] = field(default_factory=dict)
     trials: dict[str, Any] = field(default_factory=dict)
@@ -323,6 +327,21 @@ def _run_task(
             f"{m['surface'] or '—'}/{m['volume'] or '—'}" for m in summ.models
         )
     data["fits"] = report.document
+
+    if task.kmp_segment is not None and _has("sctlearn.kmp.pipeline"):
+        with stage("kmp") as info:
+            k = task.kmp_segment
+            summ.kmp = stages.kmp(
+                doc, k, tdir / f"segment{k}.kmp.npz", tdir / f"segment{k}_kmp.glb", seed=seed
+            )
+            summ.files.update(
+                kmp=f"{task.name}/segment{k}.kmp.npz", kmp_mesh=f"{task.name}/segment{k}_kmp.glb"
+            )
+            inside = summ.kmp["meta"]["inside_fraction"]
+            info["detail"] = (
+                f"segment {k}: generalized cylinder, {min(inside):.0%}–{max(inside):.0%} of "
+                "each demo inside"
+            )
 
     if transfer_available()["rank"]:
         with stage("rank") as info:

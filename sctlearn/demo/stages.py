@@ -34,6 +34,7 @@ __all__ = [
     "rank",
     "RANK_MAX_DISPLACEMENTS",
     "build",
+    "kmp",
     "trial_jobs",
     "run_trial_job",
 ]
@@ -56,6 +57,9 @@ class DemoTask:
         Hand-written skill of ``library/skills`` the learned one is compared with.
     world : str
         World of the simulated trials (library world name or file).
+    kmp_segment : int, optional
+        Segment (0-based) whose demonstrations also get a KMP generalized cylinder
+        (Chapter 7): the free-space approach of pick-cup (§7.4).
     """
 
     name: str
@@ -63,6 +67,7 @@ class DemoTask:
     object: str
     library_skill: str
     world: str = "kitchen"
+    kmp_segment: int | None = None
 
     def recordings(self, root: Path | None = None) -> list[Path]:
         """The task's MCAP files, sorted.
@@ -89,7 +94,7 @@ DEMO_TASKS: dict[str, DemoTask] = {
     for t in (
         DemoTask("open-drawer", "open_drawer", "drawer_handle$0", "open_drawer"),
         DemoTask("open-cabinet", "open_cabinet", "cabinet_door$0", "open_cabinet"),
-        DemoTask("pick-cup", "pick_cup", "red_mug$0", "pick"),
+        DemoTask("pick-cup", "pick_cup", "red_mug$0", "pick", kmp_segment=0),
         DemoTask("pour", "pour", "bottle$0", "pour"),
     )
 }
@@ -264,6 +269,31 @@ def rank(
         max_displacements=max_displacements,
     )
     return res.to_json()
+
+
+def kmp(doc: Any, segment: int, out: Path, mesh: Path, seed: int = 0) -> dict[str, Any]:
+    """Fit a KMP generalized cylinder on one segment (``sctlearn kmp fit``, Algorithm 4) at
+    the kmp package's defaults (N = 100 GMR inputs, 2 components, λ1 = λ2 = 0.25, α = 0.75,
+    ℓ = 0.2) and write the model file and its mesh.
+
+    Returns
+    -------
+    dict
+        ``kmp show --json``'s summary with ``meta.inside_fraction``: per demonstration the
+        fraction of its samples inside the cylinder (§7.3.1).
+    """
+    from sctlearn.kmp.cylinder import GeneralizedCylinder
+    from sctlearn.kmp.io import save_model
+    from sctlearn.kmp.pipeline import fit_segment, inside_fractions
+
+    model, fitted = fit_segment(doc, segment, random_state=seed)
+    gc = GeneralizedCylinder(model.kmp, std_threshold=model.std_threshold)
+    model.meta["inside_fraction"] = [
+        round(float(v), 4) for v in inside_fractions(gc, fitted.positions)
+    ]
+    save_model(out, model)
+    gc.export_mesh(str(mesh))
+    return model.summary()
 
 
 def build(doc: Any, fits: dict[str, Any], task: DemoTask) -> Any:

@@ -2,14 +2,9 @@
 
 from __future__ import annotations
 
-import json
 import warnings
-from pathlib import Path
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[2]
-DEMOS = REPO / "demos"
 
 #: The default suite's run: one task, 2 trials per run, M = 3 CMA-ES restarts (the command
 #: itself always uses the thesis M = 20 and 200 ranked displacements; the full-settings run is
@@ -21,10 +16,6 @@ SMALL = {
     "restarts": 3,
     "rank_displacements": 8,
 }
-
-
-def truth(folder: str) -> dict:
-    return json.loads((DEMOS / folder / "truth.json").read_text(encoding="utf-8"))
 
 
 @pytest.fixture(scope="session")
