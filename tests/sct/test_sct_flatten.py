@@ -43,6 +43,15 @@ def _write(d: Path, name: str, data: dict) -> Path:
     return p
 
 
+def _importer(to: str = "exit", entities: bool = True, **states: dict) -> dict:
+    """Skill 'm' whose state A imports skill 'sub' and goes on to ``to`` on a trigger."""
+    a = {"import_skill": "sub", "transitions": [{"to": to, "predicates": [{"trigger": True}]}]}
+    d: dict = {"name": "m", "states": {"A": a, **states}}
+    if entities:
+        d["entities"] = {"target": {}}
+    return d
+
+
 def test_skill_import_reproduces_section_4_4_3_example(tmp_path: Path) -> None:
     """A imports sub: A.orient, A.approach, A.proceed replace A; A's transitions to B are copied
     onto each new state (after the sub-skill's own), transitions to A go to A.orient."""
@@ -170,17 +179,9 @@ def test_state_import_cycle_within_a_skill(tmp_path: Path) -> None:
 
 def test_name_clash_after_flattening(tmp_path: Path) -> None:
     _write(tmp_path, "sub", SUB)
-    d = {
-        "name": "m",
-        "entities": {"target": {}},
-        "states": {
-            "A": {
-                "import_skill": "sub",
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            },
-            "A.orient": {"transitions": [{"to": "exit", "predicates": [{"trigger": True}]}]},
-        },
-    }
+    d = _importer(
+        **{"A.orient": {"transitions": [{"to": "exit", "predicates": [{"trigger": True}]}]}}
+    )
     _, issues = check_skill(_write(tmp_path, "m", d), EMPTY_ODB)
     msgs = [str(e) for e in issues.errors]
     assert any("clashes" in m and "A.orient" in m for m in msgs), msgs
@@ -217,16 +218,7 @@ def test_import_with_entity_renaming(tmp_path: Path) -> None:
 
 def test_unknown_transition_target_inside_import_parent(tmp_path: Path) -> None:
     _write(tmp_path, "sub", SUB)
-    d = {
-        "name": "m",
-        "entities": {"target": {}},
-        "states": {
-            "A": {
-                "import_skill": "sub",
-                "transitions": [{"to": "nowhere", "predicates": [{"trigger": True}]}],
-            },
-        },
-    }
+    d = _importer("nowhere")
     _, issues = check_skill(_write(tmp_path, "m", d), EMPTY_ODB)
     assert "states.A.transitions[0].to: unknown state 'nowhere'" in [str(e) for e in issues.errors]
 
@@ -247,15 +239,7 @@ def test_errors_inside_an_imported_skill_are_prefixed(tmp_path: Path) -> None:
         "states": {"x": {"transitions": [{"to": "y", "predicates": [{"trigger": True}]}]}},
     }
     _write(tmp_path, "sub", bad)
-    d = {
-        "name": "m",
-        "states": {
-            "A": {
-                "import_skill": "sub",
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            }
-        },
-    }
+    d = _importer(entities=False)
     _, issues = check_skill(_write(tmp_path, "m", d), EMPTY_ODB)
     assert "states.A.import_skill(sub): states.x.transitions[0].to: unknown state 'y'" in [
         str(e) for e in issues.errors
