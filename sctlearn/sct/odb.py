@@ -317,6 +317,47 @@ class Instance:
         return self.cls.name
 
 
+def _is_real(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_world_sections(data: dict[str, Any], source: str) -> None:
+    """Types of a world file's top-level sections, before any code uses them."""
+    for key in ("wheelchair", "user"):
+        v = data.get(key)
+        if v is not None and not isinstance(v, dict):
+            raise WorldError(f"{source}: {key}: expected a mapping, got {v!r}"[:200])
+    wc = data.get("wheelchair") or {}
+    if "pose" in wc and not isinstance(wc["pose"], dict):
+        raise WorldError(f"{source}: wheelchair.pose: expected {{xyz: [x, y, z], yaw: rad}}")
+    user = data.get("user") or {}
+    if "mouth" in user and not isinstance(user["mouth"], dict):
+        raise WorldError(f"{source}: user.mouth: expected {{xyz: [x, y, z]}}")
+    b = data.get("boundaries")
+    if b is not None and not isinstance(b, list):
+        raise WorldError(f"{source}: boundaries: expected a list, got {b!r}"[:200])
+
+
+def _check_instance_extra(extra: dict[str, Any], where: str) -> None:
+    """Per-instance keys of a world object: a fill level, a joint state, physics overrides."""
+    for key in ("fill_ml", "q"):
+        if key in extra and not _is_real(extra[key]):
+            raise WorldError(f"{where}.{key}: expected a finite number, got {extra[key]!r}"[:200])
+    if "fill_ml" in extra and extra["fill_ml"] < 0:
+        raise WorldError(f"{where}.fill_ml: must be >= 0, got {extra['fill_ml']!r}")
+    for key in ("joint", "physics"):
+        v = extra.get(key)
+        if v is None:
+            continue
+        if not isinstance(v, dict):
+            raise WorldError(f"{where}.{key}: expected a mapping, got {v!r}"[:200])
+        for k, x in v.items():
+            if isinstance(x, bool) or (isinstance(x, (int, float)) and not _is_real(x)):
+                raise WorldError(f"{where}.{key}.{k}: expected a finite number, got {x!r}")
+            if key == "joint" and not _is_real(x):
+                raise WorldError(f"{where}.joint.{k}: expected a finite number, got {x!r}"[:200])
+
+
 class WorldModel:
     """Object instances and their poses (the world model of §3.5.3).
 
@@ -424,6 +465,7 @@ class WorldModel:
         objs = data.get("objects") or []
         if not isinstance(objs, list):
             raise WorldError(f"{source}: objects: expected a list")
+        _check_world_sections(data, source)
         world = cls(odb)
         world.data = data
         wc = data.get("wheelchair")
@@ -440,6 +482,7 @@ class WorldModel:
             pose = {k: o[k] for k in ("xyz", "rpy", "yaw") if k in o}
             H = pose_from_yaml(pose, where, WorldError)
             extra = {k: v for k, v in o.items() if k not in ("id", "class", "xyz", "rpy", "yaw")}
+            _check_instance_extra(extra, where)
             if oid in world.instances:
                 raise WorldError(f"{where}: duplicate object id {oid!r}")
             world.add(Instance(oid, odb.get(cname), H, extra))

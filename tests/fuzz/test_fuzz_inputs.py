@@ -378,3 +378,57 @@ def test_fuzz_regression_show_yaml_round_trips(tmp_path, name):
     p.write_text(render(load_skill(name), "yaml"), encoding="utf-8")
     again = load_skill(p)
     assert sorted(again.states) == sorted(load_skill(name).states)
+
+
+@pytest.mark.parametrize(
+    "edit, fragment",
+    [
+        (lambda w: w.__setitem__("wheelchair", [1, 2]), "wheelchair: expected a mapping"),
+        (lambda w: w.__setitem__("user", 5), "user: expected a mapping"),
+        (lambda w: w["objects"][4].__setitem__("fill_ml", {"a": 1}), "fill_ml: expected a finite"),
+        (lambda w: w["objects"][4].__setitem__("fill_ml", -5), "fill_ml: must be >= 0"),
+        (lambda w: w["objects"][1].__setitem__("joint", 5), "joint: expected a mapping"),
+        (lambda w: w["objects"][1]["joint"].__setitem__("travel", ".inf"), "joint.travel"),
+        (lambda w: w.__setitem__("boundaries", 3), "boundaries: expected a list"),
+    ],
+    ids=[
+        "wheelchair-list",
+        "user-int",
+        "fill-dict",
+        "fill-negative",
+        "joint-int",
+        "joint-str",
+        "boundaries-int",
+    ],
+)
+def test_fuzz_regression_world_sections(tmp_path, edit, fragment):
+    """Found by fuzzing: `run --world` accepted each and then crashed in the simulator."""
+    from sctlearn.sct import ObjectDatabase, WorldModel
+    from sctlearn.sim.world import SimWorld
+
+    tree = yaml.safe_load(WORLD.read_text(encoding="utf-8"))
+    edit(tree)
+    p = tmp_path / "world.yaml"
+    p.write_text(yaml.safe_dump(tree), encoding="utf-8")
+    with pytest.raises(SctlearnError, match=re.escape(fragment)):
+        WorldModel.from_yaml(p, ObjectDatabase.load())
+    with pytest.raises(SctlearnError, match=re.escape(fragment)):
+        SimWorld.from_yaml(p)
+
+
+def test_fuzz_sim_world_files(tmp_path):
+    """Mutated world files into the simulator's world (what `run --world` builds)."""
+    from sctlearn.sim.world import SimWorld
+
+    world = yaml.safe_load(WORLD.read_text(encoding="utf-8"))
+
+    def make(rng):
+        return mutate_tree(world, rng, int(rng.integers(1, 3)))
+
+    @_quiet
+    def call(tree):
+        p = tmp_path / "world.yaml"
+        if _write(p, _dump_yaml(tree)):
+            SimWorld.from_yaml(p)
+
+    _check(run_cases(cases(100), 17, make, call, (SctlearnError,)))
