@@ -265,7 +265,7 @@ class KMP:
     def solve_psi(self, b: npt.ArrayLike) -> NDArray[np.float64]:
         """``Ψ b`` with ``Ψ = (K + λ1 Σ)⁻¹`` through the stored Cholesky factor (O(N²D²))."""
         self._check_fitted()
-        return cho_solve(self._chol1, np.asarray(b, dtype=np.float64))
+        return cho_solve(self._chol1, np.asarray(b, dtype=np.float64), check_finite=False)
 
     # ------------------------------------------------------------------ prediction
     def predict_mean(self, s_star: npt.ArrayLike) -> NDArray[np.float64]:

@@ -270,3 +270,13 @@ def test_bad_shapes(corr_ref):
         KMP().fit_reference(s, mu, sigma).add_actions([0.5], [[np.nan, 0, 0]])
     with pytest.raises(ModelError, match="not fitted"):
         KMP().predict([0.5])
+
+
+def test_repeated_actions_merge(corr_ref):
+    """Linearity: two actions at one phase equal one with the summed modulation."""
+    kmp = KMP().fit_reference(*corr_ref)
+    q = np.linspace(0, 1, 31)
+    twice = kmp.copy().add_actions([0.4], [[1.0, 2.0, 3.0]]).add_actions([0.4], [[2.0, 0, -1]])
+    once = kmp.copy().add_actions([0.4], [[3.0, 2.0, 2.0]])
+    assert twice.action_s_.size == 1
+    np.testing.assert_allclose(twice.predict_mean(q), once.predict_mean(q), rtol=0, atol=1e-14)
