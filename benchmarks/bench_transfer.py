@@ -74,20 +74,25 @@ def bench_es(seed: int) -> None:
 
 
 def bench_rank(seed: int) -> None:
+    import subprocess
+    import tempfile
+
     from dask.distributed import LocalCluster
 
-    from sctlearn.segment import segment_demos
-    from sctlearn.transfer.rank import load_library, rank_segments
+    from sctlearn.segment.document import read_segments
+    from sctlearn.transfer.rank import load_library, rank_segments, segments_from_document
 
-    d = load_demonstration(REPO / "demos" / "open_cabinet" / "open_cabinet_00.mcap")
-    d = d.to_object_frame("cabinet_door$0")
-    doc = segment_demos([d], force_on=8.0)
-    segs = []
-    for k in range(min(4, doc.n_segments)):
-        (a, e) = doc.segments[k].ranges[0]
-        segs.append(SegmentData(k, [d.poses[a:e]], [d.t[a:e]]))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "cabinet_segs.json"
+        cabinet = REPO / "demos" / "open_cabinet" / "open_cabinet_00.mcap"
+        subprocess.run(
+            ["sctlearn", "segment", str(cabinet), "--object", "cabinet_door$0", "--force-on",
+             "8", "--out", str(out)],
+            check=True, capture_output=True,
+        )  # fmt: skip
+        segs, frame = segments_from_document(read_segments(out))
+    segs = segs[:4]
     skills, skipped = load_library(library_dir() / "skills")
-    frame = SegmentFrame("cabinet_door$0")
     n_states = sum(len(s.states) for s in skills)
     print(f"rank: {len(segs)} segments x {n_states} states of {len(skills)} skills")
     ref = None
