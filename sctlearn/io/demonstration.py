@@ -9,6 +9,7 @@ name after :meth:`Demonstration.to_object_frame`).
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -22,6 +23,11 @@ from sctlearn._wording import plural
 from sctlearn.errors import DataError, DataWarning, FrameError
 
 __all__ = ["Demonstration", "Provenance", "clean_samples"]
+
+
+#: Most samples a resampled demonstration may have (about 1.3 GB of poses): a larger count is
+#: a mistyped rate, refused before memory is allocated.
+MAX_RESAMPLED = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -207,8 +213,15 @@ class Demonstration:
     def resample(self, rate: float) -> Demonstration:
         """Resample to a uniform ``rate`` (Hz): linear for positions and signals, slerp for
         rotations. The first sample is kept; the last one at or before ``t[-1]``."""
-        if not rate > 0:
+        ok = isinstance(rate, (int, float, np.floating, np.integer)) and not isinstance(rate, bool)
+        if not (ok and math.isfinite(rate) and rate > 0):
             raise DataError(f"resample: rate must be positive, got {rate}")
+        n_new = self.duration * rate + 1
+        if n_new > MAX_RESAMPLED:  # bounded before the arrays are allocated
+            raise DataError(
+                f"{self._where()}resampling {self.duration:.3g} s at {rate:g} Hz gives "
+                f"{n_new:.3g} samples, more than {MAX_RESAMPLED:.0e}; choose a lower rate"
+            )
         t_new = self.t[0] + np.arange(0.0, self.duration + 1e-9, 1.0 / rate)
         if t_new.shape[0] < 2:
             raise DataError(f"{self._where()}resampling at {rate} Hz leaves fewer than two samples")

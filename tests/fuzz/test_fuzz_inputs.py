@@ -432,3 +432,12 @@ def test_fuzz_sim_world_files(tmp_path):
             SimWorld.from_yaml(p)
 
     _check(run_cases(cases(100), 17, make, call, (SctlearnError,)))
+
+
+def test_fuzz_regression_huge_resampling_rate_is_refused_before_allocating():
+    """`rate: 1e6` in a segments document took 192 s and 11 GB before a typed error."""
+    from sctlearn.io import load_demonstration
+
+    d = load_demonstration(DEMO)
+    with pytest.raises(SctlearnError, match="samples, more than 1e"):
+        d.resample(1e9)
