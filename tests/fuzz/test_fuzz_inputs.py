@@ -441,3 +441,62 @@ def test_fuzz_regression_huge_resampling_rate_is_refused_before_allocating():
     d = load_demonstration(DEMO)
     with pytest.raises(SctlearnError, match="samples, more than 1e"):
         d.resample(1e9)
+
+
+_COLUMN_WORDS = [
+    "t",
+    "t_ns",
+    "x",
+    "y",
+    "z",
+    "qx",
+    "qy",
+    "qz",
+    "qw",
+    "roll",
+    "pitch",
+    "yaw",
+    "fx",
+    "fy",
+    "fz",
+    "tx",
+    "ty",
+    "tz",
+    "_",
+    "gripper",
+    "bogus",
+    "",
+    "x x",
+    "1",
+]
+
+
+def test_fuzz_tables_and_column_specs(tmp_path):
+    """Random column specs, damaged CSV bytes and odd numbers into the table reader."""
+    from sctlearn.io.tabular import load_table
+
+    rng0 = np.random.default_rng(5)
+    n = 40
+    rows = np.c_[np.arange(n) * 0.02, rng0.normal(size=(n, 3)), rng0.normal(size=(n, 4))]
+    csv = "t,x,y,z,qx,qy,qz,qw\n" + "\n".join(",".join(f"{v:.6g}" for v in r) for r in rows)
+
+    def make(rng):
+        k = int(rng.integers(0, 10))
+        spec = " ".join(str(rng.choice(_COLUMN_WORDS)) for _ in range(k)) if k else None
+        data = csv.encode()
+        if rng.random() < 0.5:
+            data = mutate_bytes(data, rng)
+        if rng.random() < 0.2:
+            data = data.replace(b"0.", str(rng.choice(["nan", "inf", "1e308", "x"])).encode(), 3)
+        rate = [None, None, 30.0, 0.0, -1.0, 1e12][int(rng.integers(6))]
+        return data, spec, rate
+
+    @_quiet
+    def call(case):
+        data, spec, rate = case
+        p = tmp_path / "track.csv"
+        p.write_bytes(data)
+        d = load_table(p, columns=spec, rate=rate)
+        assert np.all(np.isfinite(d.poses)), "non-finite poses from a table"
+
+    _check(run_cases(cases(150), 18, make, call, (SctlearnError,)))
