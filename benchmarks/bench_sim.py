@@ -14,6 +14,7 @@ Usage::
     .venv/bin/python benchmarks/bench_sim.py --rtf      # only the real-time factor
     .venv/bin/python benchmarks/bench_sim.py --trials 10 --json /tmp/bench_sim.json
     .venv/bin/python benchmarks/bench_sim.py --no-rtf --sweep   # comparison + notice sweep
+    .venv/bin/python benchmarks/bench_sim.py --battery --trials 10  # every library skill
 
 3. ``--sweep``: direct-control open_drawer with the user noticing a lateral strain at
    10 N, 20 N (default), 30 N or never (``DirectUser.notice_force``), the sensitivity of the
@@ -115,6 +116,43 @@ def comparison(trials: int, seed: int = 100) -> list[dict]:
     return rows
 
 
+LIBRARY_SKILLS = ("open_drawer", "open_cabinet", "pick", "pour", "release", "drink")
+
+
+def battery(trials: int, seed: int = 100, max_time: float = 90.0) -> list[dict]:
+    """Every library skill with the spacemouse and EMG users: success, median / IQR of the
+    time of successful trials, failure reasons counted (issue 16)."""
+    from collections import Counter
+
+    rows = []
+    for skill in LIBRARY_SKILLS:
+        for user in ("spacemouse", "emg"):
+            t0 = time.perf_counter()
+            rep = run_trials(skill, "kitchen", user, trials, seed=seed, max_time=max_time)
+            ok = np.array([t.time_s for t in rep.trials if t.success])
+            q1, med, q3 = np.percentile(ok, [25, 50, 75]) if ok.size else (None,) * 3
+            rows.append(
+                {
+                    "skill": skill,
+                    "user": user,
+                    "trials": trials,
+                    "success_rate": rep.success_rate,
+                    "median_time_s": None if med is None else float(med),
+                    "iqr_time_s": None if q1 is None else [float(q1), float(q3)],
+                    "failures": dict(
+                        Counter(t.outcome["failure"] for t in rep.trials if not t.success)
+                    ),
+                    "safety_stops": int(sum(t.safety_stops for t in rep.trials)),
+                    "target_corrections": int(
+                        sum(t.outcome.get("target_corrections", 0) for t in rep.trials)
+                    ),
+                    "wall_s": time.perf_counter() - t0,
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
 def notice_sweep(trials: int, seed: int = 100) -> list[dict]:
     """Direct-control open_drawer vs the force at which the user notices a lateral strain."""
     rows = []
@@ -152,9 +190,16 @@ def main() -> None:
     ap.add_argument("--rtf", action="store_true", help="only the real-time factor")
     ap.add_argument("--no-rtf", action="store_true", help="skip the real-time factor")
     ap.add_argument("--sweep", action="store_true", help="also the direct notice-force sweep")
+    ap.add_argument("--battery", action="store_true", help="only the library-skill battery")
     ap.add_argument("--json", default=None, help="write all figures to this file")
     args = ap.parse_args()
     out: dict = {"rtf": []}
+    if args.battery:
+        out["battery"] = battery(args.trials)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(out, fh, indent=2)
+        return
     for hz in () if args.no_rtf else (30.0, 1000.0):
         r = rtf_chain(hz)
         r["what"] = "chain only"

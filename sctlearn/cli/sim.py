@@ -95,6 +95,14 @@ def run(
     controller_hz: Annotated[
         float, typer.Option("--controller-hz", help="Whole-body controller rate, Hz (30-1000).")
     ] = 30.0,
+    physics: Annotated[
+        str,
+        typer.Option(
+            "--physics",
+            help="Backend: kinematic (quasi-static, fast) or mujoco (rigid-body dynamics, "
+            "1 kHz impedance control).",
+        ),
+    ] = "kinematic",
     record_path: Annotated[
         Path | None,
         typer.Option(
@@ -131,6 +139,7 @@ def run(
             record=record_path,
             controller_hz=controller_hz,
             progress=lambda k: bar.update(task, completed=k),
+            physics=physics,
         )
     doc = report.to_dict()
     if record_path is not None:

@@ -266,6 +266,11 @@ class EdanSim:
         u = erf(self._noise_state / np.sqrt(2.0))  # uniform on (-1, 1)
         return u * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
 
+    def hold(self, ee2world: NDArray[np.float64]) -> str | None:
+        """Close the fingers at ``ee2world`` on what the trial set-up put there (wide catch)."""
+        self.fingers_closed = True
+        return self.world.set_fingers(True, ee2world, radius=0.05)
+
     def set_fingers(self, closed: bool) -> str | None:
         """Open or close the fingers at the measured pose; returns a newly grasped id."""
         closed = bool(closed)

@@ -39,6 +39,9 @@ __all__ = ["TrialResult", "RunReport", "run_trials", "TASKS", "DIRECT_TASKS", "R
 
 log = logging.getLogger(__name__)
 
+#: Physics backends of ``run_trials(physics=...)`` / ``sctlearn run --physics``.
+PHYSICS = ("kinematic", "mujoco")
+
 
 def _auto_bind(skill: Any, wm: Any, given: dict[str, str]) -> dict[str, str]:
     """Bind unbound entities to world instances of their class.
@@ -110,6 +113,7 @@ def run_trials(
     perception_bias: dict[str, Any] | None = None,
     user_overrides: dict[str, Any] | None = None,
     vary: bool = True,
+    physics: str = "kinematic",
 ) -> RunReport:
     """Run ``trials`` seeded trials of ``skill`` in ``world`` with a simulated user.
 
@@ -147,6 +151,10 @@ def run_trials(
     vary : bool
         Draw the person, start pose and perception error from each trial's seed (default);
         ``False`` gives the nominal trial (SPEC user, file start pose, exact perception).
+    physics : {"kinematic", "mujoco"}
+        Backend: the quasi-static kinematic simulator (:class:`~sctlearn.sim.engine.EdanSim`,
+        fast) or MuJoCo rigid-body dynamics under the 1 kHz impedance controller
+        (:class:`~sctlearn.sim.mujoco_backend.MujocoSim`); see docs/sim.md.
 
     Raises
     ------
@@ -175,7 +183,16 @@ def run_trials(
             f"control: no direct-control baseline for skill {sk.name!r} "
             f"(available for: {', '.join(DIRECT_TASKS)})"
         )
-    sim = EdanSim(sw, seed=seed, controller_hz=controller_hz)
+    if physics not in PHYSICS:
+        raise ArgumentError(
+            f"physics: unknown backend {physics!r} (choose from {', '.join(PHYSICS)})"
+        )
+    if physics == "mujoco":
+        from sctlearn.sim.mujoco_backend import MujocoSim
+
+        sim: EdanSim = MujocoSim(sw, seed=seed)
+    else:
+        sim = EdanSim(sw, seed=seed, controller_hz=controller_hz)
     rec = Recorder() if record is not None else None
     results = []
     ids = [oid for oid in sw.objects if oid in wm.instances]

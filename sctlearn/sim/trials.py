@@ -36,8 +36,7 @@ def _hold_start(sim: EdanSim, oid: str, lift: float = 0.08) -> NDArray[np.float6
     ee = H @ o.grasp2obj()
     sim.place(ee)
     o.pose_ = H
-    sim.fingers_closed = True
-    w.set_fingers(True, ee, radius=0.05)
+    sim.hold(ee)
     return ee
 
 

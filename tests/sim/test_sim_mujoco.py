@@ -1,0 +1,121 @@
+"""The MuJoCo backend: model built from the DH table and the object database, control, grasp."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+import mujoco  # noqa: E402
+
+from sctlearn.sim import SimWorld, run_trials  # noqa: E402
+from sctlearn.sim import mujoco_backend as mb  # noqa: E402
+from sctlearn.sim.robot import chair_pose, forward_kinematics  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return mb.MujocoSim(SimWorld.from_yaml("kitchen"), seed=0)
+
+
+def test_mjcf_arm_matches_the_dh_kinematics(sim, rng):
+    for _ in range(20):
+        q = rng.uniform(-1.5, 1.5, 8)
+        chair = rng.uniform(-0.5, 0.5, 3)
+        sim.data.qpos[sim._arm_q] = q
+        sim.data.qpos[sim._chair_q] = chair
+        mujoco.mj_forward(sim.model, sim.data)
+        want = chair_pose(*chair) @ forward_kinematics(q)
+        assert np.allclose(sim._ee(), want, atol=1e-9)  # same chain, exact maths
+    sim.reset(0)
+
+
+def test_model_takes_joints_and_masses_from_the_object_database(sim):
+    m = sim.model
+    j = m.joint("drawer_handle$0/joint")
+    assert j.type[0] == mujoco.mjtJoint.mjJNT_SLIDE
+    assert np.allclose(j.range, [0.0, 0.35]) and j.frictionloss[0] == pytest.approx(8.0)
+    assert j.damping[0] == pytest.approx(20.0)
+    assert m.joint("cabinet_door$0/joint").type[0] == mujoco.mjtJoint.mjJNT_HINGE
+    assert m.body("bottle$0").mass[0] == pytest.approx(0.1)  # library/objects/containers.yaml
+    assert m.body("thermos$0").mass[0] == pytest.approx(0.45)
+    lim = np.degrees(m.jnt_range[[m.joint(f"q{k}").id for k in range(8)]][:, 1])
+    assert np.allclose(lim, [90, 170, 120, 170, 120, 170, 120, 170], atol=1e-3)
+
+
+def test_gravity_compensated_impedance_holds_and_tracks(sim):
+    sim.reset(0)
+    ee0 = sim._ee().copy()
+    for _ in range(15):  # 0.5 s holding the start pose
+        sim.step_shared(ee0)
+    assert np.linalg.norm(sim._ee()[:3, 3] - ee0[:3, 3]) < 2e-3
+    tgt = ee0.copy()
+    tgt[:3, 3] += [0.0, 0.03, 0.0]
+    for _ in range(60):  # 2 s: the interpolator and the impedance reach it
+        sim.step_shared(tgt)
+    assert np.linalg.norm(sim._ee()[:3, 3] - tgt[:3, 3]) < 2e-3
+    assert np.linalg.norm(sim.status.wrench[:3]) < 7.0  # free space: only the ±3 N noise
+
+
+def test_hand_pressed_on_the_table_is_a_contact_with_its_force():
+    # a table right under the hand's start
+    from sctlearn.sct import ObjectDatabase, WorldModel
+
+    wm = WorldModel.from_dict(
+        {"objects": [{"id": "table$0", "class": "table", "xyz": [0.85, -0.35, 0.0]}]},
+        ObjectDatabase.load(),
+    )
+    s = mb.MujocoSim(SimWorld.from_world_model(wm), seed=0)
+    ee = s._ee().copy()
+    tgt = ee.copy()
+    tgt[2, 3] = 0.75  # the fingertips (1.9 cm below the EE point) 2 cm into the top
+    for _ in range(90):
+        s.step_shared(tgt)
+    f = s.world.hand_contacts.get("table$0", 0.0)
+    assert f > 10.0
+    assert s.status.wrench[2] > 10.0  # the table pushes the hand up (≈ K · 2 cm)
+    assert s.safety_stops == 0
+
+
+def test_grasp_weld_breaks_above_its_force(monkeypatch):
+    s = mb.MujocoSim(SimWorld.from_yaml("kitchen"), seed=0)
+    o = s.world.get("thermos$0")
+    H = o.pose().copy()
+    H[2, 3] += 0.08
+    ee = H @ o.grasp2obj()
+    s.place(ee)
+    o.pose_ = H
+    assert s.hold(ee) == "thermos$0"
+    for _ in range(15):
+        s.step_shared(s._ee())
+    assert s.slips == 0 and s.world.attached == "thermos$0"  # 0.45 kg: held
+    monkeypatch.setattr(mb, "WELD_BREAK_N", 3.0)  # weaker than its 4.4 N weight
+    for _ in range(15):
+        s.step_shared(s._ee())
+    assert s.slips == 1 and s.world.attached is None
+    assert s.world.get("thermos$0").pose()[2, 3] < H[2, 3] - 0.05  # it fell onto the table
+
+
+def test_open_drawer_on_mujoco():
+    t = run_trials(
+        "open_drawer",
+        "kitchen",
+        "spacemouse",
+        1,
+        seed=0,
+        vary=False,
+        physics="mujoco",
+        max_time=40.0,
+    ).trials[0]
+    assert t.success, t
+    assert t.states_visited == ["approach", "push_forward", "push_down", "pull_open", "exit"]
+    assert 0.25 <= t.outcome["drawer_opening_m"] <= 0.35  # the slide joint's end stop
+    assert t.safety_stops == 0
+
+
+def test_unknown_physics_backend():
+    from sctlearn.errors import ArgumentError
+
+    with pytest.raises(ArgumentError, match="physics: unknown backend 'bullet'"):
+        run_trials("open_drawer", physics="bullet")
