@@ -2,9 +2,12 @@
 
 "A segmentation point is retained only if corresponding points are present in all other
 trajectories within a close time window": candidates are compared in the DTW-aligned phase
-``s`` (:mod:`sctlearn.segment.align`); a candidate is kept when every other demonstration has
-a candidate of the same signal within ``window`` (in phase units) of it. Each kept boundary
-records the demonstration and signal that produced it and its matched members.
+``s`` (:mod:`sctlearn.segment.align`); a candidate is kept when every other demonstration that
+can produce its family (:data:`~sctlearn.segment.candidates.FAMILY`) has a candidate of that
+family within ``window`` (in phase units) of it — discrete events by their order when every
+demo has as many. Two boundaries of different families within the window are one change: the
+stronger is kept. Each kept boundary records the demonstration and signal that produced it
+and its matched members; :class:`Decision` records what happened to every candidate.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Segmentation of a set of demonstrations into task phases (thesis §6.3.2, Fig. 6.3.B).
 
 :func:`segment_demonstrations` runs the whole stage: input checks, DTW alignment onto a
-common phase, per-demo candidates (curvature, contact, events), per-demo minimum segment
-length, cross-demo consensus, and builds the :class:`~sctlearn.segment.document.SegmentDocument`
-written as ``segments.json``.
+common phase, per-demo candidates (curvature, orientation, contact, in-contact change points,
+events), per-demo minimum segment length, cross-demo consensus, and builds the
+:class:`~sctlearn.segment.document.SegmentDocument` written as ``segments.json``.
 """
 
 from __future__ import annotations
@@ -205,9 +205,12 @@ def segment_demonstrations(
     ----------
     demos : sequence of Demonstration
         H ≥ 1 demonstrations of one task, all in the same frame (ideally the object's).
-    method : {"curvature", "contact", "events", "auto"}
-        Candidate signals: sharp turns of the path, contact-force edges, gripper / trigger
-        events, or all of them (``auto``; contact only if every demo has a wrench).
+    method : {"curvature", "orientation", "contact", "contact_change", "events", "auto"}
+        Candidate signals: sharp turns of the path, turns of the combined pose path
+        (eq. 6.1; rotations), contact-force edges, in-contact change points of the force /
+        motion direction, gripper / trigger events, or all of them (``auto``: per demo, every
+        signal its data supports — no contact signals for a missing, zero or constant
+        wrench, see ``params["signals_per_demo"]``).
     min_length : float
         Minimum segment duration (s) in every demo, default 0.5 s.
     window : float, optional
@@ -221,7 +224,13 @@ def segment_demonstrations(
         Per demo, the load options to store (see :func:`~sctlearn.segment.document.demo_record`).
     curvature_options, contact_options : dict, optional
         Keyword arguments of :func:`~sctlearn.segment.candidates.curvature_candidates` and
-        :func:`~sctlearn.segment.candidates.contact_state`.
+        :func:`~sctlearn.segment.candidates.contact_state` (``min_turn_deg`` also sets the
+        orientation and in-contact turn thresholds).
+    orientation_options : dict, optional
+        Keyword arguments of :func:`~sctlearn.segment.orientation.orientation_candidates`.
+    explain : bool
+        Record every candidate of every demo and why the consensus kept or dropped it in
+        ``doc.explanation`` (``"explain"`` in the JSON; docs/segment.md §3).
     max_samples, sakoe_chiba_radius, backend
         DTW settings (see :func:`~sctlearn.segment.align.align`).
     progress : callable, optional
@@ -236,13 +245,17 @@ def segment_demonstrations(
     ------
     SegmentationError
         Unknown method, demos in different frames, demos shorter than ``2 · min_length``,
-        ``contact`` without wrench (the demos are named).
+        ``contact`` / ``contact_change`` without wrench or with a zero / constant wrench in
+        every demo, ``orientation`` on position-only demos, ``events`` without a gripper
+        that opens or closes or a trigger press (the demos are named).
 
     Warns
     -----
     DataWarning
         A single demo (consensus off), a demo unrelated to the others (DTW outlier), or
         ``auto`` skipping contact because some demos lack a wrench.
+    UninformativeWrenchWarning
+        A demo whose wrench is zero, constant or held (named): its contact signals are off.
     """
     demos = list(demos)
     _check_inputs(demos, method, min_length)
