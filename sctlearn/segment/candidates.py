@@ -13,10 +13,15 @@ signal, strength):
   a minimum peak spacing of ``min_distance`` metres of arc length.
 * **contact** — rising (``contact_on``) and falling (``contact_off``) edges of the contact force
   magnitude, with hysteresis thresholds between the free-motion baseline and the contact
-  level, and contact / gap debouncing.
+  level (only when the contrast exceeds 10 noise levels of the recording), and contact / gap
+  debouncing (gaps shorter than the minimum segment length are one contact).
 * **events** — gripper closing / opening (hysteresis on the opening) and trigger presses.
 
-:func:`enforce_min_length` applies the minimum segment length to one demo's candidates.
+Turns of the combined pose path (signal ``orientation``) are in
+:mod:`~sctlearn.segment.orientation`, in-contact change points (``contact_change``) in
+:mod:`~sctlearn.segment.changepoints`. :data:`FAMILY` groups signals that can show one
+physical change; :func:`enforce_min_length` applies the minimum segment length to one demo's
+candidates.
 """
 
 from __future__ import annotations
@@ -98,7 +103,8 @@ class Candidate:
     signal : str
         One of :data:`SIGNALS`.
     strength : float
-        Turning angle (rad) for curvature, force contrast (N) for contact, 1 for events.
+        Turning angle (rad) for curvature, orientation and contact_change, force contrast (N)
+        for contact, 1 for events.
     """
 
     demo: int
