@@ -45,8 +45,8 @@ __all__ = [
 
 #: Default std threshold c of the ellipses, in standard deviations of the KMP covariance
 #: (eq. 7.2). At the thesis settings (N = 100, λ2 = 0.25, α = 0.75) eq. 7.2 is about 0.2 times
-#: the GMR std, so the thesis value 5 holds about 40 % of the samples of real demonstrations;
-#: 25 holds every one (docs/kmp.md, "Choosing the std threshold").
+#: the GMR std, so the thesis value 5 holds only 16–81 % of the samples of the worst real
+#: demonstration; 25 is the smallest multiple of 5 above 95 % on every set (docs/kmp.md).
 DEFAULT_STD_THRESHOLD = 25.0
 #: Default minimum input scaling λ_min of eq. 7.9.
 DEFAULT_LAMBDA_MIN = 0.2
