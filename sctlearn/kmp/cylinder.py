@@ -299,6 +299,29 @@ class GeneralizedCylinder:
         par = np.einsum("bd,bd->b", u, t)[:, None] * t
         return par + lam[:, None] * (u - par)
 
+    # ------------------------------------------------------------------ scoring
+    def distance(self, poses: npt.ArrayLike) -> NDArray[np.float64]:
+        """Distance (m) of poses (B, 4, 4) or positions (B, 3) to the cylinder, shape (B,).
+
+        The projection keeps the orientation, so this is ``Dist(H, project(H))`` of eq. 6.1.
+        """
+        p, _ = _as_positions(poses, "poses")
+        return np.linalg.norm(self.project_positions(p) - p, axis=1)
+
+    def volume(self) -> float:
+        """Volume (m³) of the tube: ellipse areas ``π a_1 a_2`` integrated along Γ."""
+        area = np.pi * self.semi_axes.prod(axis=1)
+        seg = np.linalg.norm(np.diff(self.centers, axis=0), axis=1)
+        return float((0.5 * (area[1:] + area[:-1]) * seg).sum())
+
+    def cost(self, poses: npt.ArrayLike, beta: float = 0.4) -> float:
+        """Volume cost of eq. 6.3: mean distance to the cylinder plus ``β · volume``.
+
+        The same cost ``sctlearn fit`` gives the CMA-ES volumes (``β`` default 0.4), so a
+        generalized cylinder can be ranked beside them.
+        """
+        return float(np.mean(self.distance(poses)) + beta * self.volume())
+
     # ------------------------------------------------------------------ output
     def extent(self) -> dict[str, list[float]]:
         """Axis-aligned bounds of the directrix and the largest ellipse radius (metres)."""

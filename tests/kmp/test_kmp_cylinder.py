@@ -164,3 +164,16 @@ def test_update_follows_an_adaptation(curved):
     gc.update(adapted)
     moved = np.linalg.norm(gc.centers - before, axis=1)
     assert moved[100] > 1e-3 and moved[0] < 0.1 * moved[100]
+
+
+def test_cost_eq_6_3(straight):
+    """Distance, volume and the eq. 6.3 cost, by construction on the straight directrix."""
+    gc = GeneralizedCylinder(straight, std_threshold=2.0, caps=False)
+    c = gc.centers[100]
+    a_y = gc.semi_axes[100][np.argmax(np.abs(gc.axes[100][:, 1]))]
+    p = np.array([c, c + [0, 2 * a_y, 0]])
+    np.testing.assert_allclose(gc.distance(p), [0.0, a_y], rtol=1e-9, atol=1e-12)
+    length = np.linalg.norm(gc.centers[-1] - gc.centers[0])
+    area = np.pi * gc.semi_axes.prod(1)
+    assert gc.volume() == pytest.approx(area.mean() * length, rel=0.02)
+    assert gc.cost(p, beta=0.4) == pytest.approx(0.5 * a_y + 0.4 * gc.volume(), rel=1e-9)
