@@ -76,7 +76,9 @@ def test_small_open_drawer_direct_baseline_and_ratio(small_report):
     assert direct["control"] == "direct" and direct["n"] == 2
     lib = t.trials["library/spacemouse"]["median_time_s"]
     if lib is not None and direct["median_time_s"]:
-        assert t.shared_direct_ratio["library"] == pytest.approx(lib / direct["median_time_s"])
+        assert t.shared_direct_ratio["library"] == pytest.approx(
+            lib / direct["median_time_s"], abs=1e-4
+        )  # rounded to 4 decimals
 
 
 # --------------------------------------------------------------------------- full run (slow)
