@@ -35,19 +35,27 @@ from sctlearn.sim.runner import run_trials
 from sctlearn.sim.world import SimWorld
 
 
-def rtf_session(controller_hz: float, seconds: float = 60.0) -> dict:
+def rtf_session(controller_hz: float, seconds: float = 60.0, physics: str = "kinematic") -> dict:
     """Open-drawer trials back to back until ``seconds`` of simulated time."""
     sim_t, wall, cpu, k = 0.0, 0.0, 0.0, 0
     while sim_t < seconds:
         t0, c0 = time.perf_counter(), time.process_time()
         rep = run_trials(
-            "open_drawer", "kitchen", "spacemouse", 1, seed=k, controller_hz=controller_hz
+            "open_drawer",
+            "kitchen",
+            "spacemouse",
+            1,
+            seed=k,
+            controller_hz=controller_hz,
+            physics=physics,
+            max_time=40.0,
         )
         wall += time.perf_counter() - t0
         cpu += time.process_time() - c0
         sim_t += rep.trials[0].time_s
         k += 1
     return {
+        "physics": physics,
         "controller_hz": controller_hz,
         "sim_s": sim_t,
         "wall_s": wall,
@@ -117,6 +125,39 @@ def comparison(trials: int, seed: int = 100) -> list[dict]:
 
 
 LIBRARY_SKILLS = ("open_drawer", "open_cabinet", "pick", "pour", "release", "drink")
+
+
+def backends(trials: int = 5, seed: int = 100) -> list[dict]:
+    """The same open-drawer trials (same seeds: person, start, perception) on both backends."""
+    rows = []
+    for physics in ("kinematic", "mujoco"):
+        for vary in (False, True):
+            rep = run_trials(
+                "open_drawer",
+                "kitchen",
+                "spacemouse",
+                1 if not vary else trials,
+                seed=seed,
+                physics=physics,
+                vary=vary,
+                max_time=60.0,
+            )
+            for t in rep.trials:
+                rows.append(
+                    {
+                        "physics": physics,
+                        "nominal": not vary,
+                        "trial": t.trial,
+                        "success": t.success,
+                        "time_s": t.time_s,
+                        "drawer_opening_m": t.outcome.get("drawer_opening_m"),
+                        "max_force_n": t.max_force_n,
+                        "safety_stops": t.safety_stops,
+                        "failure": t.outcome.get("failure"),
+                    }
+                )
+                print(json.dumps(rows[-1]), flush=True)
+    return rows
 
 
 def battery(trials: int, seed: int = 100, max_time: float = 90.0) -> list[dict]:
@@ -191,9 +232,18 @@ def main() -> None:
     ap.add_argument("--no-rtf", action="store_true", help="skip the real-time factor")
     ap.add_argument("--sweep", action="store_true", help="also the direct notice-force sweep")
     ap.add_argument("--battery", action="store_true", help="only the library-skill battery")
+    ap.add_argument("--mujoco", action="store_true", help="only: MuJoCo RTF + both backends")
     ap.add_argument("--json", default=None, help="write all figures to this file")
     args = ap.parse_args()
     out: dict = {"rtf": []}
+    if args.mujoco:
+        out["rtf"].append(rtf_session(1000.0, physics="mujoco"))
+        print(json.dumps(out["rtf"][-1]), flush=True)
+        out["backends"] = backends(args.trials)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(out, fh, indent=2)
+        return
     if args.battery:
         out["battery"] = battery(args.trials)
         if args.json:

@@ -26,7 +26,14 @@ from numpy.typing import NDArray
 from scipy.special import erf
 
 from sctlearn import se3
-from sctlearn.sim.config import SAFETY, WRENCH_NOISE, WRENCH_SIGN, SafetyLevels, impedance_wrench
+from sctlearn.sim.config import (
+    IMPEDANCE,
+    SAFETY,
+    WRENCH_NOISE,
+    WRENCH_SIGN,
+    SafetyLevels,
+    impedance_wrench,
+)
 from sctlearn.sim.interpolator import FrameInterpolator
 from sctlearn.sim.robot import HOME_Q, JOINT_LIMITS, WholeBodyController, forward_kinematics
 from sctlearn.sim.world import SimWorld
@@ -112,6 +119,7 @@ class EdanSim:
         safety: SafetyLevels = SAFETY,
     ) -> None:
         self.safety = safety
+        self.stiffness = IMPEDANCE.stiffness
         self.world = world
         self.seed = int(seed)
         self.v_max, self.w_max = float(v_max), float(w_max)
@@ -152,6 +160,7 @@ class EdanSim:
             q = np.clip(q + np.asarray(q_offset, float), -JOINT_LIMITS, JOINT_LIMITS)
         self.ctrl = WholeBodyController(chair=chair, q=q)
         self._recovery = 0.0
+        self.set_impedance(None)
         ee = self.ctrl.ee2world()
         self.interp = FrameInterpolator(ee, self.v_max, self.w_max, self.rate, self.sct_rate)
         self.t = 0.0
@@ -265,6 +274,25 @@ class EdanSim:
         )
         u = erf(self._noise_state / np.sqrt(2.0))  # uniform on (-1, 1)
         return u * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
+
+    def set_impedance(self, parameters: dict | None) -> None:
+        """Cartesian stiffness from the active state's parameters (eq. 3.1–3.5).
+
+        ``stiffness: K`` (N/m; rotation K/10 N·m/rad) or ``stiffness: [k_trans, k_rot]``;
+        absent: the reference :data:`~sctlearn.sim.config.IMPEDANCE`. The kinematic backend's
+        wrench estimate and joint-friction play scale with it; the MuJoCo backend's
+        controller uses it.
+        """
+        k = (parameters or {}).get("stiffness")
+        if k is None:
+            K = IMPEDANCE.stiffness
+        elif isinstance(k, (int, float)):
+            K = np.array([float(k)] * 3 + [0.1 * float(k)] * 3)
+        else:
+            kt, kr = (float(x) for x in k)
+            K = np.array([kt] * 3 + [kr] * 3)
+        self.world.stiffness = K
+        self.stiffness = K
 
     def hold(self, ee2world: NDArray[np.float64]) -> str | None:
         """Close the fingers at ``ee2world`` on what the trial set-up put there (wide catch)."""

@@ -284,7 +284,6 @@ class MujocoSim(EdanSim):
         self._jac_p = np.zeros((3, m.nv))
         self._jac_r = np.zeros((3, m.nv))
         self.slips = 0
-        self.stiffness = IMPEDANCE.stiffness.copy()
         super().__init__(world, seed, **kw)
 
     # ------------------------------------------------------------------ state

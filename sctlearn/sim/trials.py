@@ -265,6 +265,7 @@ def shared_trial(
         if res.state != visited[-1]:
             visited.append(res.state)
         sim.safety_level = res.torque_safety_level
+        sim.set_impedance(res.parameters)
         v, w = res.velocity_limits
         sim.step_shared(res.ee_target, v_max=v, w_max=w)
         fingers = (res.ee_config_params or {}).get("fingers")

@@ -155,3 +155,15 @@ def test_cli_names_its_options_the_library_names_parameters():
         _runner().invoke(app, ["run", "open_drawer", "--bind", "handle=drawer_handle$0"]),
         "--bind handle=drawer_handle$0: skill 'open_drawer' has no entity 'handle'",
     )
+
+
+def test_state_stiffness_parameter_sets_the_impedance():
+    from sctlearn.sim import EdanSim
+
+    sim = EdanSim(SimWorld.from_yaml("kitchen"))
+    sim.set_impedance({"stiffness": [500.0, 50.0]})
+    assert np.allclose(sim.world.stiffness, [500.0] * 3 + [50.0] * 3)
+    sim.set_impedance({"stiffness": 2000})
+    assert np.allclose(sim.stiffness, [2000.0] * 3 + [200.0] * 3)
+    sim.reset(0)  # back to the reference (config.IMPEDANCE)
+    assert np.allclose(sim.stiffness, [1000.0] * 3 + [100.0] * 3)
