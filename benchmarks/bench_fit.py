@@ -1,10 +1,14 @@
-"""Benchmarks of constraint fitting (issue 5). Run by hand:
+"""Benchmarks of constraint fitting (issues 5, 12). Run by hand:
 
-    .venv/bin/python benchmarks/bench_fit.py speed      # 9 models, M=20, 5 demos x 4 segments
-    .venv/bin/python benchmarks/bench_fit.py vector     # vectorised cost vs per-pose loop
-    .venv/bin/python benchmarks/bench_fit.py study [N] [M]   # N seeded cases (default 100, M=5)
+    python benchmarks/bench_fit.py speed [BASELINE]   # 9 models, M=20, 4 segments x 400 poses
+    python benchmarks/bench_fit.py vector             # vectorised cost vs per-pose loop
+    python benchmarks/bench_fit.py study [N] [M]      # N seeded cases (default 100, M=5)
+    python benchmarks/bench_fit.py ransac             # Plane / Line / Cylinder vs pyransac3d
 
-Results go into docs/benchmarks.md by hand.
+``speed BASELINE`` also runs the same fit with an older sctlearn (a folder holding its
+``sctlearn/`` package, e.g. ``git archive fbcb714 sctlearn | tar -x -C /tmp/base``) in a
+subprocess, and compares suggestions and costs side by side. Results go into
+docs/benchmarks.md by hand.
 """
 
 from __future__ import annotations
@@ -41,22 +45,145 @@ def drawer_segments(seed: int = 0) -> list[SegmentInput]:
     ]
 
 
-def speed(jobs: int = 2, restarts: int = 20) -> dict:
+def speed(jobs: int = 2, restarts: int = 20, quiet: bool = False) -> dict:
     segs = drawer_segments()
     t0 = time.perf_counter()
+    c0 = time.process_time()
     rep = fit_segments(segs, restarts=restarts, jobs=jobs, seed=0)
     wall = time.perf_counter() - t0
     per_seg = [s["fit_seconds"] for s in rep.segments]
     out = {
-        "wall_s": round(wall, 1),
+        "wall_s": round(wall, 2),
+        "cpu_s_main_process": round(time.process_time() - c0, 2),
         "cpu_s_per_segment": per_seg,
         "n_poses": [s["n_poses"] for s in rep.segments],
         "suggested": [s["suggested"] for s in rep.segments],
+        "costs": [
+            {r["model"]: r["cost"] for r in s["surfaces"] + s["volumes"]} for s in rep.segments
+        ],
         "jobs": jobs,
         "restarts": restarts,
     }
+    if not quiet:
+        print(json.dumps(out, indent=1))
+    return out
+
+
+def speed_side_by_side(baseline: str, jobs: int = 2, restarts: int = 20) -> dict:
+    """This checkout and ``baseline`` (a folder with an older ``sctlearn/``) on the same
+    four segments, one after the other in this run."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    code = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); sys.path.insert(1, sys.argv[2]);"
+        "import bench_fit; print(json.dumps(bench_fit.speed(int(sys.argv[3]), int(sys.argv[4]),"
+        " quiet=True)))"
+    )
+    here = str(Path(__file__).resolve().parent)
+    env = {**os.environ, "PYTHONPATH": baseline}
+    res = subprocess.run(
+        [sys.executable, "-c", code, baseline, here, str(jobs), str(restarts)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
+        cwd=baseline,
+    )
+    base = json.loads(res.stdout.strip().splitlines()[-1])
+    new = speed(jobs, restarts, quiet=True)
+    rel = [
+        abs(new["costs"][k][m] - base["costs"][k][m]) / max(abs(base["costs"][k][m]), 1e-12)
+        for k in range(len(new["costs"]))
+        for m in new["costs"][k]
+    ]
+    out = {
+        "baseline_wall_s": base["wall_s"],
+        "new_wall_s": new["wall_s"],
+        "speed_up": round(base["wall_s"] / new["wall_s"], 2),
+        "baseline_suggested": base["suggested"],
+        "new_suggested": new["suggested"],
+        "cost_rel_diff_max": round(max(rel), 4),
+        "cost_rel_diff_surfaces_max": round(
+            max(
+                abs(new["costs"][k][m] - base["costs"][k][m]) / base["costs"][k][m]
+                for k in range(len(new["costs"]))
+                for m in ("Plane", "Planar", "Line", "Prismatic", "ArcCircle", "AxialRotation")
+            ),
+            4,
+        ),
+        "new_minus_baseline_costs": [
+            {m: round(new["costs"][k][m] - base["costs"][k][m], 6) for m in new["costs"][k]}
+            for k in range(len(new["costs"]))
+        ],
+    }
     print(json.dumps(out, indent=1))
     return out
+
+
+def ransac(n_cases: int = 10, restarts: int = 20) -> dict:
+    """Single noisy shapes (make_segment, 400 poses): our fit_model (M restarts) vs
+    pyransac3d (RANSAC, 1000 iterations, inlier threshold 3σ = 6 mm)."""
+    import pyransac3d as pyrsc
+
+    from sctlearn.fit.fitting import fit_model
+
+    rows: dict[str, dict[str, list[float]]] = {}
+    for name, cls in (("Plane", pyrsc.Plane), ("Line", pyrsc.Line), ("Cylinder", pyrsc.Cylinder)):
+        acc: dict[str, list[float]] = {
+            k: []
+            for k in (
+                "ours_s",
+                "ransac_s",
+                "ours_axis_deg",
+                "ransac_axis_deg",
+                "ours_offset_mm",
+                "ransac_offset_mm",
+                "ours_radius_mm",
+                "ransac_radius_mm",
+            )
+        }
+        for i in range(n_cases):
+            seg = make_segment(name, n_demos=5, n_per_demo=80, random_state=500 + i)
+            H = seg.poses
+            P = H[:, :3, 3]
+            t0 = time.perf_counter()
+            fit = fit_model(name, H, restarts=restarts, random_state=0)
+            acc["ours_s"].append(time.perf_counter() - t0)
+            e = parameter_errors(seg.truth, fit.model)
+            acc["ours_axis_deg"].append(e["axis_deg"])
+            acc["ours_offset_mm"].append(1000 * e["position_m"])
+            if "radius_m" in e:
+                acc["ours_radius_mm"].append(1000 * e["radius_m"])
+            est = cls()
+            t0 = time.perf_counter()
+            res = est.fit(P, thresh=0.006, maxIteration=1000)
+            acc["ransac_s"].append(time.perf_counter() - t0)
+            t = seg.truth.get_params()
+            if name == "Plane":
+                a, b, c, d = res[0]
+                nrm = np.array([a, b, c]) / np.linalg.norm([a, b, c])
+                ang = np.degrees(np.arccos(min(1.0, abs(nrm @ t["normal"]))))
+                off = abs(nrm @ t["point"] + d / np.linalg.norm([a, b, c]))
+            else:
+                if name == "Line":
+                    axis, pt = np.asarray(res[0]), np.asarray(res[1])
+                else:
+                    pt, axis, rad = np.asarray(res[0]), np.asarray(res[1]), float(res[2])
+                    acc["ransac_radius_mm"].append(1000 * abs(rad - t["radius"]))
+                axis = axis / np.linalg.norm(axis)
+                ang = np.degrees(np.arccos(min(1.0, abs(axis @ t["direction"]))))
+                v = np.asarray(t["point"]) - pt
+                off = np.linalg.norm(v - (v @ axis) * axis)
+            acc["ransac_axis_deg"].append(float(ang))
+            acc["ransac_offset_mm"].append(1000 * float(off))
+        rows[name] = {k: round(float(np.median(v)), 3) for k, v in acc.items() if v}
+        rows[name]["time_ratio_ours_over_ransac"] = round(
+            float(np.median(acc["ours_s"]) / np.median(acc["ransac_s"])), 2
+        )
+    print(json.dumps(rows, indent=1))
+    return rows
 
 
 def vector() -> dict:
@@ -143,7 +270,12 @@ def study(n: int = 100, restarts: int = 5, jobs: int = 2) -> dict:
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "speed"
     if what == "speed":
-        speed()
+        if len(sys.argv) > 2:
+            speed_side_by_side(sys.argv[2])
+        else:
+            speed()
+    elif what == "ransac":
+        ransac()
     elif what == "vector":
         vector()
     elif what == "study":
@@ -152,4 +284,4 @@ if __name__ == "__main__":
             int(sys.argv[3]) if len(sys.argv) > 3 else 5,
         )
     else:
-        raise SystemExit(f"unknown benchmark {what!r} (speed, vector, study)")
+        raise SystemExit(f"unknown benchmark {what!r} (speed, vector, study, ransac)")

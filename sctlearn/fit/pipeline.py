@@ -414,7 +414,10 @@ def fit_segments(
                 "position_only": not data.has_orientation,
                 "surfaces": surfaces,
                 "volumes": volumes,
-                "noise": {"position_m": data.noise_pos, "rotation_rad": data.noise_rot},
+                "noise": {
+                    "position_m": float(data.noise_pos),
+                    "rotation_rad": float(data.noise_rot),
+                },
                 "suggested": {"surface": suggest(surfaces), "volume": suggest(volumes)},
                 "skipped": skipped[seg.index],
                 "fit_seconds": round(sum(v for (s, _), v in seconds.items() if s == seg.index), 4),

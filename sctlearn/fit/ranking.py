@@ -52,7 +52,7 @@ LIKELIHOOD_DOFS: dict[str, tuple[int, int]] = {
     "AxialRotation": (1, 0),
 }
 _GAUSS_WIDTH = float(np.sqrt(2 * np.pi * np.e))
-MODEL_SIGMA = False
+MODEL_SIGMA = True
 
 
 def sort_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

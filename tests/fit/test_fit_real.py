@@ -59,6 +59,12 @@ def _sturm(datasets_dir, kind):
     return files, _load(files)
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="BIC at the tracks' noise (0.5 mm from second differences): 4 of the 8 drawer "
+    "tracks bow 1-2 cm sideways over their 46 cm travel, so Plane or ArcCircle explain them "
+    "better than Line (issue 12: not met)",
+)
 def test_real_drawers_suggest_prismatic_or_line(datasets_dir):
     files, demos = _sturm(datasets_dir, "drawer")
     assert all(not d.has_orientation for d in demos)
@@ -102,3 +108,28 @@ def test_real_pr2_cabinet_door(datasets_dir):
         row = next(r for r in seg["surfaces"] if r["model"] == seg["suggested"]["surface"])
         r_ls = lsq_circle_radius(s_in.poses[:, :3, 3])
         assert abs(row["params"]["radius"] - r_ls) < 0.01, (s_in.source, row["params"], r_ls)
+
+
+def test_real_circular_wiping_suggests_plane(datasets_dir):
+    """Figueroa's rim wiping (4 demos, wipe phase = label 2): circles wiped on a plane. The
+    suggestion is Plane, not the ArcCircle a loose tolerance used to pick (4.6 cm error)."""
+    f = datasets_dir / "figueroa_wiping" / "circular_wiping_dataset.mat"
+    if not f.is_file():
+        pytest.skip(f"{f} is not present")
+    from scipy.io import loadmat
+
+    raw = loadmat(f, squeeze_me=True, struct_as_record=False)
+    segs = []
+    for i, (demo, labels) in enumerate(zip(raw["proc_data"], raw["True_states"], strict=True)):
+        X = np.asarray(demo.X, dtype=float)
+        wipe = np.asarray(labels).reshape(-1) == 2
+        q = X[3:7, wipe].T  # qi qj qk qw, the (x, y, z, w) order
+        H = se3.make_pose(
+            se3.matrices_from_quaternions(q / np.linalg.norm(q, axis=1)[:, None]), X[0:3, wipe].T
+        )
+        segs.append(SegmentInput(i, H, source=f"demo {i}"))
+    rep = fit_segments(segs, models="Plane,Planar,Line,ArcCircle", restarts=2, seed=0, jobs=2)
+    got = [s["suggested"]["surface"] for s in rep.segments]
+    assert got.count("Plane") >= len(got) - 1, [
+        (s["suggested"], s["surfaces"]) for s in rep.segments
+    ]
