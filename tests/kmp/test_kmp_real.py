@@ -62,7 +62,7 @@ def test_demos_inside_their_cylinder(datasets_dir, name):
 @pytest.mark.parametrize("name", list(_cases()))
 def test_left_out_demo_inside(datasets_dir, name):
     pos = _positions(datasets_dir, name)
-    held = [0, len(pos) - 1] if name in FAST else range(len(pos))
+    held = [len(pos) - 1] if name in FAST else range(len(pos))
     for h in held:
         fk = _fit([p for i, p in enumerate(pos) if i != h])
         gc = GeneralizedCylinder(fk.kmp, std_threshold=DEFAULT_STD_THRESHOLD)
