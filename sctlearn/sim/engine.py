@@ -275,6 +275,11 @@ class EdanSim:
         u = erf(self._noise_state / np.sqrt(2.0))  # uniform on (-1, 1)
         return u * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
 
+    def contact_points(self) -> list[tuple[NDArray[np.float64], float]]:
+        """Physics contacts of the last period as ``(point (3,), normal force N)``: none in the
+        kinematic backend (its contacts are geometric), MuJoCo's in :class:`MujocoSim`."""
+        return []
+
     def set_impedance(self, parameters: dict | None) -> None:
         """Cartesian stiffness from the active state's parameters (eq. 3.1–3.5).
 

@@ -457,7 +457,10 @@ class MujocoSim(EdanSim):
                 xd = J @ qd
                 R = xmat.reshape(3, 3)
                 e[:3] = pD - xpos + bforce
-                e[3:] = rot_log1(RD @ R.T)
+                Me = RD @ R.T  # rotation error: sin(θ)·axis, the log to second order
+                e[3] = 0.5 * (Me[2, 1] - Me[1, 2])
+                e[4] = 0.5 * (Me[0, 2] - Me[2, 0])
+                e[5] = 0.5 * (Me[1, 0] - Me[0, 1])
                 if self._recovery > 0:
                     F[:] = 0.0  # compliant: gravity compensation only
                 else:
@@ -545,6 +548,16 @@ class MujocoSim(EdanSim):
         if self._weld is not None:
             out[:3] -= self._weld_f[:3]
             out[3:] -= self._weld_f[3:]
+        return out
+
+    def contact_points(self) -> list[tuple[NDArray[np.float64], float]]:
+        """Every MuJoCo contact now, as ``(point (3,), normal force N)``."""
+        mj, m, d = self._mj, self.model, self.data
+        f6 = np.zeros(6)
+        out = []
+        for i in range(d.ncon):
+            mj.mj_contactForce(m, d, i, f6)
+            out.append((d.contact[i].pos.copy(), abs(float(f6[0]))))
         return out
 
     def _contacts(self) -> None:

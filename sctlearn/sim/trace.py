@@ -29,6 +29,7 @@ class Recorder:
         self.chair: list[NDArray] = []
         self.states: list[tuple[float, str]] = []
         self.objects: dict[str, list[NDArray]] = {}
+        self.contacts: list[tuple[float, list[tuple[NDArray, float]]]] = []
         self.t_offset = 0.0
 
     def add(self, t: float, sim: EdanSim, ee_sct: NDArray, state: str | None) -> None:
@@ -45,6 +46,9 @@ class Recorder:
             self.states.append((tt, state))
         for oid, o in sim.world.objects.items():
             self.objects.setdefault(oid, []).append(o.pose().copy())
+        pts = sim.contact_points()
+        if pts:
+            self.contacts.append((tt, pts))
 
     def write(self, path: str | Path, world: SimWorld) -> Path:
         from sctlearn.io.mcap_write import Ros2McapWriter
@@ -71,7 +75,33 @@ class Recorder:
                     float(t[k]),
                     _scene(world, {o: P[k] for o, P in self.objects.items()}, float(t[k])),
                 )
+            for ts, pts in self.contacts:  # physics contacts (MuJoCo backend) as markers
+                w.write_protobuf("/contacts", float(ts), _contact_markers(pts, float(ts)))
         return Path(path)
+
+
+def _contact_markers(pts: list[tuple[NDArray, float]], t: float) -> Any:
+    """One ``SceneUpdate`` with a sphere per contact (radius grows with the normal force)."""
+    from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+    from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
+
+    upd = SceneUpdate()
+    ent = SceneEntity()
+    ent.frame_id = "world"
+    ent.id = "contacts"
+    ent.timestamp.FromNanoseconds(int(round(t * 1e9)))
+    ent.lifetime.FromNanoseconds(int(0.05 * 1e9))
+    for p, f in pts:
+        sp = SpherePrimitive()
+        sp.pose.position.x, sp.pose.position.y, sp.pose.position.z = map(float, p)
+        sp.pose.orientation.w = 1.0
+        r = 0.01 + min(float(f), 50.0) * 0.0006
+        sp.size.x = sp.size.y = sp.size.z = 2 * r
+        sp.color.r, sp.color.g, sp.color.b, sp.color.a = 1.0, 0.5, 0.0, 0.9
+        ent.spheres.append(sp)
+    upd.entities.append(ent)
+    return upd
 
 
 def _scene(world: SimWorld, poses: dict[str, NDArray], t: float) -> Any:

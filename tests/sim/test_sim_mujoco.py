@@ -119,3 +119,24 @@ def test_unknown_physics_backend():
 
     with pytest.raises(ArgumentError, match="physics: unknown backend 'bullet'"):
         run_trials("open_drawer", physics="bullet")
+
+
+def test_record_on_mujoco_writes_the_same_topics_plus_contacts(tmp_path):
+    from mcap.reader import make_reader
+
+    out = tmp_path / "run.mcap"
+    run_trials(
+        "open_drawer",
+        "kitchen",
+        "spacemouse",
+        1,
+        seed=0,
+        vary=False,
+        physics="mujoco",
+        max_time=2.0,
+        record=out,
+    )
+    with open(out, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    topics = {c.topic for c in summary.channels.values()}
+    assert {"/ee_pose", "/ee_wrench", "/joint_states", "/tf", "/scene", "/contacts"} <= topics
