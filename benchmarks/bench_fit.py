@@ -2,7 +2,7 @@
 
     python benchmarks/bench_fit.py speed [BASELINE]   # 9 models, M=20, 4 segments x 400 poses
     python benchmarks/bench_fit.py vector             # vectorised cost vs per-pose loop
-    python benchmarks/bench_fit.py study [N] [M]      # N seeded cases (default 100, M=5)
+    python benchmarks/bench_fit.py study [K] [M]      # 9K + 3(K+2) cases (K=8: 102), M=20
     python benchmarks/bench_fit.py ransac             # Plane / Line / Cylinder vs pyransac3d
 
 ``speed BASELINE`` also runs the same fit with an older sctlearn (a folder holding its
@@ -219,44 +219,46 @@ def vector() -> dict:
     return out
 
 
-def study(n: int = 100, restarts: int = 5, jobs: int = 2) -> dict:
-    """n seeded cases cycling through the nine classes: true model suggested? parameter errors
-    of the true model's fit within the issue's limits?"""
-    hits: dict[str, list[bool]] = {m: [] for m in GENERATED}
-    within: dict[str, list[bool]] = {m: [] for m in GENERATED}
-    worst: dict[str, dict[str, float]] = {m: {} for m in GENERATED}
+def study(per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
+    """The accuracy study at the DEFAULT settings (``inside`` volumes, BIC suggestion):
+    ``per_class`` make_segment cases per class plus ``per_class + 2`` make_approach cases
+    per solid (8 → 102 cases, as tests/fit/test_fit_accuracy.py's slow test)."""
+    from sctlearn.constraints import FIT_VOLUMES
+    from sctlearn.fit.synthetic import make_approach
+
+    plan = [(m, "segment", 1000 + i) for m in GENERATED for i in range(per_class)]
+    plan += [(m, "approach", 2000 + i) for m in FIT_VOLUMES for i in range(per_class + 2)]
+    segs, truths = [], []
+    for j, (m, g, sd) in enumerate(plan):
+        if g == "approach":
+            seg = make_approach(m, random_state=sd)
+        else:
+            seg = make_segment(m, random_state=sd)
+        segs.append(SegmentInput(j, seg.poses))
+        truths.append(seg.truth)
     t0 = time.perf_counter()
-    cases = [(i, GENERATED[i % len(GENERATED)]) for i in range(n)]
-    for kind_set, proj in ((GENERATED[:6], "inside"), (GENERATED[6:], "surface")):
-        segs, truths = [], []
-        for i, m in cases:
-            if m not in kind_set:
-                continue
-            seg = make_segment(m, random_state=1000 + i)
-            segs.append(SegmentInput(i, seg.poses))
-            truths.append(seg.truth)
-        rep = fit_segments(
-            segs, models=kind_set, restarts=restarts, seed=7, jobs=jobs, projection=proj
-        )
-        for truth, s in zip(truths, rep.segments, strict=True):
-            cls = "surface" if truth.kind == "surface" else "volume"
-            hits[truth.name].append(s["suggested"][cls] == truth.name)
-            fit = rep.fits[(s["index"], truth.name)]
-            e = parameter_errors(truth, fit.model)
-            lim = dict(LIMITS)
-            if truth.name == "CurvedFunnel":
-                lim["radius_m"] = 0.01
-            within[truth.name].append(all(v <= lim[k] for k, v in e.items()))
-            for k, v in e.items():
-                worst[truth.name][k] = max(worst[truth.name].get(k, 0.0), v)
-    total = sum(len(v) for v in hits.values())
-    ok = sum(sum(v) for v in hits.values())
+    rep = fit_segments(segs, restarts=restarts, seed=7, jobs=jobs)
+    hits: dict[str, list[bool]] = {}
+    ok: dict[str, list[bool]] = {}
+    worst: dict[str, dict[str, float]] = {}
+    for (m, _g, _sd), truth, s in zip(plan, truths, rep.segments, strict=True):
+        hits.setdefault(m, []).append(s["suggested"][truth.kind] == m)
+        e = parameter_errors(truth, rep.fits[(s["index"], m)].model)
+        lim = dict(LIMITS)
+        if m == "Cylinder":
+            lim["axis_deg"] = 2.0
+        if m == "CurvedFunnel":
+            lim["radius_m"] = 0.01
+        ok.setdefault(m, []).append(all(v <= lim[k] for k, v in e.items()))
+        for k, v in e.items():
+            worst.setdefault(m, {})[k] = max(worst[m].get(k, 0.0), v)
+    n_ok = sum(sum(v) for v in hits.values())
     out = {
-        "cases": total,
+        "cases": len(plan),
         "restarts": restarts,
-        "suggested_rate": round(ok / total, 3),
+        "suggested_rate": round(n_ok / len(plan), 3),
         "per_model_suggested": {m: f"{sum(v)}/{len(v)}" for m, v in hits.items()},
-        "per_model_within_limits": {m: f"{sum(v)}/{len(v)}" for m, v in within.items()},
+        "per_model_within_limits": {m: f"{sum(v)}/{len(v)}" for m, v in ok.items()},
         "worst_errors": {
             m: {k: round(v * 1000, 2) if k.endswith("_m") else round(v, 3) for k, v in d.items()}
             for m, d in worst.items()
@@ -280,8 +282,8 @@ if __name__ == "__main__":
         vector()
     elif what == "study":
         study(
-            int(sys.argv[2]) if len(sys.argv) > 2 else 100,
-            int(sys.argv[3]) if len(sys.argv) > 3 else 5,
+            int(sys.argv[2]) if len(sys.argv) > 2 else 8,
+            int(sys.argv[3]) if len(sys.argv) > 3 else 20,
         )
     else:
         raise SystemExit(f"unknown benchmark {what!r} (speed, vector, study, ransac)")
