@@ -131,7 +131,9 @@ def test_io_cli_bad_pose_values(raw_mcap, msgs, rng, unit_quats, row, col, value
 def test_io_cli_warns_slightly_non_unit_quaternion(raw_mcap, msgs, rng, unit_quats):
     t, p, q = _series(200, rng, unit_quats)
     q[1] *= 1 + 5e-4
-    warned(segment(_poses_file(raw_mcap(), msgs, t, p, q)), "topic /pose: normalised 1 quaternion with")
+    warned(
+        segment(_poses_file(raw_mcap(), msgs, t, p, q)), "topic /pose: normalised 1 quaternion with"
+    )
 
 
 def test_io_cli_warns_unsorted_timestamps(raw_mcap, msgs, rng, unit_quats):
