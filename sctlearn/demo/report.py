@@ -52,7 +52,7 @@ def _short(text: str, n: int = 64) -> str:
     return text if len(text) <= n else text[: n - 1] + "…"
 
 
-def fsm_svg(skill: Any, width: int = 960) -> str:
+def fsm_svg(skill: Any, width: int = 1000) -> str:
     """An inline SVG drawing of a flattened skill's finite-state machine (§4.4).
 
     States are boxes stacked in file order (start at the top, marked by a filled dot), each
@@ -100,7 +100,7 @@ def fsm_svg(skill: Any, width: int = 960) -> str:
     body.append(
         f'<circle cx="{cx}" cy="{exit_y}" r="13" class="ex"/>'
         f'<circle cx="{cx}" cy="{exit_y}" r="8" class="exi"/>'
-        f'<text x="{cx + 20}" y="{exit_y + 4}" class="sl">exit</text>'
+        f'<text x="{cx - 20}" y="{exit_y + 4}" class="sl" text-anchor="end">exit</text>'
     )
     first = boxes[names[0]][0] if names else exit_y
     body.append(
@@ -140,9 +140,11 @@ def fsm_svg(skill: Any, width: int = 960) -> str:
             body.append(
                 f'<path d="{d}" class="tr" marker-end="url(#ah)"><title>{_e(tip)}</title></path>'
             )
-            parts = textwrap.wrap(label, 28)
+            chars = max(12, int((width - lx - 4) / 5.6) if anchor == "start" else int(lx / 5.6))
+            chars = min(chars, 28)
+            parts = textwrap.wrap(label, chars)
             if len(parts) > 4:
-                parts = [*parts[:3], _short(" ".join(parts[3:]), 28)]
+                parts = [*parts[:3], _short(" ".join(parts[3:]), chars)]
             for k, part in enumerate(parts):
                 body.append(
                     f'<text x="{lx}" y="{(ys + ye) / 2 + 12 * (k - len(parts) / 2 + 0.8)}" '
