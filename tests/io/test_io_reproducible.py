@@ -57,3 +57,35 @@ def test_io_demo_comparison_tolerates_last_bit_but_not_more(repo_dir):
     pushed[3, 2] += 10 * WRENCH_ATOL
     with pytest.raises(AssertionError):
         assert_demos_close(d, replace(d, wrench=pushed))
+
+
+#: A recording integrates ~15 s of simulated dynamics: last-bit differences between CPUs
+#: may grow along the way, so the recorded demos are compared more loosely than a file that
+#: is written directly (still far below the 0.3 mm tracking noise of the demos).
+RECORD_POSE_ATOL = 1e-6  # m
+RECORD_WRENCH_ATOL = 1e-3  # N
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["open_drawer", "open_cabinet", "pick_cup", "pour"])
+def test_io_record_reproduces_the_bundled_demos(repo_dir, tmp_path, task):
+    """``sctlearn record --task T --demos 6 --seed 0`` gives the bundled ``demos/T`` back,
+    by decoded values (poses 1e-6 m, wrench 1e-3 N), never by bytes."""
+    from sctlearn.sim.demonstrator import record_demonstrations
+
+    record_demonstrations(task, 6, 0, tmp_path)
+    for k in range(6):
+        name = f"{task}_{k:02d}.mcap"
+        a = load_demonstration(tmp_path / name)
+        b = load_demonstration(repo_dir / "demos" / task / name)
+        assert a.n == b.n, name
+        np.testing.assert_allclose(a.t, b.t, rtol=0, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(a.poses, b.poses, rtol=0, atol=RECORD_POSE_ATOL, err_msg=name)
+        np.testing.assert_allclose(
+            a.wrench, b.wrench, rtol=0, atol=RECORD_WRENCH_ATOL, err_msg=name
+        )
+        assert sorted(a.objects) == sorted(b.objects)
+        for obj in a.objects:
+            np.testing.assert_allclose(
+                a.objects[obj], b.objects[obj], rtol=0, atol=RECORD_POSE_ATOL, err_msg=name
+            )
