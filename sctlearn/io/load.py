@@ -25,6 +25,7 @@ from sctlearn.errors import (
     DataError,
     FrameError,
     InputFileError,
+    SctlearnError,
     TopicError,
     UnsupportedSchemaError,
 )
@@ -38,7 +39,7 @@ from sctlearn.io.mcap_read import (
     iter_messages,
     scan_recording,
 )
-from sctlearn.io.tf_tree import TfTree
+from sctlearn.io.tf_tree import TfTree, suggest_ee_frame
 from sctlearn.io.topics import candidates, pose_like_topics, select_topic
 
 __all__ = ["load_demonstration", "load_demonstrations", "TABLE_SUFFIXES", "expand_paths"]
@@ -226,12 +227,7 @@ class _Loader:
         idx = self.index
         pose = None if frame is not None else select_topic(idx, "pose", pose_topic)
         if pose is None and frame is None:
-            tf_hint = (
-                " or --frame to take the end-effector from /tf ('sctlearn info' lists its "
-                "frames and suggests one)"
-                if candidates(idx, "tf")
-                else ""
-            )
+            tf_hint = self._tf_hint([c.topic for c in candidates(idx, "tf")])
             raise TopicError(
                 f"{self.where}: no pose topic (geometry_msgs/msg/PoseStamped or "
                 f"foxglove.PoseInFrame) found; {pose_like_topics(idx)}; pass "
@@ -298,6 +294,22 @@ class _Loader:
         for note in self.notes:
             log.info("%s", note)
         return demo.resample(rate) if rate is not None else demo
+
+    def _tf_hint(self, tf_topics: list[str]) -> str:
+        """The ``--frame`` part of the "no pose topic" message: the likely end-effector
+        frame of /tf when there is one answer (:func:`~sctlearn.io.tf_tree.suggest_ee_frame`)."""
+        if not tf_topics:
+            return ""
+        try:
+            tree = self._tree(self._read(tf_topics, set()), tf_topics)
+        except SctlearnError:  # a damaged /tf: only the generic hint
+            tree = TfTree()
+        best, moving = suggest_ee_frame(tree)
+        if best is not None:
+            return f" or --frame {best} (the likely end-effector frame in /tf)"
+        if moving:
+            return f" or --frame with the end-effector's /tf frame (one of {', '.join(moving[:5])})"
+        return " or --frame to take the end-effector from /tf ('sctlearn info' lists its frames)"
 
     # ------------------------------------------------------------------ roles
     def _poses(self, topic: str, rows: list[tuple]):

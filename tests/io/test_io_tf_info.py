@@ -107,3 +107,34 @@ def test_info_tf_ambiguous_lists_leaves(raw_mcap, msgs):
     assert inspect_recording(path)["suggested_frame"] is None
     out = CliRunner().invoke(app, ["info", str(path)]).output
     assert "pass --frame with the end-effector's tf frame (leaves: left_tool0, right_tool0)" in out
+
+
+def test_load_without_pose_topic_names_the_likely_frame(raw_mcap, msgs):
+    import pytest
+
+    from sctlearn.errors import TopicError
+
+    path = _tf_only(raw_mcap(), msgs, 6)
+    with pytest.raises(TopicError) as exc:
+        load_demonstration(path)
+    text = str(exc.value)
+    assert text.endswith(
+        "pass --pose-topic or --frame tool0 (the likely end-effector frame in /tf)"
+    )
+    assert "none of the 2 topics has a pose-like schema" in text
+
+
+def test_load_without_pose_topic_lists_moving_leaves_when_ambiguous(raw_mcap, msgs):
+    import pytest
+
+    from sctlearn.errors import TopicError
+
+    raw = raw_mcap()
+    raw.ros2_channel("/tf", "tf2_msgs/msg/TFMessage")
+    enc = msgs.cdr_encoder("tf2_msgs/msg/TFMessage")
+    for i in range(3):
+        ns = T0 + i * DT
+        for child in ("left_tool0", "right_tool0"):
+            raw.add("/tf", ns, enc(msgs.tf_msg(ns, "world", child, [i, 0, 0], IDENT)))
+    with pytest.raises(TopicError, match=r"one of left_tool0, right_tool0\)$"):
+        load_demonstration(raw.close())
