@@ -140,3 +140,33 @@ def test_record_on_mujoco_writes_the_same_topics_plus_contacts(tmp_path):
         summary = make_reader(fh).get_summary()
     topics = {c.topic for c in summary.channels.values()}
     assert {"/ee_pose", "/ee_wrench", "/joint_states", "/tf", "/scene", "/contacts"} <= topics
+
+
+@pytest.mark.slow
+def test_pour_and_a_rotated_drawer_axis_on_mujoco(tmp_path):
+    pour = run_trials(
+        "pour", "kitchen", "spacemouse", 1, seed=0, vary=False, physics="mujoco", max_time=40.0
+    ).trials[0]
+    assert pour.success and pour.spill_ml == 0.0
+    import yaml
+
+    from sctlearn.sct import resolve_skill_path
+
+    d = yaml.safe_load(resolve_skill_path("open_drawer").read_text())
+    kw = d["states"]["pull_open"]["active_constraints"][0]["explicit_model"]["kwargs"]
+    kw["origin"]["rpy"] = [0.0, float(np.radians(20.0)), 0.0]  # about the vertical EE y
+    d["name"], d["task"] = "open_drawer_rot20", "open_drawer"
+    skill = tmp_path / "rot.yaml"
+    skill.write_text(yaml.safe_dump(d, sort_keys=False))
+    rot = run_trials(
+        skill,
+        "kitchen",
+        "spacemouse",
+        1,
+        seed=0,
+        vary=False,
+        physics="mujoco",
+        max_time=60.0,
+    ).trials[0]
+    assert not rot.success or rot.safety_stops > 0
+    assert rot.outcome["drawer_opening_m"] < 0.25 or rot.safety_stops > 0
