@@ -281,6 +281,8 @@ class MujocoSim(EdanSim):
             m.geom(f"{oid}/top").id: oid for oid, o in world.objects.items() if o.kind == "fixed"
         }
         self._hand_geoms = {m.geom(n).id for n in ("palm", "finger_l", "finger_r")}
+        self._is_hand = np.zeros(m.ngeom, bool)
+        self._is_hand[list(self._hand_geoms)] = True
         self._jac_p = np.zeros((3, m.nv))
         self._jac_r = np.zeros((3, m.nv))
         self.slips = 0
@@ -535,16 +537,21 @@ class MujocoSim(EdanSim):
         out = np.zeros(6)
         p0 = d.site_xpos[self._site]
         f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 in self._hand_geoms or g2 in self._hand_geoms:
-                mj.mj_contactForce(m, d, i, f6)
-                fw = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2, world
-                if g1 in self._hand_geoms:
-                    fw = -fw
-                out[:3] += fw
-                out[3:] += np.cross(c.pos - p0, fw)
+        n = d.ncon
+        if n:
+            hits = np.flatnonzero(
+                self._is_hand[d.contact.geom1[:n]] | self._is_hand[d.contact.geom2[:n]]
+            )
+        else:
+            hits = ()
+        for i in hits:
+            c = d.contact[int(i)]
+            mj.mj_contactForce(m, d, int(i), f6)
+            fw = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2, world
+            if int(c.geom1) in self._hand_geoms:
+                fw = -fw
+            out[:3] += fw
+            out[3:] += np.cross(c.pos - p0, fw)
         if self._weld is not None:
             out[:3] -= self._weld_f[:3]
             out[3:] -= self._weld_f[3:]
