@@ -94,3 +94,26 @@ def test_synchronized_limit_is_interpolation_with_common_fraction(
     s = min(1.0, v_max * dt / max(dp, 1e-300), w_max * dt / max(dth, 1e-300))
     np.testing.assert_allclose(out, se3.interpolate(B, A, s), atol=1e-9)
     assert np.linalg.norm(out[:3, 3] - B[:3, 3]) <= v_max * dt + 1e-12
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(vec3, vec3, vec3, vec3), min_size=1, max_size=6))
+def test_batched_synchronized_limit_matches_the_single_pose_one(pairs) -> None:
+    """se3.limit_velocity(synchronized=True) on a batch == limit_velocity_sync1 per pose."""
+    A = np.stack([_pose(p1, w1) for p1, w1, _, _ in pairs])
+    B = np.stack([_pose(p2, w2) for _, _, p2, w2 in pairs])
+    batched = se3.limit_velocity(A, B, 0.1, 0.5, 1 / 30, synchronized=True)
+    looped = np.stack(
+        [limit_velocity_sync1(a, b, 0.1, 0.5, 1 / 30) for a, b in zip(A, B, strict=True)]
+    )
+    np.testing.assert_allclose(batched, looped, atol=1e-12)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(vec3, vec3, st.floats(0.0, 1e-6)), min_size=1, max_size=6))
+def test_batched_renormalize_matches_the_single_pose_one(items) -> None:
+    H = np.stack([_pose(p, w) for p, w, _ in items])
+    for k, (_, _, eps) in enumerate(items):
+        H[k, :3, :3] *= 1.0 + eps
+    looped = np.stack([renormalize1(h) for h in H])
+    np.testing.assert_allclose(se3.renormalize(H), looped, atol=1e-15)
