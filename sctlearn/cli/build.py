@@ -8,7 +8,6 @@ from typing import Annotated, Optional
 import typer
 
 from sctlearn.cli._common import console, emit_json, handle_errors
-from sctlearn.errors import InputFileError
 
 __all__ = ["register", "build"]
 
@@ -71,14 +70,12 @@ def build(
     Example: sctlearn build segs.json --fits fits.json --name my_drawer --task open_drawer
     --out my_drawer.yaml
     """
+    from sctlearn.fit.document import read_fits
     from sctlearn.segment.document import read_segments
-    from sctlearn.textfiles import read_json
     from sctlearn.transfer.build import build_skill
 
     doc = read_segments(segments)
-    fdoc = read_json(fits)
-    if not isinstance(fdoc, dict) or "segments" not in fdoc:
-        raise InputFileError(f"{fits}: not a fits document (no 'segments'; use 'sctlearn fit')")
+    fdoc = read_fits(fits)  # every field and fitted model checked
     res = build_skill(
         doc,
         fdoc,

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from sctlearn import se3
 from sctlearn.errors import ArgumentError, FitError, SkillError
+from sctlearn.fit.document import check_fits_document
 from sctlearn.sct import ObjectDatabase, Skill, load_skill
 from sctlearn.sct.validate import check_skill
 
@@ -57,6 +58,8 @@ MIN_FORCE_THRESHOLD = 6.5
 MAX_ORIENTATION_SPREAD = math.radians(20.0)
 #: Extra range at both ends of the demonstrated extent of Line / Prismatic models.
 RANGE_MARGIN = 0.15
+#: ... and at least this much (m): the robot's view of the object is ~1 cm off the demos'.
+MIN_RANGE_MARGIN = 0.02
 #: Contact force (N, p95 of |f|) above which a state asks for the high torque level.
 HIGH_FORCE = 20.0
 
@@ -301,11 +304,11 @@ def _constraint(
     ]
     if model in ("Line", "Prismatic") and "range" in kwargs:
         lo, hi = kwargs["range"]
-        m = RANGE_MARGIN * (hi - lo)
+        m = max(RANGE_MARGIN * (hi - lo), MIN_RANGE_MARGIN)
         kwargs["range"] = [lo - m, hi + m]
         notes.append(
-            f"range: demonstrated extent {hi - lo:.3f} m, {100 * RANGE_MARGIN:.0f} % margin at "
-            "both ends (the user's view of the object is not the demos')"
+            f"range: demonstrated extent {hi - lo:.3f} m, {m:.3f} m margin at both ends "
+            f"({100 * RANGE_MARGIN:.0f} %, >= {MIN_RANGE_MARGIN} m: perception error)"
         )
     em: dict[str, Any] = {"name": model, "frame": "EE", "reference": "target", "kwargs": kwargs}
     if fit.get("projection"):
@@ -450,6 +453,7 @@ def build_skill(
         Bad ``--select`` / ``--transfer``, a fit table that does not match, segments not in an
         object frame, or a result that does not validate.
     """
+    fits = check_fits_document(fits, source or "fits")
     from sctlearn.transfer.probe import default_world, demo_object_class
     from sctlearn.transfer.rank import segments_from_document
 

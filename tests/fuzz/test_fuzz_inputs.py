@@ -500,3 +500,63 @@ def test_fuzz_tables_and_column_specs(tmp_path):
         assert np.all(np.isfinite(d.poses)), "non-finite poses from a table"
 
     _check(run_cases(cases(150), 18, make, call, (SctlearnError,)))
+
+
+@pytest.fixture(scope="module")
+def drawer_fits(tmp_path_factory):
+    """A small real segments + fits pair (one demo, four models, one restart)."""
+    from sctlearn.fit.pipeline import fit_segments, segments_from_document
+    from sctlearn.io import load_demonstrations
+    from sctlearn.segment import segment_demonstrations
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        demos = load_demonstrations([DEMO], object="drawer_handle$0")
+        doc = segment_demonstrations(demos)
+        report = fit_segments(
+            segments_from_document(doc), models="Plane,Line,Prismatic,Cone", restarts=1
+        )
+    return doc, report.document
+
+
+def test_fuzz_fits_documents_into_build(drawer_fits):
+    """Mutated fits documents into the skill builder: typed errors only."""
+    from sctlearn.transfer.build import build_skill
+
+    doc, fits = drawer_fits
+    selects = [None, None, "1=Cone", "9=Line", "1=Bogus", "x=y", "1=none,2=Line", ""]
+
+    def make(rng):
+        return mutate_tree(fits, rng, int(rng.integers(1, 3))), selects[int(rng.integers(8))]
+
+    @_quiet
+    def call(case):
+        f, sel = case
+        build_skill(doc, f, select=sel, name="fuzzed", task="open_drawer")
+
+    _check(run_cases(cases(60), 19, make, call, (SctlearnError,)))
+
+
+@pytest.mark.parametrize(
+    "edit, fragment",
+    [
+        (lambda f: f["segments"][0].pop("n_poses"), "segments[0].n_poses: expected"),
+        (lambda f: f["segments"][0].__setitem__("suggested", True), "suggested: expected"),
+        (lambda f: f["segments"][0]["surfaces"][0].pop("model"), "surfaces[0].model: expected"),
+        (lambda f: f["segments"][0]["surfaces"].__setitem__(0, 3), "surfaces[0]: expected an"),
+        (lambda f: f["segments"][0]["surfaces"][0].__setitem__("params", [1]), "params: expected"),
+        (lambda f: f["segments"][0]["surfaces"][0].__setitem__("cost", "x"), "cost: expected"),
+    ],
+    ids=["no-n_poses", "suggested-bool", "no-model", "row-int", "params-list", "cost-str"],
+)
+def test_fuzz_regression_fits_fields(drawer_fits, edit, fragment):
+    """Found by fuzzing `build`: each was a KeyError / TypeError / AttributeError."""
+    import copy
+
+    from sctlearn.fit.document import check_fits_document
+
+    _, fits = drawer_fits
+    f = copy.deepcopy(fits)
+    edit(f)
+    with pytest.raises(SctlearnError, match=re.escape(fragment)):
+        check_fits_document(f, "fits.json")
