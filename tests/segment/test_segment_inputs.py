@@ -186,7 +186,7 @@ def test_window_controls_consensus(drawer):
         narrow = segment_demonstrations(drawer.demos, method="curvature", window=0.005)
     assert len(narrow.boundaries) < len(wide.boundaries)
     # the synthetic drawer has no gripper and no trigger: --method events is named an error
-    with pytest.raises(SegmentationError, match="--method events needs a gripper or trigger"):
+    with pytest.raises(SegmentationError, match="--method events needs a gripper that opens"):
         segment_demonstrations(drawer.demos, method="events")
     with pytest.raises(SegmentationError, match="window must be positive"):
         segment_demonstrations(drawer.demos, window=-1.0)
