@@ -205,9 +205,15 @@ def fit(
         with progress(v.progress_bar(json_out)) as bar:
             task = bar.add_task("fitting", total=None)
 
-            def on_progress(done: int, total: int, r: Any) -> None:
+            count = {"done": 0, "total": 0}
+
+            def on_progress(done: int, total: int) -> None:
                 bar.update(task, completed=done, total=total)
+                count.update(done=done, total=total)
+
+            def on_result(r: Any) -> None:
                 if not sys.stderr.isatty():
+                    done, total = count["done"], count["total"]
                     v.status(
                         f"fitted {done}/{total}: segment {r.segment} {r.model}",
                         force=done == total,
@@ -223,6 +229,7 @@ def fit(
                 jobs=jobs,
                 projection=volume_projection,
                 on_progress=on_progress,
+                on_result=on_result,
             )
     doc = report.document
     written: list[Path] = []

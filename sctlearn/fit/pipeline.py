@@ -284,7 +284,8 @@ def fit_segments(
     max_poses: int | None = None,
     maxfevals: int | None = None,
     search_poses: int | None = SEARCH_POSES,
-    on_progress: Callable[[int, int, TaskResult], None] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
+    on_result: Callable[[TaskResult], None] | None = None,
     backend: str = "loky",
     backend_options: dict[str, Any] | None = None,
 ) -> FitReport:
@@ -307,7 +308,10 @@ def fit_segments(
     max_poses, maxfevals, search_poses
         See :func:`sctlearn.fit.fitting.fit_model`.
     on_progress
-        Called as ``on_progress(done, total, result)`` after each fitted (segment, model).
+        Called as ``on_progress(done, total)`` after each fitted (segment, model).
+    on_result
+        Called with each :class:`TaskResult` (segment, model, restarts, seconds) as it
+        arrives, after ``on_progress``.
     backend, backend_options
         joblib backend of the ``jobs > 1`` loop and options of
         :func:`joblib.parallel_config` (see :func:`run_tasks`).
@@ -358,7 +362,9 @@ def fit_segments(
     def collect(i: int, r: TaskResult) -> None:
         results[(r.segment, r.model)] = r
         if on_progress is not None:
-            on_progress(i + 1, total, r)
+            on_progress(i + 1, total)
+        if on_result is not None:
+            on_result(r)
 
     run_tasks(tasks, jobs, backend, collect, **(backend_options or {}))
     wall = time.perf_counter() - t_start
