@@ -122,3 +122,24 @@ def test_fit_cli_bad_resampling_rate(repo_dir, tmp_path):
     """``--rate 0`` used to be dropped silently (0 compared equal to False)."""
     mcap = repo_dir / "demos" / "open_drawer" / "open_drawer_00.mcap"
     one_error(_fit(mcap, tmp_path, "--rate", "0"), "resample: rate must be positive, got 0")
+
+
+def test_fit_cli_object_frame_for_a_recording_and_not_for_segments_json(tmp_path):
+    from pathlib import Path
+
+    demo = Path(__file__).resolve().parents[2] / "demos" / "open_drawer" / "open_drawer_00.mcap"
+    args = ["fit", str(demo), "--restarts", "1", "--models", "Line", "--json"]
+    world = json.loads(runner.invoke(app, args).stdout)
+    res = runner.invoke(app, [*args, "--object", "drawer_handle$0"])
+    assert res.exit_code == 0, res.stderr
+    obj = json.loads(res.stdout)
+    p_w = world["segments"][0]["surfaces"][0]["params"]["point"]
+    p_o = obj["segments"][0]["surfaces"][0]["params"]["point"]
+    assert obj["segments"][0]["n_poses"] == world["segments"][0]["n_poses"]
+    assert max(abs(a - b) for a, b in zip(p_w, p_o, strict=True)) > 0.05  # another frame
+    seg = tmp_path / "segments.json"
+    seg.write_text("{}")
+    one_error(
+        runner.invoke(app, ["fit", str(seg), "--json", "--object", "drawer_handle$0"]),
+        "a segments file carries its own frame",
+    )
