@@ -24,7 +24,9 @@ contacts by rigid-body dynamics in MuJoCo (CPU, headless, 1 ms steps):
   boundaries act as a spring force on the hand (§3.4.2); after a safety stop the arm only
   compensates gravity for the recovery time.
 * **Grasp**: closing the fingers within 3 cm / 0.5 rad of an object's grasp frame ties the
-  object to the hand by a spring-damper "weld" (:data:`WELD_K`); it breaks (the object slips
+  object to the hand by a spring-damper "weld" (:data:`WELD_K`; position and orientation for
+  free objects, position only for drawer and door handles, which turn in a hooked hand); it
+  breaks (the object slips
   out, ``slips`` counts it) when its force exceeds :data:`WELD_BREAK_N`.
 * **Contacts**: palm/finger contacts with tables are recorded as hand contacts (with their
   normal force) in the world, like the kinematic backend's.
@@ -103,7 +105,7 @@ def _arm_xml() -> str:
     L = np.r_[0.15, DH_D]
     L = np.where(L < 0.05, 0.08, L)
     parts = []
-    lim = np.degrees(JOINT_LIMITS)
+    lim = JOINT_LIMITS
 
     def inertial(k: int) -> str:
         m = LINK_MASS[k]
@@ -116,13 +118,13 @@ def _arm_xml() -> str:
         )
 
     parts.append(f'<body name="mount" pos="{_v(MOUNT_XYZ)}">')
-    parts.append(f'<joint name="q0" type="hinge" axis="0 1 0" range="{-lim[0]:.3f} {lim[0]:.3f}"/>')
+    parts.append(f'<joint name="q0" type="hinge" axis="0 1 0" range="{-lim[0]:.6f} {lim[0]:.6f}"/>')
     parts.append(inertial(0))
     for k in range(7):
         parts.append(f'<body name="link{k + 1}">')
         parts.append(
             f'<joint name="q{k + 1}" type="hinge" axis="0 0 1" '
-            f'range="{-lim[k + 1]:.3f} {lim[k + 1]:.3f}"/>'
+            f'range="{-lim[k + 1]:.6f} {lim[k + 1]:.6f}"/>'
         )
         parts.append(inertial(k + 1))
         if DH_D[k] > 0:
@@ -222,7 +224,7 @@ def build_mjcf(world: SimWorld) -> str:
     """MJCF of the wheelchair, the arm (SPEC DH table) and every object of ``world``."""
     objs = "\n".join(_object_xml(o) for o in world.objects.values())
     return f"""<mujoco model="edan">
-  <compiler angle="degree" autolimits="true"/>
+  <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
   <default><joint damping="0.5" armature="0.1"/><geom friction="0.8 0.01 0.001"/></default>
   <worldbody>
@@ -403,6 +405,8 @@ class MujocoSim(EdanSim):
         tq = kr * rot_log1(want[:3, :3] @ cur[:3, :3].T) - 2.0 * math.sqrt(kr * GRASP_ARMATURE) * (
             v_obj[:3] - v_hand[:3]
         )
+        if self.world.get(oid).kind != "graspable":
+            tq = np.zeros(3)  # a hooked handle turns in the hand: position only
         if float(np.linalg.norm(f)) > WELD_BREAK_N:
             self.slips += 1  # the object slips out of the hand
             self._weld = None
