@@ -119,7 +119,12 @@ class _Loader:
             ents = {}
         for en, ed in ents.items():
             ed = ed or {}
-            if not isinstance(ed, dict) or not set(ed) <= {"class", "attached"}:
+            if (
+                not isinstance(ed, dict)
+                or not set(ed) <= {"class", "attached"}
+                or not isinstance(ed.get("class", ""), (str, type(None)))
+                or not isinstance(ed.get("attached", False), bool)
+            ):
                 iss.error(f"entities.{en}", "expected {class: CLASS, attached: bool}")
                 continue
             entities[str(en)] = EntitySpec(

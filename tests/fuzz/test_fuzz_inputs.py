@@ -560,3 +560,17 @@ def test_fuzz_regression_fits_fields(drawer_fits, edit, fragment):
     edit(f)
     with pytest.raises(SctlearnError, match=re.escape(fragment)):
         check_fits_document(f, "fits.json")
+
+
+@pytest.mark.parametrize("value", [{"a": 1}, ["_mug"], 3, True])
+def test_fuzz_regression_entity_class_must_be_a_name(tmp_path, value):
+    """Found by the 10 000-case run: a mapping or list as an entity's class was an
+    unhashable-type TypeError in validate."""
+    from sctlearn.sct import load_skill
+
+    tree = yaml.safe_load((REPO / "library" / "skills" / "pick.yaml").read_text())
+    tree["entities"]["target"]["class"] = value
+    p = tmp_path / "pick.yaml"
+    p.write_text(yaml.safe_dump(tree), encoding="utf-8")
+    with pytest.raises(SctlearnError, match=r"entities\.target: expected \{class: CLASS"):
+        load_skill(p)
