@@ -270,6 +270,17 @@ class MujocoSim(EdanSim):
         )
         self._finger_v = np.array([m.jnt_dofadr[jid[f"finger_{s}"]] for s in ("l", "r")])
         self._finger_q = np.array([m.jnt_qposadr[jid[f"finger_{s}"]] for s in ("l", "r")])
+        self._slices = tuple(
+            _slice(x)
+            for x in (
+                self._arm_v,
+                self._arm_q,
+                self._chair_v,
+                self._chair_q,
+                self._finger_v,
+                self._finger_q,
+            )
+        )
         self._site = m.site("ee").id
         self._hand_body = m.body("hand").id
         self._obj_joint = {}
@@ -432,10 +443,9 @@ class MujocoSim(EdanSim):
         stop = False
         wrench = np.zeros(6)
         N = None
-        av, aq, cvi, cqi = (
-            _slice(x) for x in (self._arm_v, self._arm_q, self._chair_v, self._chair_q)
-        )
-        fv, fq = _slice(self._finger_v), _slice(self._finger_q)
+        av, aq, cvi, cqi, fv, fq = self._slices
+        threshold = self.safety.threshold(self.safety_level)
+
         xpos, xmat = d.site_xpos[self._site], d.site_xmat[self._site]
         J = np.empty((6, 8))
         e = np.empty(6)
@@ -491,7 +501,7 @@ class MujocoSim(EdanSim):
             self.max_force = max(self.max_force, f)
             if self._recovery > 0:
                 self._recovery -= dt_period / n
-            elif f > self.safety.threshold(self.safety_level):
+            elif f > threshold:
                 stop = True
                 self.safety_stops += 1
                 self._recovery = self.safety.recovery_s
