@@ -298,3 +298,47 @@ class _TiltTowards(_Constraint):
         F = self.feature.of(H)
         T = self._target(F, H)
         return float(se3.ALPHA * np.linalg.norm(rot_log(T[:3, :3] @ F[:3, :3].T)))
+
+
+class _KMPCylinder(_Constraint):
+    """Generalized cylinder of a KMP model file (§7.3.1, Algorithm 4): the feature frame's
+    position, expressed in ``reference`` (the frame the model was fitted in, usually an entity's
+    object frame), is projected into the elliptic tube around the KMP mean; its orientation and
+    its motion along the directrix are free."""
+
+    def __init__(self, ac: ActiveConstraint, ctx: FrameContext) -> None:
+        super().__init__(ac, ctx)
+        from sctlearn.kmp.skill import load_cylinder
+
+        self.model, self.cylinder = load_cylinder(ac.model_file, ac.std_threshold)
+
+    def _local(self, F: NDArray[np.float64], H: NDArray[np.float64]):
+        """(ref2world, feature frames in the reference frame) for one (4, 4) or K poses."""
+        if self.ac.reference is None:
+            return None, F
+        if F.ndim == 3:
+            R = self.ctx.pose_batch(self.ac.reference, H)
+            return R, se3.inv(R) @ F
+        R = self.ctx.pose(self.ac.reference, H)
+        return R, inv1(R) @ F
+
+    def apply(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of(H)
+        R, F_loc = self._local(F, H)
+        F_new = self.cylinder.project(F_loc[None])[0]
+        if R is not None:
+            F_new = R @ F_new
+        return _reattach(H, F, F_new)
+
+    def apply_batch(self, H: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = self.feature.of_batch(H)
+        R, F_loc = self._local(F, H)
+        F_new = self.cylinder.project(F_loc)
+        if R is not None:
+            F_new = R @ F_new
+        return _reattach_batch(H, F, F_new)
+
+    def distance(self, H: NDArray[np.float64]) -> float:
+        F = self.feature.of(H)
+        _, F_loc = self._local(F, H)
+        return float(self.cylinder.distance(F_loc[None])[0])

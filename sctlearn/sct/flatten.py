@@ -51,6 +51,7 @@ def _rename_entities(obj: Any, mapping: dict[str, str], key: str | None = None) 
         "name",
         "function",
         "projection",
+        "model",
         "config_name",
         "state",
         "skill",
@@ -59,6 +60,22 @@ def _rename_entities(obj: Any, mapping: dict[str, str], key: str | None = None) 
         if ent in mapping:
             return mapping[ent] + ("." + rest if rest is not None else "")
     return obj
+
+
+def _resolve_model_files(st: State, base_dir: Path | None) -> State:
+    """Resolve the ``kmp`` constraints' model paths against the folder of the skill file that
+    names them (the current directory for a skill given as a mapping)."""
+    if not any(c.kind == "kmp" for c in st.active_constraints):
+        return st
+    acs = []
+    for c in st.active_constraints:
+        if c.kind == "kmp":
+            f = Path(c.model).expanduser()
+            if not f.is_absolute() and base_dir is not None:
+                f = base_dir / f
+            c = replace(c, model_file=str(f))
+        acs.append(c)
+    return replace(st, active_constraints=tuple(acs))
 
 
 # --------------------------------------------------------------------------- loader / flattener
@@ -143,6 +160,7 @@ class _Loader:
                 continue
             st = _parse_state(sn, sd, f"states.{sn}", iss)  # type: ignore[arg-type]
             if st is not None:
+                st = _resolve_model_files(st, path.parent if path else None)
                 raw_states[sn] = st
         start = data.get("start", next(iter(states_raw)))
         if not isinstance(start, str) or start not in raw_states:

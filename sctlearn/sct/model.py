@@ -228,8 +228,12 @@ class ActiveConstraint:
     ``kind`` is ``dof`` (DoF fixing: ``fixed`` has per DoF None = free, a value, or a
     ``(lo, hi)`` range, in ``reference``), ``model`` (``explicit_model``: a registered
     :mod:`sctlearn.constraints` class ``model`` built from ``kwargs``, applied to the feature
-    ``frame`` per Algorithm 2 with ``projection``) or ``tilt_towards`` (the feature frame's Z axis
-    tilted towards ``target`` by an angle interpolated from the horizontal distance, Fig. 4.1).
+    ``frame`` per Algorithm 2 with ``projection``), ``kmp`` (a generalized cylinder grown from the
+    KMP model file ``model`` (§7.3.1): its positions are expressed in ``reference``, usually an
+    entity's object frame; ``model_file`` is that file resolved against the skill file's folder,
+    ``std_threshold`` overrides the one stored in the file) or ``tilt_towards`` (the feature
+    frame's Z axis tilted towards ``target`` by an angle interpolated from the horizontal
+    distance, Fig. 4.1).
     """
 
     kind: str
@@ -242,10 +246,16 @@ class ActiveConstraint:
     target: FrameSpec | None = None
     distance: tuple[float, float] = (0.0, 1.0)
     angle: tuple[float, float] = (0.0, 0.0)
+    model_file: str = ""
+    std_threshold: float | None = None
     raw: Any = None
 
     def label(self) -> str:
         fr = "" if self.frame.is_simple_ee() else f" on {self.frame.label()}"
+        if self.kind == "kmp":
+            c = "" if self.std_threshold is None else f", c={self.std_threshold:g}"
+            ref = self.reference.label() if self.reference else "world"
+            return f"kmp cylinder({self.model}{c}) in {ref}{fr}"
         if self.kind == "dof":
             ent = ", ".join(
                 "x" if v is None else (f"[{v[0]:g},{v[1]:g}]" if isinstance(v, tuple) else f"{v:g}")
@@ -434,6 +444,8 @@ def _iter_frames(skill: Skill):
                 )
         for i, c in enumerate(st.active_constraints):
             p = f"{base}.active_constraints[{i}]"
+            if c.kind == "kmp":
+                p = f"{p}.kmp"
             yield c.frame, f"{p}.frame"
             if c.reference:
                 yield c.reference, f"{p}.reference"

@@ -71,6 +71,7 @@ _IM_KEYS = {
 _AC_DOF_KEYS = {"mapping", "reference", "frame"}
 _AC_MODEL_KEYS = {"name", "frame", "kwargs", "projection", "reference"}
 _AC_FUNC_KEYS = {"function", "frame", "target", "distance", "angle"}
+_AC_KMP_KEYS = {"model", "frame", "reference", "std_threshold"}
 
 
 # --------------------------------------------------------------------------- parsing helpers
@@ -378,6 +379,8 @@ def _parse_active_constraint(c: Any, path: str, issues: Issues) -> ActiveConstra
     if not isinstance(c, dict):
         issues.error(path, "expected a DoF-fixing {mapping: [...]} or {explicit_model: {...}}")
         return None
+    if "kmp" in c:
+        return _parse_kmp_constraint(c, path, issues)
     if "explicit_model" in c:
         _unknown_keys(c, {"explicit_model"}, path, issues, "active constraint")
         e = c["explicit_model"]
@@ -470,6 +473,37 @@ def _parse_active_constraint(c: Any, path: str, issues: Issues) -> ActiveConstra
     if frame is None:
         return None
     return ActiveConstraint("dof", frame=frame, reference=ref, fixed=fixed, raw=c)
+
+
+def _parse_kmp_constraint(c: dict[str, Any], path: str, issues: Issues) -> ActiveConstraint | None:
+    """``{kmp: {model: FILE.kmp.npz, frame: F, reference: R, std_threshold: c}}`` (§7.3.1).
+
+    ``model`` is kept as written; the loader resolves it against the skill file's folder
+    (:attr:`ActiveConstraint.model_file`).
+    """
+    _unknown_keys(c, {"kmp"}, path, issues, "active constraint")
+    e = c["kmp"]
+    p = f"{path}.kmp"
+    if not isinstance(e, dict):
+        issues.error(p, "expected {model: FILE.kmp.npz, frame: FRAME, reference: FRAME}")
+        return None
+    _unknown_keys(e, _AC_KMP_KEYS, p, issues, "kmp constraint")
+    model = e.get("model")
+    if not isinstance(model, str) or not model.strip():
+        issues.error(f"{p}.model", f"expected the path of a *.kmp.npz model file, got {model!r}")
+        return None
+    frame = _frame(e.get("frame", "EE"), f"{p}.frame", issues)
+    ref = _frame(e["reference"], f"{p}.reference", issues) if "reference" in e else None
+    c_std = None
+    if "std_threshold" in e:
+        c_std = _num(e["std_threshold"], f"{p}.std_threshold", issues, positive=True, finite=True)
+        if c_std is None:
+            return None
+    if frame is None or ("reference" in e and ref is None):
+        return None
+    return ActiveConstraint(
+        "kmp", frame=frame, reference=ref, model=model, model_file=model, std_threshold=c_std, raw=c
+    )
 
 
 def _parse_parameters(p: Any, path: str, issues: Issues) -> dict[str, Any]:

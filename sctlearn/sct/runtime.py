@@ -41,7 +41,13 @@ from sctlearn.sct._fast import (
     renormalize1,
     rot_log,
 )
-from sctlearn.sct.active_constraint import _Constraint, _DofFix, _Model, _TiltTowards
+from sctlearn.sct.active_constraint import (
+    _Constraint,
+    _DofFix,
+    _KMPCylinder,
+    _Model,
+    _TiltTowards,
+)
 from sctlearn.sct.expr import parse_mapping_row
 from sctlearn.sct.frames import FrameContext, FrameSpec
 from sctlearn.sct.input_mapping import _Mapping
@@ -254,6 +260,8 @@ class SkillInstance:
                 cons.append(_DofFix(c, self.ctx))
             elif c.kind == "model":
                 cons.append(_Model(c, self.ctx, self.skill, self._attrs, self._version))
+            elif c.kind == "kmp":
+                cons.append(_KMPCylinder(c, self.ctx))
             else:
                 cons.append(_TiltTowards(c, self.ctx))
         cfg = params.get("EE_config")

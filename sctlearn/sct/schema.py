@@ -192,6 +192,24 @@ def skill_schema() -> dict[str, Any]:
             },
             {
                 "type": "object",
+                "required": ["kmp"],
+                "additionalProperties": False,
+                "properties": {
+                    "kmp": {
+                        "type": "object",
+                        "required": ["model"],
+                        "additionalProperties": False,
+                        "properties": {
+                            "model": {"type": "string", "minLength": 1},
+                            "frame": _ref("frame"),
+                            "reference": _ref("frame"),
+                            "std_threshold": {"type": "number", "exclusiveMinimum": 0},
+                        },
+                    }
+                },
+            },
+            {
+                "type": "object",
                 "required": ["function", "target"],
                 "additionalProperties": False,
                 "properties": {

@@ -106,6 +106,8 @@ def _check_semantics(skill: Skill, odb: ObjectDatabase | None, issues: Issues) -
                 )
             if c.kind == "model":
                 _check_model(c, f"{p}.explicit_model", skill, odb, issues)
+            elif c.kind == "kmp":
+                _check_kmp(c, f"{p}.kmp", skill, odb, issues)
         cfg = st.parameters.get("EE_config")
         if (
             isinstance(cfg, dict)
@@ -189,6 +191,33 @@ def _check_model(
                 and attr not in odb.get(es.cls).attributes
             ):
                 issues.error(f"{p}.kwargs.{k}", f"class {es.cls} has no attribute {attr!r}")
+
+
+def _check_kmp(
+    c: ActiveConstraint, p: str, skill: Skill, odb: ObjectDatabase | None, issues: Issues
+) -> None:
+    """The model file exists, loads, is 3-D and grows a cylinder; its object class fits the
+    entity whose frame it is expressed in (a warning otherwise)."""
+    from sctlearn.errors import UnsupportedSchemaError
+    from sctlearn.kmp.skill import load_cylinder
+
+    try:
+        model, _ = load_cylinder(c.model_file, c.std_threshold)
+    except (InputFileError, UnsupportedSchemaError, ModelError) as exc:
+        issues.error(f"{p}.model", str(exc))
+        return
+    if c.reference is None:
+        return
+    ent, _ = split_name(c.reference.origin)
+    es = skill.entities.get(ent)
+    want = model.object_class
+    if es is None or not es.cls or not want or odb is None or es.cls not in odb:
+        return
+    if not odb.get(es.cls).is_a(want):
+        issues.warn(
+            f"{p}.reference",
+            f"the model was fitted in the frame of a {want}, entity {ent!r} is a {es.cls}",
+        )
 
 
 def _try_model(cls: type, kw: dict[str, Any], p: str, issues: Issues) -> None:
