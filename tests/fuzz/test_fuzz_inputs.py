@@ -443,38 +443,18 @@ def test_fuzz_regression_huge_resampling_rate_is_refused_before_allocating():
         d.resample(1e9)
 
 
-_COLUMN_WORDS = [
-    "t",
-    "t_ns",
-    "x",
-    "y",
-    "z",
-    "qx",
-    "qy",
-    "qz",
-    "qw",
-    "roll",
-    "pitch",
-    "yaw",
-    "fx",
-    "fy",
-    "fz",
-    "tx",
-    "ty",
-    "tz",
-    "_",
-    "gripper",
-    "bogus",
-    "",
-    "x x",
-    "1",
-]
+def _column_words() -> list[str]:
+    """The reader's own column names plus names it must refuse."""
+    from sctlearn.io.tabular import COLUMN_NAMES
+
+    return [*COLUMN_NAMES, "bogus", "", "x x", "1"]
 
 
 def test_fuzz_tables_and_column_specs(tmp_path):
     """Random column specs, damaged CSV bytes and odd numbers into the table reader."""
     from sctlearn.io.tabular import load_table
 
+    words = _column_words()
     rng0 = np.random.default_rng(5)
     n = 40
     rows = np.c_[np.arange(n) * 0.02, rng0.normal(size=(n, 3)), rng0.normal(size=(n, 4))]
@@ -482,7 +462,7 @@ def test_fuzz_tables_and_column_specs(tmp_path):
 
     def make(rng):
         k = int(rng.integers(0, 10))
-        spec = " ".join(str(rng.choice(_COLUMN_WORDS)) for _ in range(k)) if k else None
+        spec = " ".join(str(rng.choice(words)) for _ in range(k)) if k else None
         data = csv.encode()
         if rng.random() < 0.5:
             data = mutate_bytes(data, rng)
