@@ -22,6 +22,7 @@ Everything is vectorised over batches of positions ``(B, 3)`` or poses ``(B, 4, 
 
 from __future__ import annotations
 
+import copy
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -152,6 +153,14 @@ class GeneralizedCylinder:
         self.s = np.linspace(0.0, 1.0, int(n_samples))
         self._cov = kmp.predict_cov(self.s)  # null-space actions leave it unchanged
         self.update(kmp)
+
+    def with_lambda_min(self, lambda_min: float) -> GeneralizedCylinder:
+        """A copy with another λ_min of eq. 7.9 (geometry and k-d tree shared, not recomputed)."""
+        if not 0.0 <= lambda_min <= 1.0:
+            raise ModelError(f"lambda_min must be in [0, 1], got {lambda_min!r}")
+        out = copy.copy(self)
+        out.lambda_min = float(lambda_min)
+        return out
 
     def update(self, kmp: KMP) -> GeneralizedCylinder:
         """Recompute the directrix and ellipses from (an adapted copy of) the same KMP.

@@ -63,19 +63,26 @@ def _rename_entities(obj: Any, mapping: dict[str, str], key: str | None = None) 
 
 
 def _resolve_model_files(st: State, base_dir: Path | None) -> State:
-    """Resolve the ``kmp`` constraints' model paths against the folder of the skill file that
-    names them (the current directory for a skill given as a mapping)."""
-    if not any(c.kind == "kmp" for c in st.active_constraints):
-        return st
-    acs = []
-    for c in st.active_constraints:
-        if c.kind == "kmp":
-            f = Path(c.model).expanduser()
-            if not f.is_absolute() and base_dir is not None:
-                f = base_dir / f
-            c = replace(c, model_file=str(f))
-        acs.append(c)
-    return replace(st, active_constraints=tuple(acs))
+    """Resolve the model paths of ``kmp`` constraints and input mappings against the folder of
+    the skill file that names them (the current directory for a skill given as a mapping)."""
+
+    def resolve(model: str) -> str:
+        f = Path(model).expanduser()
+        if not f.is_absolute() and base_dir is not None:
+            f = base_dir / f
+        return str(f)
+
+    acs = tuple(
+        replace(c, model_file=resolve(c.model)) if c.kind == "kmp" else c
+        for c in st.active_constraints
+    )
+    changes: dict[str, Any] = {"active_constraints": acs}
+    if st.input_mapping is not None:
+        changes["input_mapping"] = tuple(
+            replace(m, kmp=replace(m.kmp, model_file=resolve(m.kmp.model))) if m.kmp else m
+            for m in st.input_mapping
+        )
+    return replace(st, **changes)
 
 
 # --------------------------------------------------------------------------- loader / flattener

@@ -1,5 +1,6 @@
 """Compiled input mappings (thesis §4.2, Algorithm 1, eq. 4.1–4.3): user command u (3,) →
-displacement of the feature frame, including the functional ``pour`` mapping.
+displacement of the feature frame, including the functional ``pour`` mapping and the KMP
+input scaling λ_IM of eq. 7.9 (§7.3.6).
 """
 
 from __future__ import annotations
@@ -29,6 +30,34 @@ class _Mapping:
         self.ctx = ctx
         self.feature = _Feature(im.frame, ctx)
         self.M = np.asarray(im.matrix, dtype=np.float64)
+        self.cylinder = None
+        if im.kmp is not None:
+            from sctlearn.kmp.skill import load_cylinder
+
+            _, gc = load_cylinder(im.kmp.model_file, im.kmp.std_threshold)
+            self.cylinder = gc.with_lambda_min(im.kmp.lambda_min)
+
+    def _kmp_scale(
+        self, H: NDArray[np.float64], F: NDArray[np.float64], F_new: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """The translation ``F → F_new`` scaled across the directrix by λ_IM (eq. 7.9), in the
+        model's frame; one (4, 4) or K (K, 4, 4) feature frames."""
+        ks = self.im.kmp
+        batch = F.ndim == 3
+        Fb, Nb = (F, F_new) if batch else (F[None], F_new[None])
+        if ks.reference is None:
+            R = np.broadcast_to(np.eye(4), Fb.shape)
+        elif batch:
+            R = np.broadcast_to(self.ctx.pose_batch(ks.reference, H), Fb.shape)
+        else:
+            R = self.ctx.pose(ks.reference, H)[None]
+        Rr = R[:, :3, :3]
+        p_loc = np.einsum("kji,kj->ki", Rr, Fb[:, :3, 3] - R[:, :3, 3])
+        d_loc = np.einsum("kji,kj->ki", Rr, Nb[:, :3, 3] - Fb[:, :3, 3])
+        d_new = self.cylinder.scale_commands(p_loc, d_loc)
+        out = np.array(Nb)
+        out[:, :3, 3] = Fb[:, :3, 3] + np.einsum("kij,kj->ki", Rr, d_new)
+        return out if batch else out[0]
 
     def apply(
         self, H: NDArray[np.float64], u: NDArray[np.float64], k_t: float, k_r: float, dt: float
@@ -62,6 +91,8 @@ class _Mapping:
             if dR is not None:
                 F_new[:3, :3] = (R_u @ dR @ R_u.T) @ F[:3, :3]
             F_new[:3, 3] = F[:3, 3] + R_u @ t
+        if self.cylinder is not None:
+            F_new = self._kmp_scale(H, F, F_new)
         return _reattach(H, F, F_new)
 
     def apply_batch(
@@ -103,6 +134,8 @@ class _Mapping:
                 dR = R_u @ se3.matrices_from_euler_xyz(r[turn]) @ R_u.T
                 F_new[turn, :3, :3] = dR @ R_F[turn]
             F_new[:, :3, 3] = F[:, :3, 3] + t @ R_u.T
+        if self.cylinder is not None:
+            F_new = self._kmp_scale(H, F, F_new)
         out = _reattach_batch(H, F, F_new)
         return np.where(moved[:, None, None], out, H), moved
 

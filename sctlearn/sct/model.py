@@ -35,6 +35,7 @@ __all__ = [
     "Predicate",
     "Transition",
     "DistanceScaling",
+    "KMPScaling",
     "InputMapping",
     "ActiveConstraint",
     "State",
@@ -174,6 +175,24 @@ class DistanceScaling:
 
 
 @dataclass(frozen=True)
+class KMPScaling:
+    """KMP input mapping (§7.3.6, eq. 7.9): the translation a mapping commands is scaled across
+    the directrix of the generalized cylinder of the model file ``model`` by
+    ``λ_IM = (1 − λ_min)(1 − m) + λ_min`` when it moves away from the directrix (``m`` the
+    normalised elliptic radius of the feature frame's position), unchanged along it.
+
+    ``reference`` is the frame the model's positions are in; ``model_file`` is ``model``
+    resolved against the skill file's folder; ``std_threshold`` overrides the file's.
+    """
+
+    model: str
+    reference: FrameSpec | None = None
+    lambda_min: float = 0.2
+    std_threshold: float | None = None
+    model_file: str = ""
+
+
+@dataclass(frozen=True)
 class InputMapping:
     """One input mapping (§4.2).
 
@@ -202,6 +221,7 @@ class InputMapping:
     distance_scaling: DistanceScaling | None = None
     gain: float = 1.0
     target: FrameSpec | None = None
+    kmp: KMPScaling | None = None
     raw: Any = None
 
     def label(self) -> str:
@@ -218,6 +238,9 @@ class InputMapping:
             extra.append(f"deadzone {self.deadzone:g}")
         if self.distance_scaling:
             extra.append(f"distance-scaled to {self.distance_scaling.reference.label()}")
+        if self.kmp:
+            ref = self.kmp.reference.label() if self.kmp.reference else "world"
+            extra.append(f"kmp-scaled by {self.kmp.model} in {ref} (λ_min {self.kmp.lambda_min:g})")
         return m + (f" ({'; '.join(extra)})" if extra else "")
 
 
@@ -442,6 +465,8 @@ def _iter_frames(skill: Skill):
                     m.distance_scaling.reference,
                     f"{base}.input_mapping[{i}].distance_scaling.reference",
                 )
+            if m.kmp and m.kmp.reference:
+                yield m.kmp.reference, f"{base}.input_mapping[{i}].kmp.reference"
         for i, c in enumerate(st.active_constraints):
             p = f"{base}.active_constraints[{i}]"
             if c.kind == "kmp":

@@ -27,6 +27,7 @@ from sctlearn.sct.model import (
     ActiveConstraint,
     DistanceScaling,
     InputMapping,
+    KMPScaling,
     Predicate,
     State,
     Transition,
@@ -67,11 +68,13 @@ _IM_KEYS = {
     "function",
     "gain",
     "target",
+    "kmp",
 }
 _AC_DOF_KEYS = {"mapping", "reference", "frame"}
 _AC_MODEL_KEYS = {"name", "frame", "kwargs", "projection", "reference"}
 _AC_FUNC_KEYS = {"function", "frame", "target", "distance", "angle"}
 _AC_KMP_KEYS = {"model", "frame", "reference", "std_threshold"}
+_IM_KMP_KEYS = {"model", "reference", "lambda_min", "std_threshold"}
 
 
 # --------------------------------------------------------------------------- parsing helpers
@@ -336,7 +339,41 @@ def _parse_input_mapping(m: Any, path: str, issues: Issues) -> InputMapping | No
                 issues.error(f"{p}.scale", f"expected [s0, s1] with s >= 0, got {sc!r}")
             if ref and dr and ok:
                 kw["distance_scaling"] = DistanceScaling(ref, dr, (float(sc[0]), float(sc[1])))
+    if "kmp" in m:
+        if fn is not None:
+            issues.error(f"{path}.kmp", "KMP scaling applies to linear mappings, not 'function'")
+        else:
+            ks = _parse_kmp_scaling(m["kmp"], f"{path}.kmp", issues)
+            if ks is None:
+                return None
+            kw["kmp"] = ks
     return InputMapping(**kw)
+
+
+def _parse_kmp_scaling(d: Any, p: str, issues: Issues) -> KMPScaling | None:
+    """``kmp: {model: FILE.kmp.npz, reference: FRAME, lambda_min: 0.2, std_threshold: c}``."""
+    if not isinstance(d, dict):
+        issues.error(p, "expected {model: FILE.kmp.npz, reference: FRAME, lambda_min: L}")
+        return None
+    _unknown_keys(d, _IM_KMP_KEYS, p, issues, "kmp input mapping")
+    model = d.get("model")
+    if not isinstance(model, str) or not model.strip():
+        issues.error(f"{p}.model", f"expected the path of a *.kmp.npz model file, got {model!r}")
+        return None
+    ref = _frame(d["reference"], f"{p}.reference", issues) if "reference" in d else None
+    lam = 0.2
+    if "lambda_min" in d:
+        lam = _num(d["lambda_min"], f"{p}.lambda_min", issues, nonneg=True, maximum=1.0)
+        if lam is None:
+            return None
+    c_std = None
+    if "std_threshold" in d:
+        c_std = _num(d["std_threshold"], f"{p}.std_threshold", issues, positive=True, finite=True)
+        if c_std is None:
+            return None
+    if "reference" in d and ref is None:
+        return None
+    return KMPScaling(model, ref, lam, c_std, model)
 
 
 def _parse_dof_entry(v: Any, path: str, issues: Issues) -> Any:

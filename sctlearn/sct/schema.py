@@ -141,6 +141,17 @@ def skill_schema() -> dict[str, Any]:
                     },
                 },
             },
+            "kmp": {
+                "type": "object",
+                "required": ["model"],
+                "additionalProperties": False,
+                "properties": {
+                    "model": {"type": "string", "minLength": 1},
+                    "reference": _ref("frame"),
+                    "lambda_min": {"type": "number", "minimum": 0, "maximum": 1},
+                    "std_threshold": {"type": "number", "exclusiveMinimum": 0},
+                },
+            },
         },
         "anyOf": [{"required": ["mapping"]}, {"required": ["function"]}],
     }

@@ -90,6 +90,16 @@ def _check_semantics(skill: Skill, odb: ObjectDatabase | None, issues: Issues) -
     for sn, st in skill.states.items():
         base = st.path or f"states.{sn}"
         for i, m in enumerate(st.mappings):
+            if m.kmp is not None:
+                _check_kmp_file(
+                    m.kmp.model_file,
+                    m.kmp.std_threshold,
+                    m.kmp.reference,
+                    f"{base}.input_mapping[{i}].kmp",
+                    skill,
+                    odb,
+                    issues,
+                )
             if not _moves_with_ee(m.frame, skill):
                 issues.error(
                     f"{base}.input_mapping[{i}].frame",
@@ -196,19 +206,31 @@ def _check_model(
 def _check_kmp(
     c: ActiveConstraint, p: str, skill: Skill, odb: ObjectDatabase | None, issues: Issues
 ) -> None:
+    _check_kmp_file(c.model_file, c.std_threshold, c.reference, p, skill, odb, issues)
+
+
+def _check_kmp_file(
+    model_file: str,
+    std_threshold: float | None,
+    reference: FrameSpec | None,
+    p: str,
+    skill: Skill,
+    odb: ObjectDatabase | None,
+    issues: Issues,
+) -> None:
     """The model file exists, loads, is 3-D and grows a cylinder; its object class fits the
     entity whose frame it is expressed in (a warning otherwise)."""
     from sctlearn.errors import UnsupportedSchemaError
     from sctlearn.kmp.skill import load_cylinder
 
     try:
-        model, _ = load_cylinder(c.model_file, c.std_threshold)
+        model, _ = load_cylinder(model_file, std_threshold)
     except (InputFileError, UnsupportedSchemaError, ModelError) as exc:
         issues.error(f"{p}.model", str(exc))
         return
-    if c.reference is None:
+    if reference is None:
         return
-    ent, _ = split_name(c.reference.origin)
+    ent, _ = split_name(reference.origin)
     es = skill.entities.get(ent)
     want = model.object_class
     if es is None or not es.cls or not want or odb is None or es.cls not in odb:

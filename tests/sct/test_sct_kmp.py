@@ -32,8 +32,11 @@ TOL = 1e-12
 AC_PATH = "states.approach.active_constraints[0].kmp"
 
 
-def skill_dict(**kmp) -> dict:
+def skill_dict(im_kmp: dict | None = None, constraint: bool = True, **kmp) -> dict:
     entry = {"model": "approach.kmp.npz", "frame": "EE", "reference": "target", **kmp}
+    im = {"mapping": ["tx", "ty", "tz", 0, 0, 0]}
+    if im_kmp is not None:
+        im["kmp"] = {"model": "approach.kmp.npz", "reference": "target", **im_kmp}
     return {
         "schema_version": 1,
         "name": "kmp_approach",
@@ -41,8 +44,8 @@ def skill_dict(**kmp) -> dict:
         "start": "approach",
         "states": {
             "approach": {
-                "input_mapping": [{"mapping": ["tx", "ty", "tz", 0, 0, 0]}],
-                "active_constraints": [{"kmp": entry}],
+                "input_mapping": [im],
+                "active_constraints": [{"kmp": entry}] if constraint else [],
                 "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
             }
         },
@@ -81,15 +84,27 @@ def world() -> WorldModel:
     return WorldModel.from_dict(KITCHEN, ObjectDatabase.load())
 
 
-@pytest.fixture(scope="module")
-def inst_factory(skill_path, world):
-    sk = load_skill(skill_path)
-
+def _factory(sk, world):
     def make() -> SkillInstance:
         H0 = se3.make_pose(np.eye(3), np.array([0.35, 0.1, 0.8]))
         return SkillInstance(sk, world, {"target": "red_mug$0"}, H0)
 
     return make
+
+
+@pytest.fixture(scope="module")
+def inst_factory(skill_path, world):
+    return _factory(load_skill(skill_path), world)
+
+
+@pytest.fixture(scope="module", params=["constraint", "mapping", "both"])
+def any_factory(request, model_dir, world):
+    """Instances of a kmp constraint, a kmp input mapping (λ_IM, eq. 7.9), or both."""
+    d = skill_dict(
+        im_kmp=None if request.param == "constraint" else {"lambda_min": 0.3},
+        constraint=request.param != "mapping",
+    )
+    return _factory(load_skill(write_skill(model_dir, d, f"{request.param}.yaml")), world)
 
 
 def local(world: WorldModel, H: np.ndarray) -> np.ndarray:
@@ -216,8 +231,8 @@ def _poses(seed: int, H0: np.ndarray, K: int, spread: float) -> np.ndarray:
     max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(u=commands, seed=st.integers(0, 2**31 - 1), one_start=st.booleans())
-def test_preview_batch_equals_looped_on_kmp_state(inst_factory, u, seed, one_start) -> None:
-    inst = inst_factory()
+def test_preview_batch_equals_looped_on_kmp_state(any_factory, u, seed, one_start) -> None:
+    inst = any_factory()
     K = len(u)
     H = _poses(seed, inst.H, 1 if one_start else K, 0.1)
     got = inst.preview_batch(u, H[0] if one_start else H)
@@ -230,12 +245,39 @@ def test_preview_batch_equals_looped_on_kmp_state(inst_factory, u, seed, one_sta
     max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 12))
-def test_project_batch_equals_looped_on_kmp_state(inst_factory, seed, n) -> None:
-    inst = inst_factory()
+def test_project_batch_equals_looped_on_kmp_state(any_factory, seed, n) -> None:
+    inst = any_factory()
     H = _poses(seed, inst.H, n, 0.2)
     got = inst.project_batch(H)
     for k in range(n):
         np.testing.assert_allclose(got[k], inst.project(H[k]), atol=TOL, rtol=0)
+
+
+def test_kmp_input_mapping_scales_by_lambda_im(model_dir, world) -> None:
+    """Eq. 7.9 with λ_min = 0.2 at a feature position of normalised elliptic radius m = 0.5:
+    a command away from the directrix moves 0.2 + 0.8·(1 − 0.5) = 0.6 as far as without the
+    scaling, one towards it or along the directrix is unchanged; with a kmp constraint on top
+    the hand cannot be pushed out."""
+    d = skill_dict(im_kmp={"lambda_min": 0.2}, constraint=False)
+    sk = load_skill(write_skill(model_dir, d, "im_only.yaml"))
+    c = sk.states["approach"].mappings[0]
+    assert "kmp-scaled by approach.kmp.npz in target (λ_min 0.2)" in c.label()
+    plain = load_skill(write_skill(model_dir, skill_dict(constraint=False), "plain.yaml"))
+    _, gc = load_cylinder(model_dir / "approach.kmp.npz")
+    i = len(gc.s) // 2
+    mug = world.pose("red_mug$0")
+    p_loc = gc.centers[i] + 0.5 * gc.semi_axes[i, 0] * gc.axes[i, 0]
+    H = mug @ se3.make_pose(np.eye(3), p_loc)
+    assert abs(gc.normalized_radius(p_loc[None])[0] - 0.5) < 1e-9
+    scaled = SkillInstance(sk, world, {"target": "red_mug$0"}, H)
+    free = SkillInstance(plain, world, {"target": "red_mug$0"}, H)
+    R_u = world.user2world[:3, :3]
+    for axis, want in ((gc.axes[i, 0], 0.6), (-gc.axes[i, 0], 1.0), (gc.tangents[i], 1.0)):
+        u = R_u.T @ mug[:3, :3] @ axis  # a unit command that moves the hand along `axis`
+        a = scaled.preview(u, H, dt=0.02)[:3, 3] - H[:3, 3]
+        b = free.preview(u, H, dt=0.02)[:3, 3] - H[:3, 3]
+        assert np.linalg.norm(b) > 1e-4
+        np.testing.assert_allclose(a, want * b, atol=1e-12)
 
 
 # --------------------------------------------------------------------------- bad input
@@ -308,3 +350,20 @@ def test_class_mismatch_is_a_warning(model_dir, tmp_path) -> None:
     _, issues = check_skill(write_skill(tmp_path, d))
     assert not issues.errors
     assert any("fitted in the frame of a red_mug" in str(w) for w in issues.warnings)
+
+
+@pytest.mark.parametrize(
+    ("im_kmp", "fragment"),
+    [
+        ({"model": "nowhere.kmp.npz"}, "input_mapping[0].kmp.model: "),
+        ({"lambda_min": 2}, "input_mapping[0].kmp.lambda_min: must be <= 1"),
+        ({"reference": "cup"}, "input_mapping[0].kmp.reference: unknown entity 'cup'"),
+        ({"lamda_min": 0.2}, "input_mapping[0].kmp.lamda_min"),
+    ],
+)
+def test_bad_kmp_input_mapping(model_dir, tmp_path, im_kmp, fragment) -> None:
+    shutil.copy(model_dir / "approach.kmp.npz", tmp_path / "approach.kmp.npz")
+    p = write_skill(tmp_path, skill_dict(im_kmp=im_kmp, constraint=False))
+    msg = _issue(p)
+    assert fragment in msg and "\n" not in msg, msg
+    one_error(runner.invoke(app, ["show", str(p)]), fragment)
