@@ -7,6 +7,7 @@ from typing import Annotated, Any, Optional
 
 import typer
 
+from sctlearn._wording import plural
 from sctlearn.cli._common import console, emit_json, handle_errors
 from sctlearn.errors import ArgumentError
 
@@ -193,7 +194,7 @@ def kmp_adapt(
         return
     d = info["displacement"]
     console().print(
-        f"{info['n_actions']} action(s) ({pattern}) at s={info['at']:.3f}: mean moved by ["
+        f"{plural(info['n_actions'], 'action')} ({pattern}) at s={info['at']:.3f}: mean moved by ["
         + ", ".join(f"{1000 * v:.1f}" for v in d)
         + f"] mm there, at most {1000 * info['max_displacement']:.1f} mm; wrote {out}"
     )

@@ -96,7 +96,8 @@ def pose_from_yaml(
         raise error(f"{where}: expected {{xyz: [x, y, z], rpy: [r, p, y]}}, got {d!r}")
     unknown = set(d) - {"xyz", "rpy", "yaw"}
     if unknown:
-        raise error(f"{where}: unknown pose key(s) {', '.join(sorted(map(str, unknown)))}")
+        keys = ", ".join(sorted(map(str, unknown)))
+        raise error(f"{where}: unknown pose {'key' if len(unknown) == 1 else 'keys'} {keys}")
     H = np.eye(4)
     if "xyz" in d:
         H[:3, 3] = _vec(d["xyz"], 3, f"{where}.xyz", error)
@@ -210,7 +211,8 @@ class ObjectDatabase:
             unknown = set(body) - _CLASS_KEYS
             if unknown:
                 raise ObjectDatabaseError(
-                    f"{src}: class {name!r}: unknown key(s) {', '.join(sorted(map(str, unknown)))}"
+                    f"{src}: class {name!r}: unknown {'key' if len(unknown) == 1 else 'keys'} "
+                    f"{', '.join(sorted(map(str, unknown)))}"
                     f" (valid: {', '.join(sorted(_CLASS_KEYS))})"
                 )
         resolved: dict[str, ObjectClass] = {}
