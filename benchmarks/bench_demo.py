@@ -12,7 +12,7 @@ Usage::
     python benchmarks/bench_demo.py                 # all four tasks, 2 jobs
     python benchmarks/bench_demo.py open-drawer --trials 4 --jobs 2 --json out.json
 
-For the peak memory of the whole process tree as the issue asks, run it under
+For the peak memory of the whole process tree as the goal asks, run it under
 ``/usr/bin/time -v`` (its "Maximum resident set size" is the largest single process).
 """
 

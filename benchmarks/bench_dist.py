@@ -1,6 +1,6 @@
 """Benchmark: vectorised ``se3.dist`` (eq. 6.1) vs. a per-pose Python loop.
 
-Goal (issue 2): the vectorised version is at least 50x faster on 10^6 pose pairs.
+Goal: the vectorised version is at least 50x faster on 10^6 pose pairs.
 
 Run: python benchmarks/bench_dist.py [--n 1000000] [--loop-n 20000]
 The loop is timed on ``--loop-n`` pairs and scaled to ``--n`` (a full 10^6-pair Python loop

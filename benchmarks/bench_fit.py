@@ -1,4 +1,4 @@
-"""Benchmarks of constraint fitting (issues 5, 12). Run by hand:
+"""Benchmarks of constraint fitting. Run by hand:
 
     python benchmarks/bench_fit.py speed [BASELINE]   # 9 models, M=20, 4 segments x 400 poses
     python benchmarks/bench_fit.py vector             # vectorised cost vs per-pose loop

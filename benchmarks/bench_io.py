@@ -1,7 +1,7 @@
 """Benchmark: reading a 60 s, 100 Hz recording (6000 PoseStamped + 6000 WrenchStamped) into a
 Demonstration vs. bare decoding of the same messages with mcap-ros2-support.
 
-Run: ``python benchmarks/bench_io.py [--repeat 7]``. Goal (issue 2): overhead <= 20 %.
+Run: ``python benchmarks/bench_io.py [--repeat 7]``. Goal: overhead <= 20 %.
 The file is written with sctlearn's own writer to a temporary directory.
 """
 

@@ -1,4 +1,4 @@
-"""Benchmarks of the KMP (issue 14, thesis Fig. 7.11).
+"""Benchmarks of the KMP (thesis Fig. 7.11).
 
 1. Fig. 7.11: null-space action (eq. 7.3/7.8, P actions) vs via-point adaptation (§7.2.2,
    refit on the extended reference) for N ∈ {50, 100, 200, 400}, P ∈ {1, 5, 9}; each produces

@@ -1,4 +1,4 @@
-"""Segmentation speed: 10 demonstrations x 3000 samples (issues 6 and 11, target: < 5 s on
+"""Segmentation speed: 10 demonstrations x 3000 samples (target: < 5 s on
 2 cores with every signal on).
 
 Run by hand from the repository root::
@@ -9,7 +9,7 @@ Prints the wall time of ``segment_demonstrations`` (method ``auto``: DTW alignme
 curvature + orientation + contact + in-contact change point + event candidates, consensus)
 on synthetic demos that exercise every signal (``--task mixed``, default: an approach, a pure
 rotation, a press with in-contact changes and a retreat, 2 mm / 1° / 1 N noise; ``--task
-drawer`` is the issue-6 case), per DTW backend, as the median of
+drawer`` is the first segmentation study's case), per DTW backend, as the median of
 ``--repeat`` runs after one warm-up run, plus the first (cold) run of each backend: the
 tslearn backend compiles its numba kernels in every new process.
 """

@@ -162,7 +162,7 @@ def backends(trials: int = 5, seed: int = 100) -> list[dict]:
 
 def battery(trials: int, seed: int = 100, max_time: float = 90.0) -> list[dict]:
     """Every library skill with the spacemouse and EMG users: success, median / IQR of the
-    time of successful trials, failure reasons counted (issue 16)."""
+    time of successful trials, failure reasons counted."""
     from collections import Counter
 
     rows = []

@@ -3,7 +3,7 @@
 Usage: ``python benchmarks/bench_step.py [--steps 10000] [--seed 0]``
 
 Two variants: (a) the open_drawer 'approach' state with its transition replaced by a trigger
-(one mapping, DoF fix, cone: the issue's case); (b) the real 'approach' state, which also
+(one mapping, DoF fix, cone: the target case); (b) the real 'approach' state, which also
 evaluates its distance predicate every step. Commands are random in [-1, 1]³ (seeded); the
 interpolator frame E_FRAME is set to E_SCT. Prints median, p95, p99 and max wall time in
 milliseconds, the ratio to the 30 Hz budget (33.3 ms), and the thread CPU time

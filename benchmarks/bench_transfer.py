@@ -1,4 +1,4 @@
-"""Speed of the transfer metrics (thesis §6.3.5, issue 13).
+"""Speed of the transfer metrics (thesis §6.3.5).
 
 Usage: ``python benchmarks/bench_transfer.py [--part all|im|es|rank] [--seed 0]``
 

@@ -1,6 +1,6 @@
 """Docs vs. reality: ``--json`` output of every command on the bundled demos and library skills.
 
-For each command the output must (a) hold every key its issue requires and (b) use only keys
+For each command the output must (a) hold every key its command requires and (b) use only keys
 that its section of ``docs/cli.md`` documents (every key of the real output, at every nesting
 level, appears quoted in that section). ``run`` / ``record`` are covered by the simulator's
 own tests.

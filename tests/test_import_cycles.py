@@ -1,4 +1,4 @@
-"""No import cycles in the package (issue 10, Measure).
+"""No import cycles in the package.
 
 Two checks: (1) the graph of module-level imports between sctlearn modules (imports inside
 functions and under ``if TYPE_CHECKING:`` are deferred and do not count; a package's

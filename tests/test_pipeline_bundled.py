@@ -1,10 +1,10 @@
 """End-to-end regression on the bundled open-drawer demos (``demos/open_drawer``).
 
 ``sctlearn segment`` → ``sctlearn fit`` through the CLI, checked against the simulator's
-``truth.json`` (phase boundaries and the drawer's pull axis). Issue 6: open drawer yields the
+``truth.json`` (phase boundaries and the drawer's pull axis). Segmentation: open drawer yields the
 segments approach, push forward, push down, pull open (§6.3.2, Fig. 6.6); the bundled demos
 also record a release phase (fingers open, hand backs off), so five segments are expected.
-Issue 5: the pull segment's suggested surface is a Prismatic or Line along the drawer axis.
+Fitting: the pull segment's suggested surface is a Prismatic or Line along the drawer axis.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from sctlearn.cli import app
 
 DEMOS = Path(__file__).resolve().parents[1] / "demos" / "open_drawer"
 OBJECT = "drawer_handle$0"
-#: boundary tolerance: ±3 % of each demo's duration (issue 6)
+#: boundary tolerance: ±3 % of each demo's duration (the segmentation goal)
 TOL = 0.03
 #: fitted pull direction vs. the true drawer axis (degrees)
 MAX_ANGLE_DEG = 3.0

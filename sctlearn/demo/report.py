@@ -416,7 +416,7 @@ def _task_section(t: Any, data: dict[str, Any], out_root: Path) -> str:
                 + "</p>"
             )
     else:
-        parts.append("<p class='na'>ranking: not available in this version (issue 13)</p>")
+        parts.append("<p class='na'>ranking: not available in this version</p>")
 
     skills = data["skills"]
     for role in ("learned", "library"):

@@ -38,7 +38,7 @@ log = logging.getLogger(__name__)
 #: Marker file of a report folder; only folders holding it are ever replaced.
 MARKER = ".sctlearn-demo"
 #: Why the learned skill is missing while ``sctlearn.transfer`` has no ranking/building API.
-NOT_AVAILABLE = "learned skill: not available in this version (building a skill, issue 13)"
+NOT_AVAILABLE = "learned skill: not available in this version (building a skill)"
 
 
 @dataclass(frozen=True)
@@ -205,7 +205,7 @@ def _has(module: str) -> bool:
 
 
 def transfer_available() -> dict[str, bool]:
-    """Which parts of issue 13 this version has: ``rank`` (``sctlearn.transfer.rank``) and
+    """Which parts of skill transfer this version has: ``rank`` (``sctlearn.transfer.rank``) and
     ``build`` (``sctlearn.transfer.build``)."""
     return {"rank": _has("sctlearn.transfer.rank"), "build": _has("sctlearn.transfer.build")}
 

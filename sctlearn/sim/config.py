@@ -1,4 +1,4 @@
-"""Reference parameters of the simulated EDAN in one place (SPEC "Reference parameters").
+"""Reference parameters of the simulated EDAN in one place (documented in docs/sim.md).
 
 Frozen dataclasses with documented defaults: the impedance (eq. 3.1–3.5), the wrench
 estimate's noise, the safety stop levels (§3.4.3), and :func:`impedance_wrench`, the one
@@ -35,7 +35,7 @@ WRENCH_SIGN = -1.0
 
 @dataclass(frozen=True)
 class Impedance:
-    """Cartesian impedance of the arm (eq. 3.1–3.5; SPEC: 1000 N/m, 100 N·m/rad, critical).
+    """Cartesian impedance of the arm (eq. 3.1–3.5; reference: 1000 N/m, 100 N·m/rad, critical).
 
     Attributes
     ----------
@@ -86,7 +86,7 @@ class SafetyLevels:
     Attributes
     ----------
     default, normal, low, high : float
-        Threshold of each level, N (SPEC: 40 N, 60 N with ``high``).
+        Threshold of each level, N (reference: 40 N, 60 N with ``high``).
     recovery_s : float
         Time the arm stays maximally compliant after a stop before it tracks again, s
         (counted in the trial's time).

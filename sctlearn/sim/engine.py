@@ -263,7 +263,7 @@ class EdanSim:
         """Estimation error of the wrench: uniform within ±noise N, drifting slowly.
 
         A unit Ornstein-Uhlenbeck process (correlation time :attr:`noise_tau`) is mapped
-        through the normal CDF, so each sample is uniform on ±``noise`` (SPEC) while
+        through the normal CDF, so each sample is uniform on ±``noise`` (reference) while
         consecutive samples are correlated like a calibration error (the thesis' "fluctuating
         within [-3, 3] N"); white noise of that size would fire the 5 N relative thresholds
         of the library skills at random.

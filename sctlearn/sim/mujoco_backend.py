@@ -7,7 +7,7 @@ contacts by rigid-body dynamics in MuJoCo (CPU, headless, 1 ms steps):
 
 * **Model** (:func:`build_mjcf`): the wheelchair as a planar base (slide x, slide y, hinge
   yaw; 80 kg) driven to the whole-body controller's chair pose by a stiff PD; the 8-joint arm
-  generated from the SPEC DH table (:data:`~sctlearn.sim.robot.DH_D`,
+  generated from the reference DH table (:data:`~sctlearn.sim.robot.DH_D`,
   :data:`~sctlearn.sim.robot.DH_ALPHA`; tilt joint at the mount), link masses
   :data:`LINK_MASS` (an LWR-III-like 15.4 kg arm) with the inertia of a uniform rod of the
   link's length and 6 cm radius, joint limits :data:`~sctlearn.sim.robot.JOINT_LIMITS`,
@@ -32,7 +32,7 @@ contacts by rigid-body dynamics in MuJoCo (CPU, headless, 1 ms steps):
   normal force) in the world, like the kinematic backend's.
 
 The wrench the SCT runtime reads is the external wrench on the hand (contact forces on palm
-and fingers plus the grasp spring) plus the SPEC noise — what the real arm's torque-based
+and fingers plus the grasp spring) plus the reference noise — what the real arm's torque-based
 estimate gives; unlike ``K·(x_D − x_M)`` it does not include the arm's own dynamic lag.
 """
 
@@ -221,7 +221,7 @@ def _object_xml(o: Any) -> str:
 
 
 def build_mjcf(world: SimWorld) -> str:
-    """MJCF of the wheelchair, the arm (SPEC DH table) and every object of ``world``."""
+    """MJCF of the wheelchair, the arm (reference DH table) and every object of ``world``."""
     objs = "\n".join(_object_xml(o) for o in world.objects.values())
     return f"""<mujoco model="edan">
   <compiler angle="radian" autolimits="true"/>

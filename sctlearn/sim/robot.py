@@ -41,7 +41,7 @@ __all__ = [
     "WholeBodyController",
 ]
 
-#: DH link offsets d (m) of the seven LWR joints (SPEC "Reference parameters").
+#: DH link offsets d (m) of the seven LWR joints (the reference parameters of docs/sim.md).
 DH_D = np.array([0.31, 0.0, 0.40, 0.0, 0.39, 0.0, 0.078])
 #: DH twists α (rad) of the seven LWR joints.
 DH_ALPHA = np.array([np.pi / 2, -np.pi / 2, -np.pi / 2, np.pi / 2, np.pi / 2, -np.pi / 2, 0.0])

@@ -150,7 +150,7 @@ def run_trials(
         ``{"uses_correction": False}``.
     vary : bool
         Draw the person, start pose and perception error from each trial's seed (default);
-        ``False`` gives the nominal trial (SPEC user, file start pose, exact perception).
+        ``False`` gives the nominal trial (reference user, file start pose, exact perception).
     physics : {"kinematic", "mujoco"}
         Backend: the quasi-static kinematic simulator (:class:`~sctlearn.sim.engine.EdanSim`,
         fast) or MuJoCo rigid-body dynamics under the 1 kHz impedance controller

@@ -1,4 +1,4 @@
-"""The task registry: what "doing the task" means, per task (SPEC "Task success", §3.3.2).
+"""The task registry: what "doing the task" means, per task ("Task success" in docs/sim.md, §3.3.2).
 
 One class per task holds the person's intent (:meth:`Task.goal`: from what they see —
 :class:`~sctlearn.sim.perception.Observation` — the hand motion, trigger or target pose
@@ -186,7 +186,7 @@ class ReachExit(Task):
 
 @dataclass(frozen=True)
 class OpenDrawer(Task):
-    """Open a drawer (SPEC: opened ≥ 0.25 m).
+    """Open a drawer (reference: opened ≥ 0.25 m).
 
     Attributes
     ----------
@@ -274,7 +274,7 @@ class OpenDrawer(Task):
 
 @dataclass(frozen=True)
 class OpenCabinet(Task):
-    """Open a cabinet door (SPEC: ≥ 60°).
+    """Open a cabinet door (reference: ≥ 60°).
 
     Attributes
     ----------
@@ -331,7 +331,7 @@ class OpenCabinet(Task):
 
 @dataclass(frozen=True)
 class Pick(Task):
-    """Pick an object up (SPEC: lifted ≥ 5 cm and held).
+    """Pick an object up (reference: lifted ≥ 5 cm and held).
 
     Attributes
     ----------
@@ -384,7 +384,7 @@ class Pick(Task):
 
 @dataclass(frozen=True)
 class Pour(Task):
-    """Pour from the held container into the target (SPEC: ≥ 90 %, no spill, upright again).
+    """Pour from the held container into the target (reference: ≥ 90 %, no spill, upright again).
 
     Attributes
     ----------
@@ -571,7 +571,7 @@ class Pour(Task):
 
 @dataclass(frozen=True)
 class Release(Task):
-    """Put the held object down (SPEC: upright on the surface).
+    """Put the held object down (reference: upright on the surface).
 
     Attributes
     ----------
@@ -618,7 +618,7 @@ class Release(Task):
 
 @dataclass(frozen=True)
 class Drink(Task):
-    """Bring the held mug to the mouth (SPEC: rim within 3 cm, never tilted past 20°).
+    """Bring the held mug to the mouth (reference: rim within 3 cm, never tilted past 20°).
 
     Attributes
     ----------

@@ -216,7 +216,7 @@ def shared_trial(
     ``setup`` (true pose with the perception error); the physics keeps the true ones. The
     person (:class:`~sctlearn.sim.shared_user.SharedUser`) sees the hand and the real scene
     with their own error, never the skill's internals. Without ``setup`` the trial is the
-    nominal one (SPEC user, no start offsets, no perception error).
+    nominal one (reference user, no start offsets, no perception error).
     """
     from sctlearn.sct import RobotStatus, SkillInstance
 

@@ -2,7 +2,7 @@
 
 The *intention* is an ideal command ``u* ∈ [-1, 1]³`` (and a wish to press the trigger)
 computed each SCT cycle by a task policy (:mod:`sctlearn.sim.runner`). The interface model
-degrades it the way a real interface does (SPEC "Reference parameters", all seeded):
+degrades it the way a real interface does (the reference parameters of docs/sim.md, all seeded):
 
 * ``spacemouse`` — precise: ≈ 0.2 s reaction delay, 3 % noise, a slowly varying direction
   error of at most ±10°, reliable trigger after the same delay;
@@ -54,11 +54,11 @@ class UserParams:
     Attributes
     ----------
     delay_s : float
-        Reaction delay of the interface output, s (SPEC: ≈ 0.2 s).
+        Reaction delay of the interface output, s (reference: ≈ 0.2 s).
     noise : float
-        Gaussian σ per axis as a fraction of the command's magnitude (SPEC: 3 %).
+        Gaussian σ per axis as a fraction of the command's magnitude (reference: 3 %).
     direction_error_deg : float
-        Bound of the slowly varying direction error, degrees (SPEC: ±10°).
+        Bound of the slowly varying direction error, degrees (reference: ±10°).
     vision_sigma_m : float
         The person's own error in judging where things are, m (σ, per object, per trial).
     speed : float
@@ -81,7 +81,7 @@ class UserParams:
 
 @dataclass(frozen=True)
 class SpaceMouseParams(UserParams):
-    """A 3-axis joystick user (SPEC "spacemouse"); defaults are the SPEC reference values."""
+    """A 3-axis joystick user ("spacemouse" in docs/sim.md); defaults: the reference values."""
 
     @classmethod
     def sample(cls, rng: np.random.Generator) -> SpaceMouseParams:
@@ -99,22 +99,22 @@ class SpaceMouseParams(UserParams):
 
 @dataclass(frozen=True)
 class EmgParams(UserParams):
-    """An EMG decoder user (SPEC "EMG", thesis §3.3.1); defaults are the SPEC values.
+    """An EMG decoder user ("EMG" in docs/sim.md, thesis §3.3.1); defaults are the reference values.
 
     Attributes
     ----------
     lowpass_hz : float
-        Bandwidth of the decoded command, Hz (SPEC 1.5 Hz).
+        Bandwidth of the decoded command, Hz (reference 1.5 Hz).
     threshold : float
-        Activity threshold; below it an axis reads zero (SPEC 0.15).
+        Activity threshold; below it an axis reads zero (reference 0.15).
     dropout_rate : float
-        Rate at which 0.5 s dropouts start, 1/s (SPEC 5 %/s).
+        Rate at which 0.5 s dropouts start, 1/s (reference 5 %/s).
     dropout_s : float
         Length of a dropout, s.
     trigger_reliability : float
-        Probability that a trigger attempt is decoded (SPEC 95 %).
+        Probability that a trigger attempt is decoded (reference 95 %).
     trigger_latency_s : float
-        Latency of the decoded trigger, s (SPEC 0.5 s).
+        Latency of the decoded trigger, s (reference 0.5 s).
     levels : int
         Distinct command magnitudes per axis direction the decoder gives (the output is
         quantised to ``k / levels``): the interface's limited discrete commands. Assumption:
@@ -160,12 +160,12 @@ class EmgParams(UserParams):
 
 @dataclass(frozen=True)
 class DirectParams:
-    """Mode switching of the direct-control user (SPEC "direct", §3.4.4).
+    """Mode switching of the direct-control user ("direct" in docs/sim.md, §3.4.4).
 
     Attributes
     ----------
     switch_s : tuple of float
-        Range of the time one mode switch costs, s (SPEC 1–2 s).
+        Range of the time one mode switch costs, s (reference 1–2 s).
     notice_force : float
         Lateral force at which the user notices a strain while pulling, N.
     """
@@ -247,7 +247,7 @@ class UserModel:
 
 
 class SpaceMouseUser(UserModel):
-    """Precise 3-axis joystick user (SPEC: 0.2 s delay, 3 % noise, ±10° direction error)."""
+    """Precise 3-axis joystick user (reference: 0.2 s delay, 3 % noise, ±10° direction error)."""
 
     name = "spacemouse"
 
@@ -315,7 +315,7 @@ class EmgUser(UserModel):
 
 
 class DirectUser:
-    """A user in direct control: the interface model without a skill (SPEC "direct").
+    """A user in direct control: the interface model without a skill ("direct" in docs/sim.md).
 
     Wraps an interface model (default: spacemouse), so the direct user carries the same
     imperfections as in shared control (reaction delay, noise, direction error; the EMG
@@ -405,7 +405,7 @@ def make_user(
 ) -> UserModel:
     """Interface model by name (``spacemouse``, ``emg``; ``direct`` gives a spacemouse).
 
-    ``params`` is one trial's person (:func:`sample_params`); default: the SPEC values.
+    ``params`` is one trial's person (:func:`sample_params`); default: the reference values.
     """
     if name in ("spacemouse", "direct"):
         return SpaceMouseUser(seed, dt, params)  # type: ignore[arg-type]

@@ -1,4 +1,4 @@
-"""Kitchen worlds with articulated objects, contacts, grasping and liquid (SPEC "Simulated EDAN").
+"""Kitchen worlds with articulated objects, contacts, grasping and liquid (docs/sim.md).
 
 A world file (``library/worlds/*.yaml``) names the wheelchair start, the user (mouth frame),
 the virtual workspace boundaries (§3.4.2) and object instances of object-database classes. It

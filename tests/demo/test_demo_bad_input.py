@@ -1,4 +1,4 @@
-"""Bad input of ``sctlearn demo``: one ``error:`` line, nothing touched (issue 15)."""
+"""Bad input of ``sctlearn demo``: one ``error:`` line, nothing touched."""
 
 from __future__ import annotations
 

@@ -1,9 +1,9 @@
 """Accuracy of the fitter at its DEFAULT settings (M = 20, ``inside`` projection of volumes,
 BIC suggestion) on synthetic ground truth with 2 mm / 1° noise.
 
-Limits are those of issue 12: axis / normal < 1° (cylinder < 2°), position < 3 mm, radius
+Limits are the accuracy goals: axis / normal < 1° (cylinder < 2°), position < 3 mm, radius
 < 3 mm, cone apex < 5 mm, aperture < 2°, orientation < 1°; the funnel's mouth radius within
-1 cm (not among the issue's figures). Cases: ``make_segment`` (5 demonstrations per segment;
+1 cm (not among the goals). Cases: ``make_segment`` (5 demonstrations per segment;
 volumes followed along the wall) and ``make_approach`` (one recording of approach strokes
 filling the solid). The default suite runs one case per generator and class; the slow test
 runs the 102-case study.

@@ -52,7 +52,7 @@ def test_bundled_pull_door_lift(suggested):
 @pytest.mark.xfail(
     strict=True,
     reason="the same tube has a fixed orientation and is straight to ~1 cm: with the model's "
-    "residual scale (needed on real tracks) Prismatic has the lowest BIC (issue 12: not met)",
+    "residual scale (needed on real tracks) Prismatic has the lowest BIC (goal not met)",
 )
 def test_bundled_drawer_approach_surface_is_not_prismatic(suggested):
     assert suggested["approach"]["suggested"]["surface"] != "Prismatic"

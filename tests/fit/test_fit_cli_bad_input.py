@@ -1,4 +1,4 @@
-"""Every bad input of issue 5 through ``sctlearn fit``: skipped models with their reason in
+"""Every bad input of the fitter through ``sctlearn fit``: skipped models with their reason in
 the text and JSON output, or one ``error:`` line (exit 2, no traceback). Library-level tests
 of the same inputs are in ``test_fit_core.py``."""
 

@@ -282,7 +282,7 @@ def test_noise_estimate_recovers_the_generator_noise():
 
 
 def test_models_describe_geometry_and_fit_model_fits_them():
-    """Issue 10 item 4: no constraints -> fit import, no fit() overwriting a model's state;
+    """No constraints -> fit import, no fit() overwriting a model's state;
     the models do not claim the scikit-learn estimator contract."""
     import subprocess
     import sys

@@ -63,7 +63,7 @@ def _sturm(datasets_dir, kind):
     strict=True,
     reason="BIC at the tracks' noise (0.5 mm from second differences): 4 of the 8 drawer "
     "tracks bow 1-2 cm sideways over their 46 cm travel, so Plane or ArcCircle explain them "
-    "better than Line (issue 12: not met)",
+    "better than Line (goal not met)",
 )
 def test_real_drawers_suggest_prismatic_or_line(datasets_dir):
     files, demos = _sturm(datasets_dir, "drawer")

@@ -1,4 +1,4 @@
-"""Mutation fuzzing of the documents and recordings sctlearn reads (issue: typed errors
+"""Mutation fuzzing of the documents and recordings sctlearn reads (typed errors
 under fuzzing). Each test counts exceptions that are not :class:`SctlearnError` and asserts
 there are none; a failing case prints its index, reproduced by ``np.random.default_rng([seed,
 index])``."""

@@ -1,4 +1,4 @@
-"""Every bad input of issue 2 gives its typed error with a one-line message (or a warning)."""
+"""Every bad input of the readers gives its typed error with a one-line message (or a warning)."""
 
 from __future__ import annotations
 

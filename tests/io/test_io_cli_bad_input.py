@@ -1,4 +1,4 @@
-"""Every bad input of issue 2 through the CLI: one ``error:`` line, exit 2, no traceback.
+"""Every bad input of the readers through the CLI: one ``error:`` line, exit 2, no traceback.
 
 The library-level tests (typed error + message) are in ``test_io_bad_input.py``; here the
 same files go through ``sctlearn segment`` (which loads demonstrations with the shared

@@ -1,4 +1,4 @@
-"""Every malformed-skill class of issue 3 through the CLI.
+"""Every malformed-skill class through the CLI.
 
 ``sctlearn validate FILE --json`` reports each error with its path (exit 1), and commands
 that load the skill (``show``) print exactly one ``error:`` line on stderr (exit 2, no

@@ -1,4 +1,4 @@
-"""Typed runtime events (issue 10 item 8): one frozen class per kind, readable as the dicts
+"""Typed runtime events: one frozen class per kind, readable as the dicts
 they replace; correction mode parses its mapping once."""
 
 from __future__ import annotations

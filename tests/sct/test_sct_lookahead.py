@@ -1,6 +1,6 @@
 """Look-ahead questions are pure (STYLE §15): the answer depends only on the arguments.
 
-Regression test of issue 10 item 1: frames used to be resolved through a mutable
+Regression test: frames used to be resolved through a mutable
 ``FrameContext.ee`` that ``project``, ``frame_pose`` and the predicates overwrote, so a
 ``preview`` gave a different E_SCT after an unrelated ``frame_pose`` call.
 """
@@ -26,7 +26,7 @@ def kworld() -> WorldModel:
 
 
 def _grasped_skill() -> dict:
-    """The issue's one-state skill: translation input, DoF fix in the grasped object's frame."""
+    """A one-state skill: translation input, DoF fix in the grasped object's frame."""
     return {
         "schema_version": 1,
         "name": "probe",
@@ -70,7 +70,7 @@ def _expected_preview(
 
 
 def test_preview_does_not_depend_on_an_earlier_frame_pose(kworld) -> None:
-    """The issue's scenario: preview, frame_pose at another pose, preview again."""
+    """The scenario: preview, frame_pose at another pose, preview again."""
     inst, ee = _grasped_instance(kworld)
     H = ee.copy()
     H[:3, 3] += [0.06, 0.0, 0.0]  # 6 cm from the start

@@ -1,4 +1,4 @@
-"""Batched look-ahead (issue 13 item 1): ``preview_batch`` and ``project_batch`` equal their
+"""Batched look-ahead: ``preview_batch`` and ``project_batch`` equal their
 one-pose versions, for every state of every library skill, and change nothing."""
 
 from __future__ import annotations

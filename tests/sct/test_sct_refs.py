@@ -1,4 +1,4 @@
-"""Typed keyword values of explicit models (issue 10 item 2): one frozen class per kind, the
+"""Typed keyword values of explicit models: one frozen class per kind, the
 model-specific forms registered per model, errors naming the model being built."""
 
 from __future__ import annotations

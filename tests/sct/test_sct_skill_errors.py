@@ -1,4 +1,4 @@
-"""Every malformed-skill class gives a path-qualified one-line error (issue 3, bad input)."""
+"""Every malformed-skill class gives a path-qualified one-line error (bad input)."""
 
 from __future__ import annotations
 

@@ -261,7 +261,7 @@ def make_demos(
     """Sample ``n_demos`` human-like demonstrations of ``spec`` (see module docstring).
 
     ``noise`` (m), ``rot_noise`` (rad per axis) and ``force_noise`` (N per axis) are the
-    standard deviations of the white measurement noise; the issue-11 figures use 2 mm,
+    standard deviations of the white measurement noise; the figures of docs/segment.md use 2 mm,
     1° (``deg2rad(1)/√3`` per axis) and 1 N.
     """
     demos, bounds = [], []

@@ -1,6 +1,6 @@
 """Accuracy of the segmentation on seeded synthetic demonstrations with known boundaries.
 
-Issue 6: >= 95 % of the true boundaries within +-3 % of the demo duration, <= 5 % spurious,
+Goal: >= 95 % of the true boundaries within +-3 % of the demo duration, <= 5 % spurious,
 under +-30 % speed variation, pauses and 2 mm noise; open drawer gives its four segments.
 """
 

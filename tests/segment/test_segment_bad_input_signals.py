@@ -1,4 +1,4 @@
-"""Issue 11 bad inputs: a constant or zero wrench (warning naming the demo; its contact signals
+"""Bad signal inputs: a constant or zero wrench (warning naming the demo; its contact signals
 off, the other demos keep theirs), demos of different tasks mixed (the outlier warning names
 them), and a ``--method`` whose signal the demos lack (a named one-line error)."""
 

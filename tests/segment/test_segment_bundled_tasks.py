@@ -1,4 +1,4 @@
-"""Issue 11: every bundled task (``demos/<task>``, each in its object's frame) segmented with
+"""Every bundled task (``demos/<task>``, each in its object's frame) segmented with
 ``auto`` against the simulator's ``truth.json``.
 
 How phases count (docs/segment.md, "How phases count"): a phase in which the hand holds

@@ -1,4 +1,4 @@
-"""Every bad input of issue 6 through ``sctlearn segment``: one ``error:`` line (exit 2, no
+"""Every bad input of segmentation through ``sctlearn segment``: one ``error:`` line (exit 2, no
 traceback) or a ``warning:`` line naming the demo. Library-level tests of the same inputs are
 in ``test_segment_inputs.py``."""
 

@@ -1,4 +1,4 @@
-"""Alignment properties and the bad inputs of issue 6 (type and message of each)."""
+"""Alignment properties and the bad inputs of segmentation (type and message of each)."""
 
 from __future__ import annotations
 

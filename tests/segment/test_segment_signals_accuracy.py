@@ -1,4 +1,4 @@
-"""Issue 11: accuracy per signal and for ``auto`` on the synthetic generator with ±30 % speed,
+"""Accuracy per signal and for ``auto`` on the synthetic generator with ±30 % speed,
 pauses, 2 mm / 1° / 1 N noise, short (1-4 cm) in-contact strokes and pure rotations.
 
 Goal: ≥ 95 % of the true boundaries within ±3 % of the demo duration, ≤ 5 % spurious.

@@ -1,6 +1,6 @@
 """Contact segmentation of the labelled rim-wiping demonstrations (N. Figueroa, ../shared).
 
-Issue 6: the wipe-phase boundaries (reach -> wipe, wipe -> retract) must be found within
+Goal: the wipe-phase boundaries (reach -> wipe, wipe -> retract) must be found within
 +-3 % of each demo's duration.
 """
 

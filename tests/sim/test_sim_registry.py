@@ -1,4 +1,4 @@
-"""Issue 10 items 5–7 in the simulator: one world model, a task registry, configuration."""
+"""The simulator: one world model, a task registry, configuration."""
 
 from __future__ import annotations
 

@@ -35,7 +35,7 @@ def _runner() -> CliRunner:
     ],
 )
 def test_library_skills_succeed_in_the_kitchen(skill, key, lo):
-    # the nominal trial: SPEC user, the world file's start pose, exact perception
+    # the nominal trial: reference user, the world file's start pose, exact perception
     rep = run_trials(skill, "kitchen", "spacemouse", trials=1, seed=0, vary=False)
     t = rep.trials[0]
     assert t.success, t
@@ -306,7 +306,7 @@ def test_library_worlds_follow_the_library_dir(tmp_path, monkeypatch):
         resolve_world("nowhere")
 
 
-# ---------------------------------------------------------------- direct control per SPEC
+# ---------------------------------------------------------------- direct control per docs/sim.md
 def _direct_drawer(inner, notice_force=float("inf"), seed=5):
     from sctlearn.sim.engine import EdanSim
     from sctlearn.sim.runner import _prepare

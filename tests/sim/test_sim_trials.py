@@ -1,4 +1,4 @@
-"""Issue 16: trials are samples, users are not oracles, the simulator can fail a skill."""
+"""Trials are samples, users are not oracles, the simulator can fail a skill."""
 
 from __future__ import annotations
 
