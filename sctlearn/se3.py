@@ -88,7 +88,7 @@ def check_poses(
     on_error : {"raise", "warn"}
         What a failed rigidity check does: raise :class:`DataError`, or warn with
         :class:`~sctlearn.errors.DataWarning` and return the poses unchanged (measured,
-        noisy data, STYLE §6). Shape and finiteness problems always raise.
+        noisy data). Shape and finiteness problems always raise.
 
     Raises
     ------
@@ -260,7 +260,7 @@ def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
     The angle is ``atan2(‖v‖/2, (tr R − 1)/2)`` with ``v`` the axial vector of ``R − Rᵀ``
     (accurate near 0 and π). The axis is ``v/‖v‖`` except near π (cos θ < −0.9), where it is
     the dominant column of the symmetric part ``(R + Rᵀ)/2 − cos θ·I = (1 − cos θ)·a aᵀ``,
-    signed by ``v``. The branches are mutually exclusive masks (STYLE §2). At exactly π the
+    signed by ``v``. The branches are mutually exclusive masks. At exactly π the
     sign of the axis is arbitrary (both vectors are logarithms).
     """
     R_arr = np.asarray(R, dtype=np.float64)

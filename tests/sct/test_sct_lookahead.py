@@ -1,4 +1,4 @@
-"""Look-ahead questions are pure (STYLE §15): the answer depends only on the arguments.
+"""Look-ahead questions are pure: the answer depends only on the arguments.
 
 Regression test: frames used to be resolved through a mutable
 ``FrameContext.ee`` that ``project``, ``frame_pose`` and the predicates overwrote, so a
