@@ -1,4 +1,4 @@
-"""``kmp`` active constraints in skill files (issue 14 item 7): a generalized cylinder grown
+"""``kmp`` active constraints and input mappings in skill files: a generalized cylinder grown
 from a KMP fitted on the bundled ``demos/pick_cup`` approach segment, expressed in the target
 entity's object frame; parsing, schema, validation, rendering, runtime projection, batched ==
 looped, and bad inputs as one-line errors."""
