@@ -4,7 +4,7 @@ The SCT step (§4.5) handles one pose at 30 Hz; the batched functions of :mod:`s
 pay numpy's per-call cost of masks and broadcasting on ``(1, 4, 4)`` arrays. These helpers do
 the same maths on one ``(4, 4)`` pose with scalar arithmetic (the SO(3) logarithm is
 :func:`sctlearn._rotations.rot_log1`); ``tests/sct/test_sct_fast.py`` checks them against the
-batched reference functions (parity test, STYLE.md).
+batched reference functions (a parity test compares them).
 """
 
 from __future__ import annotations

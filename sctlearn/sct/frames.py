@@ -338,7 +338,7 @@ class FrameContext:
     Notes
     -----
     ``EE`` — the pose being processed in the pipeline — is never stored: every lookup takes it
-    as the argument ``ee`` (STYLE §15), so a question about one pose cannot change the answer
+    as the argument ``ee`` (no hidden state in look-ahead), so a question about one pose cannot change the answer
     to the next.
     """
 
