@@ -338,8 +338,8 @@ class FrameContext:
     Notes
     -----
     ``EE`` — the pose being processed in the pipeline — is never stored: every lookup takes it
-    as the argument ``ee`` (no hidden state in look-ahead), so a question about one pose cannot change the answer
-    to the next.
+    as the argument ``ee`` (no hidden state in look-ahead), so a question about one pose
+    cannot change the answer to the next.
     """
 
     def __init__(
