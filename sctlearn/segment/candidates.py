@@ -157,8 +157,11 @@ class PathCurvature:
     curvature: NDArray[np.float64]
 
 
-def _arc_nodes(p: NDArray[np.float64], step: float) -> NDArray[np.intp]:
-    """Indices where the path has moved ``step`` from the previous node (loop per node)."""
+def _arc_nodes(p: NDArray[np.float64], step: float, split: int | None = None) -> NDArray[np.intp]:
+    """Indices where the path has moved ``step`` from the previous node (loop per node).
+
+    With ``split``, the distance is ``‖Δ[:split]‖ + ‖Δ[split:]‖`` (eq. 6.1 on a combined
+    ``[p, α ρ]`` path), else the Euclidean norm of the whole row."""
     n = p.shape[0]
     idx = [0]
     i = 0
@@ -168,7 +171,13 @@ def _arc_nodes(p: NDArray[np.float64], step: float) -> NDArray[np.intp]:
         found = -1
         while j0 < n:
             j1 = min(n, j0 + chunk)
-            d = np.linalg.norm(p[j0:j1] - p[i], axis=1)
+            diff = p[j0:j1] - p[i]
+            if split is None:
+                d = np.linalg.norm(diff, axis=1)
+            else:
+                d = np.linalg.norm(diff[:, :split], axis=1) + np.linalg.norm(
+                    diff[:, split:], axis=1
+                )
             hit = np.flatnonzero(d >= step)
             if hit.size:
                 found = j0 + int(hit[0])

@@ -37,7 +37,7 @@ from scipy.signal import find_peaks
 from sctlearn import se3
 from sctlearn.errors import SegmentationError
 from sctlearn.io.demonstration import Demonstration
-from sctlearn.segment.candidates import Candidate, pose_speed, slowest_middle
+from sctlearn.segment.candidates import Candidate, _arc_nodes, pose_speed, slowest_middle
 from sctlearn.segment.noise import (
     sigma_samples,
     smooth,
@@ -88,27 +88,7 @@ def _accumulated_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _nodes(X: NDArray[np.float64], step: float) -> NDArray[np.intp]:
     """Indices where ``X`` has moved ``step`` (eq. 6.1 distance) from the previous node."""
-    n = X.shape[0]
-    idx = [0]
-    i = 0
-    chunk = 256
-    while i < n - 1:
-        j0 = i + 1
-        found = -1
-        while j0 < n:
-            j1 = min(n, j0 + chunk)
-            diff = X[j0:j1] - X[i]
-            d = np.linalg.norm(diff[:, :3], axis=1) + np.linalg.norm(diff[:, 3:], axis=1)
-            hit = np.flatnonzero(d >= step)
-            if hit.size:
-                found = j0 + int(hit[0])
-                break
-            j0 = j1
-        if found < 0:
-            break
-        idx.append(found)
-        i = found
-    return np.asarray(idx, dtype=np.intp)
+    return _arc_nodes(X, step, split=3)
 
 
 def pose_path(
