@@ -80,6 +80,13 @@ class SimStatus:
     safety_stop: bool = False
     extra: dict = field(default_factory=dict)
 
+    @classmethod
+    def at_rest(
+        cls, ee: NDArray[np.float64], q: NDArray[np.float64], chair: NDArray[np.float64]
+    ) -> SimStatus:
+        """The status before the first period: every EE pose ``ee``, no wrench, ``t = 0``."""
+        return cls(0.0, ee.copy(), ee.copy(), ee.copy(), np.zeros(6), q.copy(), chair.copy())
+
 
 class EdanSim:
     """Simulated EDAN in a :class:`~sctlearn.sim.world.SimWorld`.
@@ -169,15 +176,7 @@ class EdanSim:
         self.safety_stops = 0
         self.max_force = 0.0
         self.desired = ee.copy()
-        self.status = SimStatus(
-            0.0,
-            ee.copy(),
-            ee.copy(),
-            ee.copy(),
-            np.zeros(6),
-            self.ctrl.q.copy(),
-            self.ctrl.chair.copy(),
-        )
+        self.status = SimStatus.at_rest(ee, self.ctrl.q, self.ctrl.chair)
 
     def place(self, ee2world: NDArray[np.float64], iterations: int = 60) -> NDArray[np.float64]:
         """Move the arm (without simulated time passing) to ``ee2world``; returns the reached pose.

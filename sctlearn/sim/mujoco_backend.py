@@ -324,15 +324,7 @@ class MujocoSim(EdanSim):
         ee = self._ee()
         self.interp.reset(ee)
         self.desired = ee.copy()
-        self.status = SimStatus(
-            0.0,
-            ee.copy(),
-            ee.copy(),
-            ee.copy(),
-            np.zeros(6),
-            self.ctrl.q.copy(),
-            self.ctrl.chair.copy(),
-        )
+        self.status = SimStatus.at_rest(ee, self.ctrl.q, self.ctrl.chair)
 
     def _ee(self) -> NDArray[np.float64]:
         d = self.data
