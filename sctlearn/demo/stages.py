@@ -12,8 +12,6 @@ skill to compare with).
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,19 +105,9 @@ def demos_dir() -> Path:
     install ships it under ``<prefix>/share/sctlearn/demos``. The environment variable
     ``SCTLEARN_DEMOS`` overrides both.
     """
-    override = os.environ.get("SCTLEARN_DEMOS")
-    if override:
-        return Path(override)
-    import sctlearn
+    from sctlearn._paths import data_dir
 
-    checkout = Path(sctlearn.__file__).resolve().parent.parent / "demos"
-    if checkout.is_dir():
-        return checkout
-    for prefix in (sys.prefix, sys.base_prefix):
-        installed = Path(prefix) / "share" / "sctlearn" / "demos"
-        if installed.is_dir():
-            return installed
-    return checkout
+    return data_dir("demos", "SCTLEARN_DEMOS")
 
 
 def parse_tasks(tasks: str | Sequence[str | DemoTask] | None) -> list[DemoTask]:

@@ -46,22 +46,9 @@ def library_dir() -> Path:
     install ships it under ``<prefix>/share/sctlearn/library`` (``pyproject.toml``
     ``data-files``). The environment variable ``SCTLEARN_LIBRARY`` overrides both.
     """
-    import os
-    import sys
+    from sctlearn._paths import data_dir
 
-    import sctlearn
-
-    override = os.environ.get("SCTLEARN_LIBRARY")
-    if override:
-        return Path(override)
-    checkout = Path(sctlearn.__file__).resolve().parent.parent / "library"
-    if checkout.is_dir():
-        return checkout
-    for prefix in (sys.prefix, sys.base_prefix):
-        installed = Path(prefix) / "share" / "sctlearn" / "library"
-        if installed.is_dir():
-            return installed
-    return checkout
+    return data_dir("library", "SCTLEARN_LIBRARY")
 
 
 def read_text(path: Path) -> str:
