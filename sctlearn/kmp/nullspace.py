@@ -43,6 +43,7 @@ __all__ = [
     "displacement_action",
     "Adaptation",
     "modulation_for_displacement",
+    "mean_response",
     "DIRECTION_STEP",
 ]
 
@@ -233,6 +234,16 @@ class Adaptation:
     (decorrelated by default, eq. 7.8). Commands with NaN or inf are ignored with a warning
     and leave the model unchanged.
 
+    ``units`` says what the integrated command ``u⊥·dt`` is: ``"modulation"`` — the ξ̂ of
+    eq. 7.4 itself (the soft projector of eq. 7.3 then scales its effect by the local
+    variance, so with demonstrations a few millimetres apart ξ̂ must be of order 10⁴ to move
+    the mean by centimetres); ``"displacement"`` — the wanted displacement of the mean at ŝ in
+    output units (metres), converted to ξ̂ by the response of the mean at ŝ to a unit
+    modulation under the pattern (:meth:`response`). The shape of the deformation around ŝ
+    stays the one the projector and the pattern give; only its amplitude at ŝ is normalised.
+    A joystick held for one second at a hand speed of 0.05 m/s then moves the directrix
+    by 5 cm at ŝ.
+
     Parameters
     ----------
     model : KMP
@@ -243,6 +254,8 @@ class Adaptation:
     decorrelate : bool
     n_grid : int
         Samples of the original directrix (for its tangent and speed).
+    units : {"modulation", "displacement"}
+        What ``u⊥·dt`` is (see above).
 
     Attributes
     ----------
@@ -259,9 +272,14 @@ class Adaptation:
         pattern: str | Pattern = "single",
         decorrelate: bool = True,
         n_grid: int = 201,
+        units: str = "modulation",
     ) -> None:
         from sctlearn.kmp.kmp import check_phase
 
+        if units not in ("modulation", "displacement"):
+            raise ModelError(f"units must be 'modulation' or 'displacement', got {units!r}")
+        self.units = units
+        self.n_steps = 0
         self.model = model.copy()
         self.pattern = _pattern(pattern)
         self.decorrelate = bool(decorrelate)
@@ -292,15 +310,65 @@ class Adaptation:
             self.s_hat = float(np.clip(self.s_hat + ds, 0.0, 1.0))
         if not np.any(perp):
             return False
-        s, xi = pattern_actions(self.s_hat, perp * dt, self.pattern)
+        xi_c = perp * dt
+        if self.units == "displacement":
+            xi_c = self.modulation_for(xi_c)
+        s, xi = pattern_actions(self.s_hat, xi_c, self.pattern)
         self.model.add_actions(s, xi, decorrelate=self.decorrelate)
+        self.n_steps += 1
         return True
+
+    def response(self, s_center: float | None = None) -> NDArray[np.float64]:
+        """:func:`mean_response` of this session's model at ``s_center`` (default ŝ), (D, D)."""
+        s_c = self.s_hat if s_center is None else float(s_center)
+        return mean_response(self.model, s_c, self.pattern, decorrelate=self.decorrelate)
+
+    def modulation_for(self, displacement: npt.ArrayLike) -> NDArray[np.float64]:
+        """Centre modulation ξ̂ (D,) that moves the mean at ŝ by ``displacement`` (D,)."""
+        return _solve_response(self.response(), displacement, self.s_hat)
 
     def run(self, commands: npt.ArrayLike, dt: float) -> KMP:
         """Apply a sequence of commands (T, D) at a fixed ``dt``; return the adapted model."""
         for u in np.atleast_2d(np.asarray(commands, dtype=np.float64)):
             self.step(u, dt)
         return self.model
+
+
+def mean_response(
+    kmp: KMP, s_center: float, pattern: str | Pattern = "single", *, decorrelate: bool = True
+) -> NDArray[np.float64]:
+    """Change of the mean at ``s_center`` per unit centre modulation under ``pattern``, (D, D).
+
+    Column j is the displacement of the mean at ``s_center`` caused by ξ̂ = e_j. The mean is
+    linear in ξ̂ (eq. 7.3, 7.6–7.8), so this does not depend on actions already applied.
+    Decorrelated actions give a diagonal matrix from one correction solve; original ones need
+    D probes.
+    """
+    d = kmp.n_dims_
+    if decorrelate:
+        s_hat, xi_hat = pattern_actions(s_center, np.ones(d), pattern)
+        corr = action_correction(kmp, s_hat, xi_hat, np.ones(s_hat.size, dtype=bool))
+        k_c = kmp._k([s_center], s_hat)[0]  # (P,)
+        return np.diag(k_c @ xi_hat - kmp._k([s_center], kmp.s_)[0] @ corr)
+    resp = np.empty((d, d))
+    base = kmp.predict_mean([s_center])[0]
+    for j in range(d):
+        s_hat, xi_hat = pattern_actions(s_center, np.eye(d)[j], pattern)
+        probe = kmp.copy().add_actions(s_hat, xi_hat, decorrelate=False)
+        resp[:, j] = probe.predict_mean([s_center])[0] - base
+    return resp
+
+
+def _solve_response(
+    resp: NDArray[np.float64], displacement: npt.ArrayLike, s_center: float
+) -> NDArray[np.float64]:
+    target = np.asarray(displacement, dtype=np.float64).reshape(resp.shape[0])
+    try:
+        return np.linalg.solve(resp, target)
+    except np.linalg.LinAlgError:
+        raise ModelError(
+            f"the mean cannot be displaced at s={s_center:g} (null-space response singular)"
+        ) from None
 
 
 def modulation_for_displacement(
@@ -322,19 +390,5 @@ def modulation_for_displacement(
     -------
     ndarray, shape (D,)
     """
-    d = kmp.n_dims_
-    target = np.asarray(displacement, dtype=np.float64).reshape(d)
-    base = kmp.predict_mean([s_center])[0]
-    resp = np.empty((d, d))
-    for j in range(d):
-        e = np.zeros(d)
-        e[j] = 1.0
-        s_hat, xi_hat = pattern_actions(s_center, e, pattern)
-        probe = kmp.copy().add_actions(s_hat, xi_hat, decorrelate=decorrelate)
-        resp[:, j] = probe.predict_mean([s_center])[0] - base
-    try:
-        return np.linalg.solve(resp, target)
-    except np.linalg.LinAlgError:
-        raise ModelError(
-            f"the mean cannot be displaced at s={s_center:g} (null-space response singular)"
-        ) from None
+    resp = mean_response(kmp, s_center, pattern, decorrelate=decorrelate)
+    return _solve_response(resp, displacement, s_center)

@@ -212,6 +212,7 @@ class _Loader:
             None,
             over.description or base.description,
             over.path,
+            adaptation=over.adaptation or base.adaptation,
         )
 
     def sub_skill(

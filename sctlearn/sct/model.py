@@ -332,7 +332,9 @@ class State:
     """A state: parameters, input mappings, active constraints, transitions (§4.4.1).
 
     ``input_mapping`` is None when the file does not give one (so state import can tell
-    "not specified" from "no mapping").
+    "not specified" from "no mapping"). ``adaptation`` is the state's
+    :class:`~sctlearn.sct.adaptation.AdaptationSpec` (adaptation mode of its ``kmp``
+    constraint, §7.3.2) or None.
     """
 
     name: str
@@ -344,6 +346,7 @@ class State:
     import_skill: tuple[str, dict[str, str]] | None = None
     description: str = ""
     path: str = ""
+    adaptation: Any = None
 
     @property
     def mappings(self) -> tuple[InputMapping, ...]:
@@ -421,6 +424,14 @@ class Skill:
                 sd["input_mapping"] = [_plain(m.raw) for m in st.input_mapping]
             if st.active_constraints:
                 sd["active_constraints"] = [_plain(c.raw) for c in st.active_constraints]
+            if st.adaptation is not None:
+                a = st.adaptation
+                sd["adaptation"] = {
+                    "trigger": a.trigger,
+                    "hold": a.hold,
+                    "pattern": a.pattern,
+                    "decorrelate": a.decorrelate,
+                }
             sd["transitions"] = [
                 {"to": t.to, "predicates": [p.to_yaml() for p in t.predicates]}
                 for t in st.transitions

@@ -12,6 +12,7 @@ from typing import Any
 
 from sctlearn.errors import InputFileError
 from sctlearn.sct._issues import Issues
+from sctlearn.sct.adaptation import parse_adaptation
 from sctlearn.sct.expr import ExpressionError, parse_mapping_row
 from sctlearn.sct.frames import FrameSpec, parse_frame
 from sctlearn.sct.model import (
@@ -56,6 +57,7 @@ _STATE_KEYS = {
     "import_state",
     "import_skill",
     "description",
+    "adaptation",
 }
 _TRANSITION_KEYS = {"to", "predicates", "from"}
 _IM_KEYS = {
@@ -673,8 +675,18 @@ def _parse_state(name: str, s: Any, path: str, issues: Issues) -> State | None:
             )
     if imp_state and imp_skill:
         issues.error(path, "a state cannot have both import_state and import_skill")
+    adapt = parse_adaptation(s.get("adaptation"), f"{path}.adaptation", issues)
     return State(
-        name, params, ims, acs, trs, imp_state, imp_skill, str(s.get("description", "")), path
+        name,
+        params,
+        ims,
+        acs,
+        trs,
+        imp_state,
+        imp_skill,
+        str(s.get("description", "")),
+        path,
+        adaptation=adapt,
     )
 
 

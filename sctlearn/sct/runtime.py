@@ -16,14 +16,18 @@ instances and turns user commands ``u (3,)`` into SCT targets E_SCT, one call to
 
 A zero command produces no displacement; only an E_SCT outside a constraint is pulled back in,
 under the velocity limits. Target pose correction (§4.6) moves the bound target instance with
-the end-effector while :attr:`SkillInstance.correcting`.
+the end-effector while :attr:`SkillInstance.correcting`. In adaptation mode (§7.3.2,
+:mod:`sctlearn.sct.adaptation`) the commands reshape the active state's ``kmp`` constraint
+instead (:attr:`SkillInstance.adapting`).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,7 +35,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn.errors import DataError, SkillError, WorldError
+from sctlearn.errors import DataError, DataWarning, SkillError, WorldError
 from sctlearn.sct import status as ev
 from sctlearn.sct._fast import (
     euler_to_matrix,
@@ -48,7 +52,14 @@ from sctlearn.sct.active_constraint import (
     _Model,
     _TiltTowards,
 )
+from sctlearn.sct.adaptation import (
+    AdaptationEnd,
+    AdaptationSpec,
+    AdaptationStart,
+    write_new_model,
+)
 from sctlearn.sct.expr import parse_mapping_row
+from sctlearn.sct.feature import _reattach
 from sctlearn.sct.frames import FrameContext, FrameSpec
 from sctlearn.sct.input_mapping import _Mapping
 from sctlearn.sct.model import Predicate, Skill, Transition
@@ -79,6 +90,16 @@ class _CompiledState:
     max_force: dict[str, tuple[float, float]] | None
     limiter: Any = limit_velocity1
     synchronized: bool = False
+    adaptation: AdaptationSpec | None = None
+
+
+@dataclass
+class _AdaptSession:
+    """A running adaptation (§7.3.2): the constraint it reshapes and the KMP session."""
+
+    constraint: _KMPCylinder
+    session: Any  # sctlearn.kmp.nullspace.Adaptation
+    spec: AdaptationSpec
 
 
 #: Longest cycle time a step may integrate, s: beyond it a velocity limit no longer bounds
@@ -176,6 +197,11 @@ class SkillInstance:
             corr.get("mapping", ["tx", "ty", "tz", 0, 0, 0])
         )
         self._events: list[Event] = []
+        self._adapt: _AdaptSession | None = None
+        self._press_t = 0.0
+        self._press_long = False
+        #: model file (resolved) → the adapted file the skill now uses instead (§7.3.2)
+        self.adapted_models: dict[str, str] = {}
         self.ctx.ee_start_of_state = self.H.copy()
         self.ctx.ee_frame = self.H
         self.ctx.ee_measured = self.H
@@ -253,9 +279,9 @@ class SkillInstance:
             return cs
         st = self.skill.state(name)
         params = self.skill.parameters_of(name)
-        maps = [_Mapping(m, self.ctx) for m in st.mappings]
+        maps = [_Mapping(self._swapped_mapping(m), self.ctx) for m in st.mappings]
         cons: list[_Constraint] = []
-        for c in st.active_constraints:
+        for c in map(self._swapped_constraint, st.active_constraints):
             if c.kind == "dof":
                 cons.append(_DofFix(c, self.ctx))
             elif c.kind == "model":
@@ -285,6 +311,7 @@ class SkillInstance:
             cfg_name,
             cfg_params,
             dict(mf) if mf else None,
+            adaptation=st.adaptation,
         )
         if params.get("velocity_limit_mode", "independent") == "synchronized":
             cs.limiter = limit_velocity_sync1
@@ -588,13 +615,12 @@ class SkillInstance:
         u_arr = _as_commands(u, "step")
         if u_arr.shape != (3,):
             raise DataError(f"step: command u must have shape (3,), got {u_arr.shape}")
-        if not np.all(np.isfinite(u_arr)):
+        finite = bool(np.all(np.isfinite(u_arr)))
+        if not finite and self._adapt is None:
             raise DataError(f"step: command u must be finite, got {u_arr.tolist()}")
         _check_dt(dt, "step")
-        u_arr = np.clip(u_arr, -1.0, 1.0)
+        u_arr = np.clip(u_arr, -1.0, 1.0) if finite else np.full(3, np.nan)
         status = status or RobotStatus()
-        events = self._events
-        self._events = []
         wrench = (
             np.zeros(6) if status.wrench is None else np.asarray(status.wrench, dtype=np.float64)
         )
@@ -611,8 +637,9 @@ class SkillInstance:
             if status.ee_measured is None
             else se3.check_poses(status.ee_measured, "status.ee_measured")
         )
-        edge = bool(trigger) and not self._prev_trigger
-        self._prev_trigger = bool(trigger)
+        edge = self._trigger_edge(bool(trigger), dt)
+        events = self._events
+        self._events = []
         self.t += dt
         if self.done:
             return self._result(events)
@@ -620,6 +647,11 @@ class SkillInstance:
         if self.correcting:
             self._correct(u_arr, dt)
             return self._result(events)
+        if self._adapt is not None:
+            self._adapt_step(u_arr, dt)
+            return self._result(events)
+        if not np.all(np.isfinite(u_arr)):  # adaptation mode was left in this very step
+            u_arr = np.zeros(3)
 
         H_prev = self.H
         H_cand = self._pipeline(H_prev, u_arr, dt)
@@ -649,6 +681,31 @@ class SkillInstance:
                     events.append(ev.Blocked(state=self.state, to=tr.to, gap=gap, t=self.t))
                 self._blocked = True
         return self._result(events)
+
+    def _trigger_edge(self, trigger: bool, dt: float) -> bool:
+        """The trigger event of this step for the transitions (§4.4.4).
+
+        Normally the rising edge. In a state whose ``adaptation`` trigger is ``long_press``,
+        a press held for ``hold`` s toggles adaptation mode instead, and a shorter press fires
+        on its release.
+        """
+        rising = trigger and not self._prev_trigger
+        falling = self._prev_trigger and not trigger
+        self._prev_trigger = trigger
+        spec = self._cs.adaptation if self._adapt is None else self._adapt.spec
+        if self.done or spec is None or spec.trigger != "long_press":
+            return rising and self._adapt is None
+        if rising:
+            self._press_t, self._press_long = 0.0, False
+        if trigger:
+            self._press_t += dt
+            if self._press_t >= spec.hold - 1e-9 and not self._press_long and not self.correcting:
+                self._press_long = True
+                if self._adapt is None:
+                    self.start_adaptation()
+                else:
+                    self.stop_adaptation()
+        return falling and not self._press_long and self._adapt is None
 
     def _walls(
         self,
@@ -766,3 +823,175 @@ class SkillInstance:
         # move the target rigidly with the end-effector (rotation about the EE position)
         self.world.update_pose(iid, D @ self.world.pose(iid))
         self.H = H
+
+    # ------------------------------------------------------------------ §7.3.2
+    @property
+    def adapting(self) -> bool:
+        """True in adaptation mode (the commands reshape the state's ``kmp`` constraint)."""
+        return self._adapt is not None
+
+    @property
+    def adaptation(self) -> Any:
+        """The running :class:`~sctlearn.kmp.nullspace.Adaptation` session (its ``model`` is
+        the KMP as adapted so far, ``s_hat`` the selection), or None."""
+        return None if self._adapt is None else self._adapt.session
+
+    def _swapped_constraint(self, c: Any) -> Any:
+        new = self.adapted_models.get(_resolved(c.model_file)) if c.kind == "kmp" else None
+        return c if new is None else replace(c, model_file=new)
+
+    def _swapped_mapping(self, m: Any) -> Any:
+        new = self.adapted_models.get(_resolved(m.kmp.model_file)) if m.kmp else None
+        return m if new is None else replace(m, kmp=replace(m.kmp, model_file=new))
+
+    def start_adaptation(self, constraint: int | None = None, s_hat: float | None = None) -> None:
+        """Enter adaptation mode on a ``kmp`` constraint of the active state (§7.3.2, Fig. 7.4).
+
+        Until :meth:`stop_adaptation`, :meth:`step` does not assist, move along the skill or
+        fire transitions: a command ``u`` (user frame, unit-less) is taken as a velocity
+        ``k_trans·u`` of the directrix (m/s), expressed in the model's frame and applied by
+        :class:`~sctlearn.kmp.nullspace.Adaptation` (``units="displacement"``): its part
+        along the original directrix moves the selection ŝ, its part across it (nullified
+        when smaller, §7.4.2) displaces the mean at ŝ through null-space actions (eq. 7.4,
+        7.6/7.8) under the state's ``adaptation.pattern``. E_SCT follows the adapted
+        directrix point at ŝ under the velocity limits, orientation kept. A command with NaN
+        or inf is ignored with a :class:`~sctlearn.errors.DataWarning`, the model unchanged.
+
+        Parameters
+        ----------
+        constraint : int, optional
+            Index in the state's ``active_constraints`` (default: its first ``kmp`` one).
+        s_hat : float, optional
+            Initial selection in [0, 1] (default: the phase of the directrix sample closest to
+            the feature frame).
+
+        Raises
+        ------
+        SkillError
+            No ``kmp`` constraint there, the skill has ended, or target correction is on.
+        """
+        from sctlearn.kmp.nullspace import Adaptation
+
+        if self.done or self.correcting:
+            why = "has ended" if self.done else "is in target correction mode"
+            raise SkillError(f"skill {self.skill.name!r} {why}: cannot enter adaptation mode")
+        if self._adapt is not None:
+            return
+        cons = self._cs.constraints
+        if constraint is None:
+            kmp = [c for c in cons if isinstance(c, _KMPCylinder)]
+        else:
+            ok = isinstance(constraint, int) and 0 <= constraint < len(cons)
+            kmp = [cons[constraint]] if ok and isinstance(cons[constraint], _KMPCylinder) else []
+        if not kmp:
+            which = "" if constraint is None else f" at index {constraint!r}"
+            raise SkillError(
+                f"state {self.state!r} of skill {self.skill.name!r} has no kmp active "
+                f"constraint{which} to adapt"
+            )
+        con = kmp[0]
+        spec = self._cs.adaptation or AdaptationSpec()
+        if s_hat is None:
+            F = con.feature.of(self.H)
+            _, F_loc = con._local(F, self.H)
+            s_hat = float(con.cylinder.phase_of(F_loc[:3, 3][None])[0])
+        session = Adaptation(
+            con.model.kmp,
+            s_hat=s_hat,
+            pattern=spec.pattern,
+            decorrelate=spec.decorrelate,
+            units="displacement",
+        )
+        self._adapt = _AdaptSession(con, session, spec)
+        self._events.append(
+            AdaptationStart(
+                state=self.state, model=con.ac.model_file, s_hat=session.s_hat, t=self.t
+            )
+        )
+
+    def stop_adaptation(self, out: str | Path | None = None) -> str:
+        """Leave adaptation mode; write the adapted model as a new file and go on with it.
+
+        The file is ``out`` or, by default, ``<stem>.adapted-<n>.kmp.npz`` beside the
+        original (smallest free ``n``; :func:`~sctlearn.sct.adaptation.write_new_model`:
+        atomic, never overwriting). Every ``kmp`` constraint and KMP input mapping of the skill
+        that used the original file uses the new one from now on (the active state's at once,
+        other states when entered). Nothing is written when no command changed the model.
+
+        Returns
+        -------
+        str
+            The model file the skill now uses (the original when nothing changed).
+
+        Raises
+        ------
+        InputFileError
+            ``out`` exists, or the folder cannot be written (adaptation mode is left, the
+            skill keeps the original model).
+        """
+        a = self._adapt
+        if a is None:
+            return ""
+        self._adapt = None
+        con = a.constraint
+        original = con.ac.model_file
+        written = a.session.n_steps > 0
+        path = original
+        if written:
+            meta = dict(con.model.meta)
+            meta["adapted_from"] = Path(original).name
+            meta["adaptation"] = {
+                "skill": self.skill.name,
+                "state": self.state,
+                "updates": a.session.n_steps,
+                "pattern": a.spec.pattern,
+                "decorrelate": a.spec.decorrelate,
+            }
+            adapted = replace(con.model, kmp=a.session.model, meta=meta)
+            path = str(write_new_model(adapted, original, out))
+            for k, v in list(self.adapted_models.items()):
+                if v == original:
+                    self.adapted_models[k] = path
+            self.adapted_models[_resolved(original)] = path
+            self._compiled = {}
+            self._cs = self._compile(self.state)
+        self._events.append(
+            AdaptationEnd(
+                state=self.state,
+                original=original,
+                model=path,
+                written=written,
+                n_updates=a.session.n_steps,
+                t=self.t,
+            )
+        )
+        return path
+
+    def _adapt_step(self, u: NDArray[np.float64], dt: float) -> None:
+        a = self._adapt
+        assert a is not None
+        cs = self._cs
+        con = a.constraint
+        if not np.all(np.isfinite(u)):
+            warnings.warn(
+                "adaptation: a user command with NaN or inf was ignored (model unchanged)",
+                DataWarning,
+                stacklevel=3,
+            )
+        else:
+            v = self.world.user2world[:3, :3] @ (u * cs.k_trans)  # m/s, world
+            Ref = None if con.ac.reference is None else self.ctx.pose(con.ac.reference, self.H)
+            v_loc = v if Ref is None else Ref[:3, :3].T @ v
+            a.session.step(v_loc, dt)
+        # E_SCT follows the adapted directrix point at ŝ (feature frame moved, orientation kept)
+        p = a.session.model.predict_mean([a.session.s_hat])[0]
+        F = con.feature.of(self.H)
+        F_new = F.copy()
+        R, _ = con._local(F, self.H)
+        F_new[:3, 3] = p if R is None else R[:3, :3] @ p + R[:3, 3]
+        H_new = _reattach(self.H, F, F_new)
+        self.H = renormalize1(cs.limiter(H_new, self.H, cs.k_trans, cs.k_rot, dt))
+
+
+def _resolved(path: str) -> str:
+    return str(Path(path).resolve())

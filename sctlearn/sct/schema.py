@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from sctlearn.kmp.nullspace import PATTERNS
+from sctlearn.sct.adaptation import TRIGGERS
 from sctlearn.sct.model import (
     DISTANCE_FUNCTIONS,
     FUNCTIONAL_CONSTRAINTS,
@@ -114,6 +116,12 @@ def skill_schema() -> dict[str, Any]:
             },
         ]
     }
+    #: the model-file keys a kmp constraint and a KMP input mapping share
+    kmp_file = {
+        "model": {"type": "string", "minLength": 1},
+        "reference": _ref("frame"),
+        "std_threshold": {"type": "number", "exclusiveMinimum": 0},
+    }
     input_mapping = {
         "type": "object",
         "additionalProperties": False,
@@ -146,10 +154,8 @@ def skill_schema() -> dict[str, Any]:
                 "required": ["model"],
                 "additionalProperties": False,
                 "properties": {
-                    "model": {"type": "string", "minLength": 1},
-                    "reference": _ref("frame"),
+                    **kmp_file,
                     "lambda_min": {"type": "number", "minimum": 0, "maximum": 1},
-                    "std_threshold": {"type": "number", "exclusiveMinimum": 0},
                 },
             },
         },
@@ -210,12 +216,7 @@ def skill_schema() -> dict[str, Any]:
                         "type": "object",
                         "required": ["model"],
                         "additionalProperties": False,
-                        "properties": {
-                            "model": {"type": "string", "minLength": 1},
-                            "frame": _ref("frame"),
-                            "reference": _ref("frame"),
-                            "std_threshold": {"type": "number", "exclusiveMinimum": 0},
-                        },
+                        "properties": {**kmp_file, "frame": _ref("frame")},
                     }
                 },
             },
@@ -280,6 +281,21 @@ def skill_schema() -> dict[str, Any]:
             "input_mapping": {"type": ["array", "null"], "items": _ref("input_mapping")},
             "active_constraints": {"type": ["array", "null"], "items": _ref("active_constraint")},
             "transitions": {"type": ["array", "null"], "items": _ref("transition")},
+            "adaptation": {
+                "anyOf": [
+                    {"const": True},
+                    {
+                        "type": "object",
+                        "additionalProperties": False,
+                        "properties": {
+                            "trigger": {"enum": list(TRIGGERS)},
+                            "hold": {"type": "number", "exclusiveMinimum": 0},
+                            "pattern": {"enum": sorted(PATTERNS)},
+                            "decorrelate": {"type": "boolean"},
+                        },
+                    },
+                ]
+            },
             "import_state": {
                 "anyOf": [
                     {"type": "string"},

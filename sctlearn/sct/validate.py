@@ -118,6 +118,11 @@ def _check_semantics(skill: Skill, odb: ObjectDatabase | None, issues: Issues) -
                 _check_model(c, f"{p}.explicit_model", skill, odb, issues)
             elif c.kind == "kmp":
                 _check_kmp(c, f"{p}.kmp", skill, odb, issues)
+        if st.adaptation is not None and not any(c.kind == "kmp" for c in st.active_constraints):
+            issues.error(
+                st.adaptation.path or f"{base}.adaptation",
+                "adaptation mode reshapes a kmp active constraint, and this state has none",
+            )
         cfg = st.parameters.get("EE_config")
         if (
             isinstance(cfg, dict)
