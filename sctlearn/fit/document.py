@@ -14,6 +14,7 @@ from typing import Any
 
 from sctlearn.constraints import base as constraints
 from sctlearn.errors import FitError, ModelError
+from sctlearn.fit.kmp_volume import KMP, check_kmp_row
 from sctlearn.textfiles import read_json
 
 __all__ = ["check_fits_document", "read_fits"]
@@ -38,6 +39,9 @@ def _check_model_row(r: Any, where: str) -> None:
     params = r.get("params")
     if not isinstance(params, dict):
         raise FitError(f"{where}.params: expected an object, got {params!r}"[:200])
+    if name == KMP:
+        check_kmp_row(params, where)
+        return
     rng = params.get("range")
     if rng is not None and not (
         isinstance(rng, list) and len(rng) == 2 and all(_real(x) for x in rng) and rng[0] <= rng[1]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +35,7 @@ from sctlearn.fit.fitting import (
     fit_restarts,
     restart_seed,
 )
+from sctlearn.fit.kmp_volume import KMP, fit_kmp_row, kmp_file_name
 from sctlearn.fit.ranking import information, sort_rows, suggest
 from sctlearn.fit.specs import FitData
 from sctlearn.io.demonstration import Demonstration
@@ -68,6 +69,9 @@ class SegmentInput:
         Event that opened the segment (from segments.json), or ``""``.
     source : str
         Where the poses came from (file names).
+    document : SegmentDocument or None
+        The segments document the segment is part of (its demonstrations are what a KMP is
+        fitted on); None for input that was not segmented.
     """
 
     index: int
@@ -75,14 +79,21 @@ class SegmentInput:
     has_orientation: bool = True
     event: str = ""
     source: str = ""
+    document: Any = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
 class FitReport:
-    """Result of :func:`fit_segments`: the JSON document plus the fitted models."""
+    """Result of :func:`fit_segments`: the JSON document plus the fitted models.
+
+    ``kmp_models`` maps the file name of each KMP row (``params.file``) to its
+    :class:`sctlearn.kmp.io.KMPModel`; :func:`sctlearn.fit.kmp_volume.write_fits` writes
+    them beside the document.
+    """
 
     document: dict[str, Any]
     fits: dict[tuple[int, str], ModelFit]
+    kmp_models: dict[str, Any] = field(default_factory=dict)
 
     @property
     def segments(self) -> list[dict[str, Any]]:
@@ -118,6 +129,7 @@ def segments_from_document(doc: Any) -> list[SegmentInput]:
                 all(d.has_orientation for d in demos),
                 seg.event,
                 ", ".join(Path(r.get("path", "")).name for r in doc.demo_records),
+                doc,
             )
         )
     return out
@@ -178,6 +190,9 @@ def load_segments(
 def parse_models(models: str | Sequence[str] | None) -> tuple[str, ...]:
     """Canonical model names from ``"plane,prismatic"`` or a list; None → the nine of §6.2.
 
+    ``KMP`` (any case) adds the generalized cylinder of a KMP as a volume
+    (:mod:`sctlearn.fit.kmp_volume`); it is never part of the default.
+
     Raises :class:`sctlearn.errors.ModelError` (listing the valid names) for unknown names
     and :class:`FitError` for models that cannot be fitted (``Sphere``, ``Box``).
     """
@@ -188,6 +203,10 @@ def parse_models(models: str | Sequence[str] | None) -> tuple[str, ...]:
     for item in items:
         item = item.strip()
         if not item:
+            continue
+        if item.upper() == KMP:
+            if KMP not in names:
+                names.append(KMP)
             continue
         cls = get_model_class(item)
         if cls.name not in DEFAULT_MODELS:
@@ -228,14 +247,36 @@ def run_task(task: FitTask) -> TaskResult:
     return TaskResult(task.segment, task.model, restarts, best, time.perf_counter() - t0)
 
 
+def check_backend(backend: str, jobs: int, scheduler: str | None) -> None:
+    """The checks :func:`run_tasks` makes before any work (``sctlearn rank``'s rules).
+
+    Raises
+    ------
+    ArgumentError
+        An unknown backend, ``jobs < 1``, ``dask`` without a scheduler, or a scheduler with
+        ``loky``.
+    """
+    from sctlearn.transfer.rank import BACKENDS
+
+    if backend not in BACKENDS:
+        raise ArgumentError(f"--backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    if int(jobs) < 1:
+        raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
+    if backend == "dask" and not scheduler:
+        raise ArgumentError("--backend dask needs --scheduler ADDRESS (tcp://host:8786)")
+    if backend != "dask" and scheduler:
+        raise ArgumentError("--scheduler is only used with --backend dask")
+
+
 def run_tasks(
     tasks: Sequence[FitTask],
     jobs: int = 1,
     backend: str = "loky",
     on_result: Callable[[int, TaskResult], None] | None = None,
+    scheduler: str | None = None,
     **backend_options: Any,
 ) -> list[TaskResult]:
-    """Run fit tasks in this process (``jobs == 1``) or with a joblib backend.
+    """Run fit tasks in this process, in local worker processes, or on a Dask cluster.
 
     Parameters
     ----------
@@ -243,16 +284,35 @@ def run_tasks(
         From :func:`fit_segments`'s planning step; results are independent of the order
         and the backend (every task carries its own seeds).
     jobs
-        Workers (``n_jobs`` of joblib); 1 runs here, sequentially.
+        Local workers (``n_jobs`` of joblib's ``loky`` backend); 1 runs here, sequentially.
     backend
-        A joblib backend name (``"loky"``, ``"threading"``, ``"dask"`` — the latter needs a
-        ``dask.distributed.Client`` registered, see :func:`fit_segments`).
+        ``"loky"`` (local processes) or ``"dask"``: the tasks go to the cluster at
+        ``scheduler`` through joblib's ``dask`` backend, by the same function ``sctlearn rank``
+        uses (:func:`sctlearn.transfer.rank.run_parallel`).
     on_result
-        Called as ``on_result(i, result)`` in completion order of the returned generator.
+        Called as ``on_result(i, result)``: in completion order for ``loky``, after the
+        cluster has returned every result for ``dask``.
+    scheduler
+        Dask scheduler address (``tcp://host:8786``); only with ``backend="dask"``.
     backend_options
-        Passed to :func:`joblib.parallel_config`.
+        Passed to :func:`joblib.parallel_config` (``loky`` with ``jobs > 1``).
+
+    Raises
+    ------
+    ArgumentError
+        See :func:`check_backend`; also a scheduler that does not answer within
+        :data:`sctlearn.transfer.rank.CONNECT_TIMEOUT` seconds.
     """
+    check_backend(backend, jobs, scheduler)
     out: list[TaskResult] = []
+    if backend == "dask":
+        from sctlearn.transfer.rank import run_parallel
+
+        out = run_parallel(run_task, [(t,) for t in tasks], jobs, backend, scheduler)
+        for i, r in enumerate(out):
+            if on_result is not None:
+                on_result(i, r)
+        return out
     if int(jobs) == 1 or len(tasks) <= 1:
         for i, task in enumerate(tasks):
             r = run_task(task)
@@ -287,7 +347,10 @@ def fit_segments(
     on_progress: Callable[[int, int], None] | None = None,
     on_result: Callable[[TaskResult], None] | None = None,
     backend: str = "loky",
+    scheduler: str | None = None,
     backend_options: dict[str, Any] | None = None,
+    kmp_stem: str = "fits",
+    kmp_object_class: str | None = None,
 ) -> FitReport:
     """Fit and rank the models on every segment (thesis §6.3.3, Table 6.1).
 
@@ -312,9 +375,16 @@ def fit_segments(
     on_result
         Called with each :class:`TaskResult` (segment, model, restarts, seconds) as it
         arrives, after ``on_progress``.
-    backend, backend_options
-        joblib backend of the ``jobs > 1`` loop and options of
-        :func:`joblib.parallel_config` (see :func:`run_tasks`).
+    backend, scheduler
+        ``"loky"`` (``jobs`` local processes) or ``"dask"`` with a scheduler address
+        (``tcp://host:8786``): the same code path as ``sctlearn rank`` (see
+        :func:`run_tasks`); the document does not depend on the backend.
+    backend_options
+        Options of :func:`joblib.parallel_config` for the ``loky`` loop.
+    kmp_stem, kmp_object_class
+        With ``KMP`` among the models: the model files are named
+        ``<kmp_stem>.seg<K>.kmp.npz`` (the stem of the fits file they go beside), and
+        carry this object class (:func:`sctlearn.fit.kmp_volume.fit_kmp_row`).
 
     Returns
     -------
@@ -323,8 +393,7 @@ def fit_segments(
         "n_poses", "surfaces", "volumes", "suggested", "skipped", ...}]}``.
     """
     check_options(restarts, alpha, beta, projection)
-    if int(jobs) < 1:
-        raise ArgumentError(f"jobs must be >= 1, got {jobs}")
+    check_backend(backend, jobs, scheduler)
     names = parse_models(models)
     if not segments:
         raise FitError("no segments to fit")
@@ -343,6 +412,8 @@ def fit_segments(
         datas[seg.index] = data
         skipped[seg.index] = []
         for name in names:
+            if name == KMP:
+                continue
             try:
                 check_fittable(name, data)
             except FitError as exc:
@@ -351,7 +422,26 @@ def fit_segments(
             seeds = tuple(restart_seed(seed, seg.index, name, k) for k in range(int(restarts)))
             tasks.append(FitTask(seg.index, name, data, seeds, opts))
 
-    if not tasks:
+    kmp_rows: dict[int, dict[str, Any]] = {}
+    kmp_models: dict[str, Any] = {}
+    if KMP in names:
+        for seg in segments:
+            file = kmp_file_name(kmp_stem, seg.index)
+            try:
+                row, model = fit_kmp_row(
+                    seg.document,
+                    seg.index,
+                    datas[seg.index],
+                    beta=beta,
+                    file=file,
+                    object_class=kmp_object_class,
+                    seed=seed,
+                )
+            except FitError as exc:
+                skipped[seg.index].append({"model": KMP, "reason": str(exc)})
+                continue
+            kmp_rows[seg.index], kmp_models[file] = row, model
+    if not tasks and not kmp_rows:
         reasons = [f"segment {k}: {r['reason']}" for k, rs in skipped.items() for r in rs]
         more = f" (and {len(reasons) - 6} more)" if len(reasons) > 6 else ""
         raise FitError(f"every model was skipped: {'; '.join(reasons[:6])}{more}")
@@ -366,7 +456,7 @@ def fit_segments(
         if on_result is not None:
             on_result(r)
 
-    run_tasks(tasks, jobs, backend, collect, **(backend_options or {}))
+    run_tasks(tasks, jobs, backend, collect, scheduler, **(backend_options or {}))
     wall = time.perf_counter() - t_start
     seconds = {k: r.seconds for k, r in results.items()}
 
@@ -410,6 +500,8 @@ def fit_segments(
                 volumes.append(row)
             else:
                 surfaces.append(row)
+        if seg.index in kmp_rows:
+            volumes.append(kmp_rows[seg.index])
         surfaces, volumes = sort_rows(surfaces), sort_rows(volumes)
         seg_docs.append(
             {
@@ -437,6 +529,7 @@ def fit_segments(
             "beta": beta,
             "seed": seed,
             "jobs": int(jobs),
+            "backend": backend,
             "volume_projection": projection,
             "max_poses": max_poses,
             "search_poses": search_poses,
@@ -445,7 +538,7 @@ def fit_segments(
         },
         "segments": seg_docs,
     }
-    return FitReport(document=document, fits=fits)
+    return FitReport(document=document, fits=fits, kmp_models=kmp_models)
 
 
 def segment_from_poses(

@@ -142,7 +142,9 @@ def information(
 
 def suggest(rows: Sequence[dict[str, Any]]) -> str | None:
     """Name of the suggested model among ``rows`` (each with ``model`` and ``bic``): the
-    lowest BIC (ties: the lower cost), or None when there are no rows."""
+    lowest BIC (ties: the lower cost), or None when no row has a BIC (a KMP row has none and
+    is never suggested)."""
+    rows = [r for r in rows if r.get("bic") is not None]
     if not rows:
         return None
     choice = min(rows, key=lambda r: (r["bic"], r["cost"], r["model"]))
