@@ -136,6 +136,8 @@ def ransac(n_cases: int = 10, restarts: int = 20) -> dict:
             for k in (
                 "ours_s",
                 "ransac_s",
+                "ours_cpu_s",
+                "ransac_cpu_s",
                 "ours_axis_deg",
                 "ransac_axis_deg",
                 "ours_offset_mm",
@@ -148,18 +150,20 @@ def ransac(n_cases: int = 10, restarts: int = 20) -> dict:
             seg = make_segment(name, n_demos=5, n_per_demo=80, random_state=500 + i)
             H = seg.poses
             P = H[:, :3, 3]
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fit = fit_model(name, H, restarts=restarts, random_state=0)
             acc["ours_s"].append(time.perf_counter() - t0)
+            acc["ours_cpu_s"].append(time.process_time() - c0)
             e = parameter_errors(seg.truth, fit.model)
             acc["ours_axis_deg"].append(e["axis_deg"])
             acc["ours_offset_mm"].append(1000 * e["position_m"])
             if "radius_m" in e:
                 acc["ours_radius_mm"].append(1000 * e["radius_m"])
             est = cls()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = est.fit(P, thresh=0.006, maxIteration=1000)
             acc["ransac_s"].append(time.perf_counter() - t0)
+            acc["ransac_cpu_s"].append(time.process_time() - c0)
             t = seg.truth.get_params()
             if name == "Plane":
                 a, b, c, d = res[0]
@@ -181,6 +185,9 @@ def ransac(n_cases: int = 10, restarts: int = 20) -> dict:
         rows[name] = {k: round(float(np.median(v)), 3) for k, v in acc.items() if v}
         rows[name]["time_ratio_ours_over_ransac"] = round(
             float(np.median(acc["ours_s"]) / np.median(acc["ransac_s"])), 2
+        )
+        rows[name]["cpu_ratio_ours_over_ransac"] = round(
+            float(np.median(acc["ours_cpu_s"]) / np.median(acc["ransac_cpu_s"])), 2
         )
     print(json.dumps(rows, indent=1))
     return rows

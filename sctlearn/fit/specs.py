@@ -273,6 +273,12 @@ class ModelSpec:
         """Turn kernel arrays into public constructor arguments (override to rename)."""
         return kw
 
+    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
+        """Pose distances ``(P, N)`` (eq. 6.1) of positions ``p`` ``(N, 3)`` to the decoded
+        population ``arrays`` without forming the projections, for models whose projection
+        keeps the orientation (distance = position distance); None: use the kernel."""
+        return None
+
 
 def _rot_dec(W: Array, R0: Array) -> Array:
     return (se3.so3_exp(W) @ R0)[:, None]
@@ -315,6 +321,10 @@ class _ReferenceOrientation(ModelSpec):
     """
 
     n_rot: ClassVar[int] = 3
+
+    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
+        return None  # the orientation is constrained: the kernel gives both parts
+
     base_free: ClassVar[int]
     base_dim: ClassVar[int]
 
@@ -373,6 +383,11 @@ class PlaneSpec(ModelSpec):
         n = _chart(X[:, None, 0:2], X[:, None, 3:6])
         return {"point": d.c0 + d.s * X[:, None, 2:3] * n, "normal": n}
 
+    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
+        """``|n·(p − point)|`` as one ``(P, 3) @ (3, N)`` product."""
+        n, c = arrays["normal"][:, 0], arrays["point"][:, 0]
+        return np.abs(n @ p.T - np.sum(n * c, axis=1)[:, None])
+
 
 class PlanarSpec(_ReferenceOrientation, PlaneSpec):
     """``[a, b, offset, w1, w2 | n0, r0]``."""
@@ -420,6 +435,16 @@ class LineSpec(ModelSpec):
             "lo": -np.inf,
             "hi": np.inf,
         }
+
+    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
+        """``‖v − (v·u)u‖`` with ``v = p − point`` from ``(P, 3) @ (3, N)`` products (the
+        fitting line is unbounded); positions centred first so nothing cancels."""
+        u, c = arrays["direction"][:, 0], arrays["point"][:, 0]
+        c0 = p.mean(axis=0)
+        q, a = p - c0, c - c0
+        vv = np.sum(q * q, axis=1)[None, :] - 2.0 * (a @ q.T) + np.sum(a * a, axis=1)[:, None]
+        vu = u @ q.T - np.sum(a * u, axis=1)[:, None]
+        return np.sqrt(np.maximum(vv - vu * vu, 0.0))
 
     def kwargs(self, x: Array, d: FitData) -> dict[str, Any]:
         a = self.decode(x[None], d)

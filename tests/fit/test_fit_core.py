@@ -300,3 +300,22 @@ def test_models_describe_geometry_and_fit_model_fits_them():
     seg = make_segment("Line", random_state=3)
     fit = fit_model("Line", seg.poses, restarts=2, random_state=0)
     assert isinstance(fit.model, Line) and fit.cost > 0
+
+
+@pytest.mark.parametrize("name", ["Plane", "Line"])
+def test_matrix_distances_equal_the_kernel_cost(name):
+    """Plane and Line score populations from (P, 3) @ (3, N) products; the cost is the
+    kernel's eq. 6.2 (their projection keeps the orientation) to rounding."""
+    from sctlearn.constraints import get_model_class
+
+    seg = make_segment(name, random_state=11)
+    data = FitData.from_poses(seg.poses)
+    spec = get_spec(name)
+    rng = np.random.default_rng(0)
+    x0, st = spec.start(data, rng, 0)
+    X = x0 + 0.5 * rng.standard_normal((25, len(x0))) * st
+    p2, R2 = get_model_class(name)._kernel(data.p_fit, data.R_fit, **spec.decode(X, data))
+    assert R2 is None
+    ref = np.linalg.norm(p2 - data.p_fit, axis=-1).mean(axis=-1)
+    np.testing.assert_allclose(population_cost(spec, X, data), ref, rtol=0, atol=1e-12)
+    assert get_spec("Planar" if name == "Plane" else "Prismatic").distances({}, data.p) is None
