@@ -37,7 +37,7 @@ from scipy.signal import find_peaks
 from sctlearn.errors import SegmentationError
 from sctlearn.io.demonstration import Demonstration
 from sctlearn.se3 import so3_log
-from sctlearn.segment.noise import smoothed_noise_std, white_noise_std
+from sctlearn.segment.noise import derivative_gain, smoothed_noise_std, white_noise_std
 
 __all__ = [
     "Candidate",
@@ -47,6 +47,8 @@ __all__ = [
     "PathCurvature",
     "path_speed",
     "pose_speed",
+    "angular_speed",
+    "accumulated_rotation",
     "slowest_middle",
     "path_curvature",
     "curvature_candidates",
@@ -68,6 +70,8 @@ SIGNALS = (
     "contact_change",
     "curvature",
     "orientation",
+    "hold",
+    "hold_end",
 )
 
 #: Priority when two candidates compete for one place (lower wins): discrete events are
@@ -87,6 +91,8 @@ FAMILY = {
     "contact_change": "turn",
     "curvature": "turn",
     "orientation": "turn",
+    "hold": "hold",
+    "hold_end": "hold",
 }
 
 
@@ -317,31 +323,41 @@ def slowest_middle(speed: NDArray[np.float64], a: int, b: int) -> int:
     return a + (lo + hi - 1) // 2
 
 
-def pose_speed(demo: Demonstration, time_smooth: float, alpha: float = 0.2) -> NDArray[np.float64]:
+def accumulated_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``ρ_k = Σ_{j<k} log(R_{j+1} R_jᵀ)`` (rad), shape (N, 3), of rotations ``R`` (N, 3, 3):
+    exact for a rotation about a fixed axis, and continuous everywhere."""
+    inc = so3_log(np.einsum("nij,nkj->nik", R[1:], R[:-1]))
+    return np.concatenate([np.zeros((1, 3)), np.cumsum(inc, axis=0)], axis=0)
+
+
+def angular_speed(demo: Demonstration, time_smooth: float) -> tuple[NDArray[np.float64], float]:
+    """Angular speed ``‖ω‖`` (rad/s, shape (N,)) from the accumulated rotation smoothed in
+    time (Gaussian, ``time_smooth`` s), and the noise level of ``ω`` (rad/s; estimated from
+    the recording)."""
+    rho = accumulated_rotation(demo.poses[:, :3, :3])
+    sig = _sigma_samples(demo.t, time_smooth)
+    dt = float(np.median(np.diff(demo.t)))
+    rs = gaussian_filter1d(rho, sig, axis=0, mode="nearest") if sig > 0 else rho
+    w = np.linalg.norm(np.gradient(rs, demo.t, axis=0), axis=1)
+    return w, float(np.linalg.norm(white_noise_std(rho))) * derivative_gain(sig, dt)
+
+
+def pose_speed(
+    demo: Demonstration, time_smooth: float, alpha: float = 0.2, gate: float = 3.0
+) -> NDArray[np.float64]:
     """Speed of the pose in the distance of eq. 6.1, ``‖v‖ + α‖ω‖`` (m/s, α in m/rad), from
     poses smoothed in time (Gaussian, ``time_smooth`` s); ``‖v‖`` for position-only demos.
 
     A pure rotation is motion, not a pause: the position curvature places a turn at the
     slowest stretch of this speed, so a turn followed by a rotation is placed where the
     translation stops, not in the middle of the rotation. The angular part counts only above
-    three times its own noise level (estimated from the recording), so orientation noise
-    does not blur the slow stretches of a translation."""
+    ``gate`` times its own noise level (:func:`angular_speed`; default 3), so orientation
+    noise does not blur the slow stretches of a translation; ``gate=0`` gives the plain sum."""
     v = path_speed(demo, time_smooth)
     if not demo.has_orientation or demo.n < 3:
         return v
-    R = demo.poses[:, :3, :3]
-    inc = so3_log(np.einsum("nij,nkj->nik", R[1:], R[:-1]))
-    rho = np.concatenate([np.zeros((1, 3)), np.cumsum(inc, axis=0)], axis=0)
-    sig = _sigma_samples(demo.t, time_smooth)
-    dt = float(np.median(np.diff(demo.t)))
-    rs = gaussian_filter1d(rho, sig, axis=0, mode="nearest") if sig > 0 else rho
-    w = np.linalg.norm(np.gradient(rs, demo.t, axis=0), axis=1)
-    r = int(np.ceil(4 * max(sig, 1.0))) + 2
-    imp = np.zeros(2 * r + 1)
-    imp[r] = 1.0
-    g = np.gradient(gaussian_filter1d(imp, sig, mode="nearest") if sig > 0 else imp, dt)
-    noise = float(np.linalg.norm(white_noise_std(rho))) * float(np.sqrt(np.sum(g**2)))
-    return v + alpha * np.maximum(w - 3.0 * noise, 0.0)
+    w, noise = angular_speed(demo, time_smooth)
+    return v + alpha * np.maximum(w - gate * noise, 0.0)
 
 
 def path_speed(demo: Demonstration, time_smooth: float) -> NDArray[np.float64]:
@@ -553,6 +569,7 @@ FAMILY_RANK = {
     "contact_on": 3,
     "contact_off": 4,
     "turn": 5,
+    "hold": 6,
 }
 
 

@@ -47,6 +47,7 @@ from sctlearn.errors import SegmentationError
 from sctlearn.io.demonstration import Demonstration
 from sctlearn.segment.candidates import Candidate, _runs, contact_state
 from sctlearn.segment.noise import (
+    derivative_gain,
     sigma_samples,
     smooth,
     smoothed_noise_std,
@@ -69,15 +70,6 @@ def _unit(x: NDArray[np.float64], noise: float) -> tuple[NDArray[np.float64], ND
     u = np.zeros_like(x)
     u[ok] = x[ok] / n[ok, None]
     return u, ok
-
-
-def _derivative_gain(sig: float, dt: float) -> float:
-    """``‖k‖₂`` of the kernel of "Gaussian smoothing then central difference" (1/s)."""
-    r = int(np.ceil(4 * max(sig, 1.0))) + 2
-    imp = np.zeros(2 * r + 1)
-    imp[r] = 1.0
-    g = np.gradient(smooth(imp, sig), dt)
-    return float(np.sqrt(np.sum(g**2)))
 
 
 def direction_features(
@@ -103,7 +95,7 @@ def direction_features(
     p_raw = demo.positions
     sig_v = VELOCITY_SMOOTH_FACTOR * sig
     v = np.gradient(smooth(p_raw, sig_v), demo.t, axis=0)
-    nv = float(np.linalg.norm(white_noise_std(p_raw))) * _derivative_gain(sig_v, dt)
+    nv = float(np.linalg.norm(white_noise_std(p_raw))) * derivative_gain(sig_v, dt)
     uv, moving = _unit(v, nv)
     last = np.maximum.accumulate(np.where(moving, np.arange(demo.n), -1))
     uv = np.where((last >= 0)[:, None], uv[np.maximum(last, 0)], 0.0)

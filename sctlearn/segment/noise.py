@@ -17,7 +17,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
-__all__ = ["white_noise_std", "smoothed_noise_std", "sigma_samples", "smooth"]
+__all__ = [
+    "white_noise_std",
+    "smoothed_noise_std",
+    "derivative_gain",
+    "sigma_samples",
+    "smooth",
+]
 
 #: MAD → standard deviation for Gaussian noise.
 _MAD = 1.4826
@@ -65,3 +71,13 @@ def smoothed_noise_std(sigma: float, sig: float) -> float:
     k = np.exp(-0.5 * (np.arange(-r, r + 1) / sig) ** 2)
     k /= k.sum()
     return float(sigma * np.sqrt(np.sum(k**2)))
+
+
+def derivative_gain(sig: float, dt: float) -> float:
+    """``‖k‖₂`` (1/s) of the kernel "Gaussian smoothing with ``sig`` samples, then central
+    difference with step ``dt``": white noise ``σ`` becomes a derivative noise ``σ · ‖k‖₂``."""
+    r = int(np.ceil(4 * max(sig, 1.0))) + 2
+    imp = np.zeros(2 * r + 1)
+    imp[r] = 1.0
+    g = np.gradient(smooth(imp, sig), dt)
+    return float(np.sqrt(np.sum(g**2)))

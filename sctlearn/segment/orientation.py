@@ -37,7 +37,13 @@ from scipy.signal import find_peaks
 from sctlearn import se3
 from sctlearn.errors import SegmentationError
 from sctlearn.io.demonstration import Demonstration
-from sctlearn.segment.candidates import Candidate, _arc_nodes, pose_speed, slowest_middle
+from sctlearn.segment.candidates import (
+    Candidate,
+    _arc_nodes,
+    accumulated_rotation,
+    pose_speed,
+    slowest_middle,
+)
 from sctlearn.segment.noise import (
     sigma_samples,
     smooth,
@@ -80,12 +86,6 @@ class PosePath:
     noise: float
 
 
-def _accumulated_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``ρ_k = Σ_{j<k} log(R_{j+1} R_jᵀ)`` (rad), shape (N, 3)."""
-    inc = se3.so3_log(np.einsum("nij,nkj->nik", R[1:], R[:-1]))
-    return np.concatenate([np.zeros((1, 3)), np.cumsum(inc, axis=0)], axis=0)
-
-
 def _nodes(X: NDArray[np.float64], step: float) -> NDArray[np.intp]:
     """Indices where ``X`` has moved ``step`` (eq. 6.1 distance) from the previous node."""
     return _arc_nodes(X, step, split=3)
@@ -124,7 +124,7 @@ def pose_path(
     if not (step > 0 and chord >= step):
         raise SegmentationError(f"orientation: need 0 < step <= chord, got {step}, {chord}")
     raw = np.concatenate(
-        [demo.positions, alpha * _accumulated_rotation(demo.poses[:, :3, :3])], axis=1
+        [demo.positions, alpha * accumulated_rotation(demo.poses[:, :3, :3])], axis=1
     )
     sig = sigma_samples(demo.t, time_smooth)
     X = smooth(raw, sig)

@@ -32,6 +32,7 @@ from sctlearn.segment.candidates import (
 from sctlearn.segment.changepoints import contact_change_candidates
 from sctlearn.segment.consensus import Decision, consensus, single_demo_boundaries
 from sctlearn.segment.document import Segment, SegmentDocument, demo_record
+from sctlearn.segment.holds import add_holds
 from sctlearn.segment.orientation import orientation_candidates
 
 __all__ = ["METHODS", "segment_demonstrations", "detect_candidates"]
@@ -348,6 +349,16 @@ def segment_demonstrations(
             available=available,
             decisions=decisions,
         )
+        if method == "auto":
+            boundaries = add_holds(
+                demos,
+                boundaries,
+                al.phase,
+                reference=al.reference,
+                window=win_phase,
+                min_length=min_length,
+                decisions=decisions,
+            )
     explanation = None
     if explain:
         explanation = _explanation(demos, groups, off, early, decisions, boundaries, al.phase)

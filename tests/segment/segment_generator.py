@@ -43,14 +43,27 @@ class TaskSpec:
     durations_min: float = 0.0  # lower bound of a stroke's duration after the speed factor
 
 
+def hold_strokes(spec: TaskSpec) -> NDArray[np.bool_]:
+    """Per stroke, whether it is a hold (no translation and no rotation: the hand rests)."""
+    K = len(spec.durations)
+    rot = spec.rotations if spec.rotations is not None else np.zeros((K, 3))
+    still = np.all(spec.waypoints[1:] == spec.waypoints[:-1], axis=1)
+    return still & ~np.any(rot, axis=1)
+
+
 def boundary_kinds(spec: TaskSpec) -> list[str]:
     """What changes at each of the K-1 interior boundaries of ``spec``."""
     K = len(spec.durations)
     rot = spec.rotations if spec.rotations is not None else np.zeros((K, 3))
+    held = hold_strokes(spec)
     out = []
     for k in range(1, K):
         on0, on1 = bool(np.any(spec.forces[k - 1])), bool(np.any(spec.forces[k]))
-        if on1 and not on0:
+        if held[k]:
+            out.append("hold")
+        elif held[k - 1]:
+            out.append("hold_end")
+        elif on1 and not on0:
             out.append("contact_on")
         elif on0 and not on1:
             out.append("contact_off")
@@ -239,6 +252,80 @@ def pour_task() -> TaskSpec:
     )
 
 
+def random_hold_task(rng: np.random.Generator) -> TaskSpec:
+    """Translations (12-30 cm) and pure rotations (40-120°) with one or two **holds** (the
+    hand rests 0.8-2 s: a phase of its own, as holding a tilted bottle while it pours), one of
+    them at the end in half of the cases, and never two holds in a row."""
+    base = random_rotation_task(rng, n_segments=int(rng.integers(3, 5)))
+    K = len(base.durations)
+    n_holds = int(rng.integers(1, 3))
+    at_end = rng.uniform() < 0.5
+    inner = sorted(rng.choice(np.arange(1, K), size=min(n_holds - at_end, K - 1), replace=False))
+    slots = [int(k) for k in inner] + ([K] if at_end else [])
+    pts, rots, durs = [base.waypoints[0]], [], []
+    rv = base.rotations if base.rotations is not None else np.zeros((K, 3))
+    for k in range(K + 1):
+        if k in slots:
+            pts.append(pts[-1].copy())
+            rots.append(np.zeros(3))
+            durs.append(rng.uniform(0.8, 2.0))
+        if k < K:
+            pts.append(base.waypoints[k + 1])
+            rots.append(rv[k])
+            durs.append(base.durations[k])
+    n = len(durs)
+    return TaskSpec(
+        np.array(pts),
+        np.array(durs),
+        np.zeros((n, 3)),
+        [f"stroke {k}" for k in range(n)],
+        rotations=np.array(rots),
+        jitter=np.full(n + 1, 0.005),
+        durations_min=0.6,
+    )
+
+
+def pick_hold_task() -> TaskSpec:
+    """Pick and hold (held out from tuning): approach (20 cm), descend onto the object
+    (8 cm), lift (10 cm), hold still for 1.2 s at the end."""
+    w = np.array(
+        [[0.3, 0.2, 0.3], [0.0, 0.0, 0.12], [0.0, 0.0, 0.04], [0.0, 0.0, 0.14], [0.0, 0.0, 0.14]]
+    )
+    return TaskSpec(
+        waypoints=w,
+        durations=np.array([2.5, 1.5, 1.8, 1.2]),
+        forces=np.zeros((4, 3)),
+        names=["approach", "grasp", "lift", "hold"],
+        jitter=np.array([0.03, 0.01, 0.005, 0.005, 0.005]),
+    )
+
+
+def pour_hold_task() -> TaskSpec:
+    """Pour with a hold (held out from tuning): approach (20 cm), tilt 100°, hold the tilt
+    1.0 s, untilt, retreat (15 cm)."""
+    rot = np.array(
+        [[0, 0, 0], [np.deg2rad(100), 0, 0], [0, 0, 0], [-np.deg2rad(100), 0, 0], [0, 0, 0]]
+    )
+    w = np.array(
+        [
+            [0.3, 0.1, 0.25],
+            [0.1, 0.0, 0.1],
+            [0.1, 0.0, 0.1],
+            [0.1, 0.0, 0.1],
+            [0.1, 0.0, 0.1],
+            [0.25, 0.05, 0.15],
+        ]
+    )
+    return TaskSpec(
+        waypoints=w,
+        durations=np.array([2.0, 2.0, 1.0, 2.0, 1.5]),
+        forces=np.zeros((5, 3)),
+        names=["approach", "tilt", "pour", "untilt", "retreat"],
+        rotations=rot,
+        jitter=np.array([0.03, 0.01, 0.0, 0.0, 0.01, 0.02]),
+    )
+
+
 def _minjerk(tau: NDArray[np.float64]) -> NDArray[np.float64]:
     return 10 * tau**3 - 15 * tau**4 + 6 * tau**5
 
@@ -267,9 +354,12 @@ def make_demos(
     demos, bounds = [], []
     k_seg = len(spec.durations)
     rots = spec.rotations if spec.rotations is not None else np.zeros((k_seg, 3))
+    held = hold_strokes(spec)
     for h in range(n_demos):
         jit = jitter if spec.jitter is None else spec.jitter[:, None]
         w = spec.waypoints + rng.normal(size=spec.waypoints.shape) * jit
+        for k in np.flatnonzero(held):  # a hold ends where it started
+            w[k + 1] = w[k]
         pos_parts, f_parts, rv_parts, times_b = [], [], [], []
         t_now = 0.0
         rot_now = [np.eye(3)]  # current orientation (read by hold)
@@ -304,7 +394,8 @@ def make_demos(
             R_start = rot_now[0].copy()
             f = spec.forces[k]
             if k > 0:
-                if rng.uniform() < pause_prob:
+                # no pause next to a hold (it would only lengthen the hold)
+                if rng.uniform() < pause_prob and not (held[k] or held[k - 1]):
                     pd = rng.uniform(0.2, 0.6)
                     times_b.append(t_now + pd / 2)
                     hold(a, pd, f if np.any(f) else np.zeros(3))
@@ -312,7 +403,7 @@ def make_demos(
                     times_b.append(t_now)
             # one stroke, optionally stopping half-way
             pieces = [(0.0, 1.0)]
-            if rng.uniform() < pause_prob * 0.75:
+            if rng.uniform() < pause_prob * 0.75 and not held[k]:
                 pieces = [(0.0, 0.5), (0.5, 1.0)]
             for i_p, (u0, u1) in enumerate(pieces):
                 n = max(int(round(dur * (u1 - u0) * rate)), 2)

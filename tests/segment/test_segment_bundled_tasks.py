@@ -1,20 +1,21 @@
 """Every bundled task (``demos/<task>``, each in its object's frame) segmented with
-``auto`` against the simulator's ``truth.json``.
+``auto`` against the simulator's ``truth.json``: the segment count is truth.json's phase
+count for all four tasks, and every boundary is within ±3 % of each demo's duration.
 
-How phases count (docs/segment.md, "How phases count"): a phase in which the hand holds
-still and no event happens is not a segment of its own — it has no motion to learn a
-constraint from, and nothing in the recording marks where it starts except the motion
-stopping, which the segmentation deliberately ignores (pauses never split). So:
+How phases count (docs/segment.md, "How phases count"): truth.json's definition — every
+phase of the simulated user's script is a segment, including the holds:
 
-* ``release`` (drawer, cabinet) counts: it is opened by the gripper opening;
-* ``hold`` at the end of pick_cup is part of ``lift`` (3 segments for 4 truth phases);
-* the pour's ``pour`` phase — holding the bottle tilted between tilt and untilt, 0–2.2 s and
-  of zero length in ``pour_03`` — is split between ``tilt`` and ``untilt`` by the reversal
-  boundary, which must lie inside that hold (3 segments for 4 truth phases).
+* ``release`` (drawer, cabinet) is opened by the gripper opening;
+* pick_cup's final ``hold`` (the cup held up, 0.8-1.5 s, until the recording ends) and the
+  pour's ``pour`` (the bottle held tilted, 0-2.2 s; zero length in ``pour_03``) are hold
+  phases (:mod:`sctlearn.segment.holds`): a rest every demo shares, median length at least
+  the minimum segment length. In ``pour_03`` the hold has the minimum length (0.5 s),
+  centred on the reversal; both of its boundaries are within ±3 % of the zero-length
+  truth phase.
 
-Every boundary that exists in the truth is checked within ±3 % of each demo's duration,
-except the drawer's push_down start (see ``tests/test_pipeline_bundled.py``: that boundary is
-the contact edge, before the truth's start of the press).
+The one boundary checked under a different definition is the drawer's push_down start (see
+``tests/test_pipeline_bundled.py``: that boundary is the contact edge, before the truth's
+start of the press).
 """
 
 from __future__ import annotations
@@ -40,8 +41,8 @@ EXPECTED = {
         ["start", "curvature", "contact_on", "gripper_close", "gripper_open"],
         [1, None, 3, 4],  # push_down: the contact edge (test_pipeline_bundled)
     ),
-    "pour": ("bottle$0", ["start", "turn", "turn"], [1, "hold"]),
-    "pick_cup": ("red_mug$0", ["start", "turn", "gripper_close"], [1, 2]),
+    "pour": ("bottle$0", ["start", "turn", "hold", "hold_end"], [1, 2, 3]),
+    "pick_cup": ("red_mug$0", ["start", "turn", "gripper_close", "hold"], [1, 2, 3]),
     "open_cabinet": (
         "cabinet_door$0",
         ["start", "turn", "gripper_close", "gripper_open"],
@@ -67,6 +68,7 @@ def task(request):
 def test_segment_count_and_events(task):
     name, truth, doc = task
     expected = EXPECTED[name][1]
+    assert doc.n_segments == len(truth["demos"][0]["phases"])  # the truth's phase count
     events = [s.event for s in doc.segments]
     assert len(events) == len(expected), events
     for ev, want in zip(events, expected, strict=True):
@@ -82,13 +84,8 @@ def test_boundaries_within_3_percent(task):
         b = doc.boundaries[k]
         for i, demo in enumerate(truth["demos"]):
             dur = demo["duration_s"]
-            if phase == "hold":  # inside the hold between tilt and untilt
-                p = demo["phases"][2]
-                lo, hi = p["t_start"] - TOL * dur, p["t_end"] + TOL * dur
-                errors.append(0.0 if lo <= b.times[i] <= hi else 1.0)
-            else:
-                true_t = demo["phases"][phase]["t_start"]
-                errors.append(abs(b.times[i] - true_t) / dur)
+            true_t = demo["phases"][phase]["t_start"]
+            errors.append(abs(b.times[i] - true_t) / dur)
     assert max(errors) <= TOL, np.round(100 * np.array(errors), 2)
 
 
