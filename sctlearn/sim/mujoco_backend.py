@@ -22,18 +22,25 @@ contacts by rigid-body dynamics in MuJoCo (CPU, headless, 1 ms steps):
   ``D = 2ζ·sqrt(K·m_eff)`` with ``m_eff`` = :data:`EFFECTIVE_MASS`, and the elbow null-space
   task pulling towards the home configuration (``N = I − J⁺J``); the virtual workspace
   boundaries act as a spring force on the hand (§3.4.2); after a safety stop the arm only
-  compensates gravity for the recovery time.
-* **Grasp**: closing the fingers within 3 cm / 0.5 rad of an object's grasp frame ties the
-  object to the hand by a spring-damper "weld" (:data:`WELD_K`; position and orientation for
-  free objects, position only for drawer and door handles, which turn in a hooked hand); it
-  breaks (the object slips
+  compensates gravity for the recovery time. Evaluated in Python every 1 ms step with
+  preallocated buffers: ``J`` from ``mj_jacSite`` (every step), ``c`` = MuJoCo's
+  ``qfrc_bias``, ``N`` and the joint-space gains (null space, wheelchair and finger PDs, one
+  13 × 26 matrix) every 10 ms.
+* **Grasp**: closing the fingers within 3 cm / 0.5 rad of an object's grasp frame activates
+  an equality constraint between hand and object at their relative pose (MuJoCo's soft
+  constraint, ``solref`` :data:`GRASP_SOLREF`): a weld for free objects, a connect of the EE
+  point for drawer and door handles, which turn in a hooked hand. It breaks (the object slips
   out, ``slips`` counts it) when its force exceeds :data:`WELD_BREAK_N`.
 * **Contacts**: palm/finger contacts with tables are recorded as hand contacts (with their
-  normal force) in the world, like the kinematic backend's.
+  normal force) in the world, like the kinematic backend's. MuJoCo's sleeping is on: objects
+  at rest that nothing touches cost nothing until the hand (or a moving body) reaches them.
 
-The wrench the SCT runtime reads is the external wrench on the hand (contact forces on palm
-and fingers plus the grasp spring) plus the reference noise — what the real arm's torque-based
-estimate gives; unlike ``K·(x_D − x_M)`` it does not include the arm's own dynamic lag.
+The wrench the SCT runtime reads is the external wrench on the hand — the net contact wrench
+on palm and fingers (a MuJoCo ``contact`` sensor, ``reduce="netforce"``) plus the grasp
+constraint's force (a held object's weight and inertia, a handle's resistance), moved to the
+EE point and low-passed at :data:`WRENCH_BANDWIDTH_HZ` — plus the reference noise: what the
+real arm's torque-based estimate gives; unlike ``K·(x_D − x_M)`` it does not include the
+arm's own dynamic lag.
 """
 
 from __future__ import annotations
@@ -45,7 +52,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn._rotations import rot_log1
 from sctlearn.sim.config import IMPEDANCE
 from sctlearn.sim.engine import EdanSim, SimStatus
 from sctlearn.sim.robot import DH_ALPHA, DH_D, HAND_OFFSET, JOINT_LIMITS, MOUNT_XYZ, chair_pose
@@ -56,7 +62,9 @@ __all__ = [
     "build_mjcf",
     "LINK_MASS",
     "EFFECTIVE_MASS",
-    "WELD_K",
+    "GRASP_SOLREF",
+    "CHAIR_PD",
+    "FINGER_PD",
     "WELD_BREAK_N",
     "WRENCH_BANDWIDTH_HZ",
 ]
@@ -65,24 +73,22 @@ __all__ = [
 LINK_MASS = np.array([2.0, 2.7, 2.7, 2.7, 2.7, 1.7, 1.6, 0.6])
 #: Effective Cartesian mass (kg) of the damping law ``D = 2ζ·sqrt(K·m_eff)``.
 EFFECTIVE_MASS = 3.0
-#: Stiffness (N/m, N·m/rad) of the grasp "weld" spring.
-WELD_K = (4000.0, 40.0)
-#: Rotor-like inertia (kg·m², and kg) added to free objects' joints so the grasp spring stays
-#: stable at the 1 ms step for slender objects (a bottle's own inertia about its axis is
-#: ~1e-4 kg·m²).
+#: ``solref`` (time constant s, damping ratio) of the grasp constraint (MuJoCo's soft
+#: equality: a 20 ms critically damped spring whatever the object's mass).
+GRASP_SOLREF = (0.02, 1.0)
+#: Rotor-like inertia (kg·m², and kg) added to free objects' joints so slender objects stay
+#: stable at the 1 ms step (a bottle's own inertia about its axis is ~1e-4 kg·m²).
 GRASP_ARMATURE = 0.01
 #: Force (N) above which the grasp lets go (the object slips out of the hand).
 WELD_BREAK_N = 120.0
+#: Wheelchair PD (N/m, N·m/rad per axis x, y, yaw): stiffness and damping towards the pose the
+#: whole-body rule gives for the period.
+CHAIR_PD = (np.array([8000.0, 8000.0, 3000.0]), np.array([1600.0, 1600.0, 600.0]))
+#: Finger PD (N/m, N·s/m) towards open (+1 cm) or closed (−2 cm, squeezing).
+FINGER_PD = (200.0, 5.0)
 #: Bandwidth (Hz) of the external-wrench estimate (first-order low-pass of the contact
 #: forces, like the momentum observer of a torque-controlled arm).
 WRENCH_BANDWIDTH_HZ = 10.0
-
-
-def _slice(idx: NDArray[np.int64]) -> slice | NDArray[np.int64]:
-    """A slice for contiguous indices (cheaper in the 1 kHz loop), else the indices."""
-    if idx.size and np.all(np.diff(idx) == 1):
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return idx
 
 
 def _quat(R: NDArray[np.float64]) -> str:
@@ -220,12 +226,36 @@ def _object_xml(o: Any) -> str:
     )
 
 
+def _grasp_xml(world: SimWorld) -> str:
+    """One inactive equality constraint per graspable thing: the grasp (see :class:`MujocoSim`).
+
+    A free object gets a ``weld`` (position and orientation), a drawer or door handle a
+    ``connect`` at the EE point (a hooked handle turns in the hand). The relative pose is set
+    when the fingers close.
+    """
+    out = []
+    for oid, o in world.objects.items():
+        if o.kind == "graspable":
+            out.append(
+                f'<weld name="grasp:{oid}" body1="hand" body2="{oid}" active="false" '
+                f'solref="{_v(GRASP_SOLREF)}"/>'
+            )
+        elif o.kind in ("prismatic", "revolute"):
+            out.append(
+                f'<connect name="grasp:{oid}" body1="hand" body2="{oid}" anchor="0 0 0" '
+                f'active="false" solref="{_v(GRASP_SOLREF)}"/>'
+            )
+    return "\n    ".join(out)
+
+
 def build_mjcf(world: SimWorld) -> str:
     """MJCF of the wheelchair, the arm (reference DH table) and every object of ``world``."""
     objs = "\n".join(_object_xml(o) for o in world.objects.values())
     return f"""<mujoco model="edan">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81">
+    <flag sleep="enable"/>
+  </option>
   <default><joint damping="0.5" armature="0.1"/><geom friction="0.8 0.01 0.001"/></default>
   <worldbody>
     <geom name="floor" type="plane" size="5 5 0.1" contype="1" conaffinity="7"/>
@@ -238,6 +268,12 @@ def build_mjcf(world: SimWorld) -> str:
     </body>
     {objs}
   </worldbody>
+  <equality>
+    {_grasp_xml(world)}
+  </equality>
+  <sensor>
+    <contact name="hand_contacts" subtree1="hand" data="found force torque pos" reduce="netforce"/>
+  </sensor>
 </mujoco>
 """
 
@@ -249,7 +285,19 @@ class MujocoSim(EdanSim):
     1 kHz physics rate). The world's object states (drawer opening, door angle, free-body
     poses) are read back from MuJoCo after each period, so tasks, success tests, the liquid
     model and recording work unchanged.
+
+    What is computed where, per 1 ms step (docs/sim.md "MuJoCo backend"): Python evaluates
+    eq. 3.1–3.5 — the site Jacobian by ``mj_jacSite`` into a preallocated buffer, the pose
+    error, ``F = K·e − D·J·q̇``, ``τ = JᵀF + c(q, q̇) + N(k_n(q₀ − q) − q̇)`` with ``c`` MuJoCo's
+    ``qfrc_bias`` and ``N`` refreshed every 10 ms — plus the wheelchair and finger PDs, as one
+    linear map over the 13 controlled joints; MuJoCo computes the rigid-body step, the
+    contacts, the grasp (an equality constraint) and the net contact wrench on the hand (a
+    ``contact`` sensor); Python low-passes the wrench and checks the safety threshold.
     """
+
+    #: Controlled joints: chair (3), arm (8), fingers (2) are the first 13 dofs and qpos
+    #: entries of the model (:func:`build_mjcf` puts them first).
+    N_CTRL = 13
 
     def __init__(self, world: SimWorld, seed: int = 0, **kw: Any) -> None:
         import mujoco
@@ -260,44 +308,40 @@ class MujocoSim(EdanSim):
         self.data = mujoco.MjData(self.model)
         m = self.model
         jid = {m.joint(i).name: i for i in range(m.njnt)}
-        self._arm_q = np.array([m.jnt_qposadr[jid[f"q{k}"]] for k in range(8)])
-        self._arm_v = np.array([m.jnt_dofadr[jid[f"q{k}"]] for k in range(8)])
-        self._chair_q = np.array(
-            [m.jnt_qposadr[jid[n]] for n in ("chair_x", "chair_y", "chair_yaw")]
-        )
-        self._chair_v = np.array(
-            [m.jnt_dofadr[jid[n]] for n in ("chair_x", "chair_y", "chair_yaw")]
-        )
-        self._finger_v = np.array([m.jnt_dofadr[jid[f"finger_{s}"]] for s in ("l", "r")])
-        self._finger_q = np.array([m.jnt_qposadr[jid[f"finger_{s}"]] for s in ("l", "r")])
-        self._slices = tuple(
-            _slice(x)
-            for x in (
-                self._arm_v,
-                self._arm_q,
-                self._chair_v,
-                self._chair_q,
-                self._finger_v,
-                self._finger_q,
-            )
-        )
+        names = ["chair_x", "chair_y", "chair_yaw", *(f"q{k}" for k in range(8))]
+        names += ["finger_l", "finger_r"]
+        adr_v = [int(m.jnt_dofadr[jid[n]]) for n in names]
+        adr_q = [int(m.jnt_qposadr[jid[n]]) for n in names]
+        if adr_v != list(range(self.N_CTRL)) or adr_q != list(range(self.N_CTRL)):
+            raise AssertionError("build_mjcf must put chair, arm and fingers first")
+        self._arm_q = np.arange(3, 11)
+        self._arm_v = np.arange(3, 11)
+        self._chair_q = np.arange(0, 3)
+        self._chair_v = np.arange(0, 3)
         self._site = m.site("ee").id
         self._hand_body = m.body("hand").id
         self._obj_joint = {}
+        self._obj_dof = {}
         for oid, o in world.objects.items():
             if o.kind in ("prismatic", "revolute"):
                 self._obj_joint[oid] = m.jnt_qposadr[jid[f"{oid}/joint"]]
             elif o.kind == "graspable":
                 self._obj_joint[oid] = m.jnt_qposadr[jid[f"{oid}/free"]]
+                self._obj_dof[oid] = int(m.jnt_dofadr[jid[f"{oid}/free"]])
         self._body = {oid: m.body(oid).id for oid in world.objects}
+        self._grasp_eq = {
+            oid: m.equality(f"grasp:{oid}").id
+            for oid, o in world.objects.items()
+            if o.kind in ("graspable", "prismatic", "revolute")
+        }
         self._table_geoms = {
             m.geom(f"{oid}/top").id: oid for oid, o in world.objects.items() if o.kind == "fixed"
         }
         self._hand_geoms = {m.geom(n).id for n in ("palm", "finger_l", "finger_r")}
-        self._is_hand = np.zeros(m.ngeom, bool)
-        self._is_hand[list(self._hand_geoms)] = True
-        self._jac_p = np.zeros((3, m.nv))
-        self._jac_r = np.zeros((3, m.nv))
+        sid = m.sensor("hand_contacts").id
+        a = int(m.sensor_adr[sid])
+        self._sens = self.data.sensordata[a : a + 10]  # found, force (3), torque (3), point (3)
+        self._jac6 = np.zeros((6, m.nv))
         self.slips = 0
         super().__init__(world, seed, **kw)
 
@@ -310,13 +354,9 @@ class MujocoSim(EdanSim):
         d.qpos[self._arm_q] = self.ctrl.q
         for oid, o in self.world.objects.items():
             if o.kind == "graspable":
-                a = self._obj_joint[oid]
-                H = o.pose()
-                d.qpos[a : a + 3] = H[:3, 3]
-                d.qpos[a + 3 : a + 7] = [float(x) for x in _quat(H[:3, :3]).split()]
+                self._set_free_pose(oid, o.pose())
         mj.mj_forward(m, d)
-        self._weld: tuple[str, NDArray[np.float64]] | None = None
-        self._weld_f = np.zeros(6)
+        self._weld: str | None = None
         self._ext = np.zeros(6)
         self._alpha = 1.0 - math.exp(-2 * math.pi * WRENCH_BANDWIDTH_HZ * m.opt.timestep)
         self._q_home = self.ctrl.q.copy()
@@ -325,6 +365,11 @@ class MujocoSim(EdanSim):
         self.interp.reset(ee)
         self.desired = ee.copy()
         self.status = SimStatus.at_rest(ee, self.ctrl.q, self.ctrl.chair)
+
+    def _set_free_pose(self, oid: str, H: NDArray[np.float64]) -> None:
+        a = self._obj_joint[oid]
+        self.data.qpos[a : a + 3] = H[:3, 3]
+        self.data.qpos[a + 3 : a + 7] = [float(x) for x in _quat(H[:3, :3]).split()]
 
     def _ee(self) -> NDArray[np.float64]:
         d = self.data
@@ -363,66 +408,113 @@ class MujocoSim(EdanSim):
         self._sync_world()
         got = self.world.set_fingers(closed, ee)
         if closed and got is not None:
-            obj = self._body_pose(self._body[got])
-            self._weld = (got, se3.inv(ee) @ obj)  # obj2ee at the grasp
+            self._grasp(got)
         elif not closed:
-            self._weld = None
+            self._release()
         return got
 
     def hold(self, ee2world: NDArray[np.float64]) -> str | None:
         """Close the fingers on the object the trial set-up put in the hand."""
         got = super().hold(ee2world)
         if got is not None:
-            self._hold_start_pose(got)
+            o = self.world.get(got)
+            if o.kind == "graspable":  # it starts where the world says
+                self._set_free_pose(got, o.pose())
+                self._mj.mj_forward(self.model, self.data)
+            self._grasp(got)
         return got
 
-    def _hold_start_pose(self, oid: str) -> None:
-        """A free object placed in the hand by the trial set-up starts where the world says."""
-        o = self.world.get(oid)
-        if o.kind != "graspable":
-            return
-        a = self._obj_joint[oid]
-        H = o.pose()
-        d = self.data
-        d.qpos[a : a + 3] = H[:3, 3]
-        d.qpos[a + 3 : a + 7] = [float(x) for x in _quat(H[:3, :3]).split()]
-        self._mj.mj_forward(self.model, d)
-        self._weld = (oid, se3.inv(self._ee()) @ H)
+    def _grasp(self, oid: str) -> None:
+        """Activate the grasp constraint of ``oid`` at the current relative pose.
 
-    def _weld_forces(self, ee: NDArray[np.float64]) -> None:
-        """Spring-damper between the grasp pose and the object; breaks above the limit."""
-        if self._weld is None:
+        A free object: a weld with the object's pose in the hand frame (``eq_data[3:10]``); a
+        drawer or door handle: a connect of the EE point (the hand origin) with the same point
+        in the object's frame (``eq_data[3:6]``), so the handle can turn in the hooked hand.
+        """
+        m, d = self.model, self.data
+        eq = self._grasp_eq[oid]
+        ee = self._ee()
+        obj = self._body_pose(self._body[oid])
+        if self.world.get(oid).kind == "graspable":
+            rel = se3.inv(ee) @ obj
+            m.eq_data[eq, 0:3] = 0.0
+            m.eq_data[eq, 3:6] = rel[:3, 3]
+            m.eq_data[eq, 6:10] = [float(x) for x in _quat(rel[:3, :3]).split()]
+        else:
+            m.eq_data[eq, 0:3] = 0.0
+            m.eq_data[eq, 3:6] = (se3.inv(obj) @ np.r_[ee[:3, 3], 1.0])[:3]
+        d.eq_active[eq] = 1
+        self._weld = oid
+
+    def _release(self) -> None:
+        if self._weld is not None:
+            self.data.eq_active[self._grasp_eq[self._weld]] = 0
+        self._weld = None
+
+    def _grasp_wrench(self, p_ee: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """Add the grasp constraint's wrench on the hand (world, about the EE point) to
+        ``out``; break the grasp (the object slips out) above :data:`WELD_BREAK_N`.
+
+        The equality rows come first among MuJoCo's constraints; their force is the force on
+        the hand (``body1``), acting at the object origin (weld) or the EE point (connect).
+        A weld's torque is read off the generalized constraint force on the object's free
+        joint (rotational dofs: body frame).
+        """
+        d = self.data
+        oid = self._weld
+        ne = d.ne
+        if ne < 3:
             return
-        oid, obj2ee = self._weld
-        mj, m, d = self._mj, self.model, self.data
-        bid = self._body[oid]
-        want = ee @ obj2ee
-        cur = self._body_pose(bid)
-        v_obj, v_hand = np.zeros(6), np.zeros(6)
-        mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_BODY, bid, v_obj, 0)
-        mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_BODY, self._hand_body, v_hand, 0)
-        kp, kr = WELD_K
-        mass = float(m.body_subtreemass[bid]) + GRASP_ARMATURE
-        # critically damped for the object alone (explicit forces: stable at the 1 ms step)
-        f = kp * (want[:3, 3] - cur[:3, 3]) - 2.0 * math.sqrt(kp * mass) * (v_obj[3:] - v_hand[3:])
-        tq = kr * rot_log1(want[:3, :3] @ cur[:3, :3].T) - 2.0 * math.sqrt(kr * GRASP_ARMATURE) * (
-            v_obj[:3] - v_hand[:3]
-        )
-        if self.world.get(oid).kind != "graspable":
-            tq = np.zeros(3)  # a hooked handle turns in the hand: position only
-        if float(np.linalg.norm(f)) > WELD_BREAK_N:
+        f = d.efc_force[0:3]
+        if math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) > WELD_BREAK_N:
             self.slips += 1  # the object slips out of the hand
-            self._weld = None
+            self._release()
             self.world.attached = None
             self.world.obj_in_ee = None
             return
-        self._weld_f = np.r_[f, tq]
-        mj.mj_applyFT(m, d, f, tq, cur[:3, 3], bid, d.qfrc_applied)
-        mj.mj_applyFT(m, d, -f, -tq, cur[:3, 3], self._hand_body, d.qfrc_applied)
+        out[:3] += f
+        if ne >= 6 and oid in self._obj_dof:
+            nv = self.model.nv
+            a = self._obj_dof[oid]
+            Jr = d.efc_J[: ne * nv].reshape(ne, nv)[:6, a + 3 : a + 6]
+            bid = self._body[oid]
+            tq_obj = d.xmat[bid].reshape(3, 3) @ (Jr.T @ d.efc_force[0:6])
+            r = d.xpos[bid] - p_ee
+            out[3:] += np.cross(r, f) - tq_obj
 
     # ------------------------------------------------------------------ control
     def _substeps(self) -> int:
-        return 10**6  # every 1 kHz interpolator sample goes to the controller
+        return int(round(self.rate / self.sct_rate))  # the 1 kHz samples of a period
+
+    def _gain_matrix(
+        self, J: NDArray[np.float64], chair_goal: NDArray[np.float64], want_f: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The joint-space part of the control law, linear in ``x = [q, q̇]`` of the 13
+        controlled joints: ``τ = A·x + b``.
+
+        Rows: wheelchair PD to ``chair_goal`` (:data:`CHAIR_PD`), the arm's elbow null-space
+        task ``N(k_n(q₀ − q) − q̇)`` with ``N = I − J⁺J`` (eq. 3.5), the finger PD to
+        ``want_f``.
+        """
+        nc = self.N_CTRL
+        A = np.zeros((nc, 2 * nc))
+        b = np.zeros(nc)
+        kc, dc = CHAIR_PD
+        A[0:3, 0:3] = -np.diag(kc)
+        A[0:3, nc : nc + 3] = -np.diag(dc)
+        b[0:3] = kc * chair_goal
+        # N = I − J⁺J with J⁺ = Jᵀ(JJᵀ + λI)⁻¹ (λ = 1e-9: the pseudo-inverse away from
+        # singularities, finite at them)
+        N = np.eye(8) - J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(6), J)
+        kn = IMPEDANCE.k_null
+        A[3:11, 3:11] = -kn * N
+        A[3:11, nc + 3 : nc + 11] = -N
+        b[3:11] = kn * (N @ self._q_home)
+        kf, df = FINGER_PD
+        A[11:13, 11:13] = -kf * np.eye(2)
+        A[11:13, nc + 11 : nc + 13] = -df * np.eye(2)
+        b[11:13] = kf * want_f
+        return A, b
 
     def _control(self, targets: NDArray[np.float64], dt_period: float) -> SimStatus:
         mj, m, d = self._mj, self.model, self.data
@@ -430,67 +522,82 @@ class MujocoSim(EdanSim):
         steps_per_target = max(1, int(round(dt_period / n / m.opt.timestep)))
         K = self.stiffness
         zeta = IMPEDANCE.damping_ratio
-        Dlin = 2 * zeta * np.sqrt(K[:3] * EFFECTIVE_MASS)
-        Drot = 2 * zeta * np.sqrt(K[3:] * 0.05)
+        Dv = np.r_[2 * zeta * np.sqrt(K[:3] * EFFECTIVE_MASS), 2 * zeta * np.sqrt(K[3:] * 0.05)]
         stop = False
         wrench = np.zeros(6)
-        N = None
-        av, aq, cvi, cqi, fv, fq = self._slices
         threshold = self.safety.threshold(self.safety_level)
+        nc = self.N_CTRL
 
-        xpos, xmat = d.site_xpos[self._site], d.site_xmat[self._site]
-        J = np.empty((6, 8))
+        site = self._site
+        xpos, R = d.site_xpos[site], d.site_xmat[site].reshape(3, 3)
+        jac6 = self._jac6
+        jp, jr = jac6[:3], jac6[3:]
+        J = jac6[:, 3:11]  # views: refreshed in place by mj_jacSite
+        qd = d.qvel[3:11]
+        qpos_c, qvel_c = d.qpos[:nc], d.qvel[:nc]
+        bias = d.qfrc_bias[:11]  # gravity + Coriolis of wheelchair and arm
+        applied = d.qfrc_applied[:nc]
         e = np.empty(6)
-        F = np.zeros(6)
-        Dv = np.r_[Dlin, Drot]
-        kc, dc = np.array([8000.0, 8000.0, 3000.0]), np.array([1600.0, 1600.0, 600.0])
+        e3 = e[:3]
+        x = np.empty(2 * nc)
+        raw = np.zeros(6)
+        ext = self._ext
+        sens = self._sens
+        alpha, beta = self._alpha, 1.0 - self._alpha
         want_f = -0.02 if self.fingers_closed else 0.01
         # whole-body: the wheelchair follows the kinematic rule towards the period's target
-        self.ctrl.q = d.qpos[aq].copy()
-        self.ctrl.chair = d.qpos[cqi].copy()
+        self.ctrl.q = d.qpos[3:11].copy()
+        self.ctrl.chair = d.qpos[0:3].copy()
         self.ctrl.move_chair(targets[-1], dt_period)
         chair_goal = self.ctrl.chair.copy()
-        bforce = np.zeros(3)
+        boundaries = self.world.boundaries if len(self.world.boundaries) else None
+        bforce = None
+        A = b = None
+        mj.mj_jacSite(m, d, jp, jr, site)
         for k in range(n):
             D = targets[k]
             pD, RD = D[:3, 3], D[:3, :3]
-            if len(self.world.boundaries) and k % 10 == 0:
-                bforce = self.world.boundaries.force(xpos) / K[:3]
+            if boundaries is not None and k % 10 == 0:
+                bforce = boundaries.force(xpos) / K[:3]
             for _ in range(steps_per_target):
-                d.qfrc_applied[:] = 0.0
-                mj.mj_jacSite(m, d, self._jac_p, self._jac_r, self._site)
-                J[:3] = self._jac_p[:, av]
-                J[3:] = self._jac_r[:, av]
-                qd = d.qvel[av]
-                xd = J @ qd
-                R = xmat.reshape(3, 3)
-                e[:3] = pD - xpos + bforce
+                mj.mj_jacSite(m, d, jp, jr, site)
+                np.subtract(pD, xpos, out=e3)
+                if bforce is not None:
+                    e3 += bforce
                 Me = RD @ R.T  # rotation error: sin(θ)·axis, the log to second order
                 e[3] = 0.5 * (Me[2, 1] - Me[1, 2])
                 e[4] = 0.5 * (Me[0, 2] - Me[2, 0])
                 e[5] = 0.5 * (Me[1, 0] - Me[0, 1])
-                if self._recovery > 0:
-                    F[:] = 0.0  # compliant: gravity compensation only
-                else:
-                    F = K * e - Dv * xd
-                tau = J.T @ F + d.qfrc_bias[av]
-                if N is None or k % 10 == 0:
-                    N = np.eye(8) - np.linalg.pinv(J) @ J
-                tau += N @ (IMPEDANCE.k_null * (self._q_home - d.qpos[aq]) - qd)
-                d.qfrc_applied[av] = tau
-                d.qfrc_applied[cvi] = (
-                    kc * (chair_goal - d.qpos[cqi]) - dc * d.qvel[cvi] + d.qfrc_bias[cvi]
-                )
-                d.qfrc_applied[fv] = 200.0 * (want_f - d.qpos[fq]) - 5.0 * d.qvel[fv]
-                if self._weld is not None:
-                    self._weld_forces(self._ee())
+                if A is None or k % 10 == 0:
+                    A, b = self._gain_matrix(J, chair_goal, want_f)
+                x[:nc] = qpos_c
+                x[nc:] = qvel_c
+                tau = A @ x
+                tau += b
+                tau[:11] += bias
+                if self._recovery <= 0:  # compliant after a stop: gravity compensation only
+                    tau[3:11] += J.T @ (K * e - Dv * (J @ qd))
+                applied[:] = tau
                 mj.mj_step(m, d)
+                # the external wrench on the hand (world, about the EE point)
+                if sens[0] > 0:
+                    fx, fy, fz = -sens[1], -sens[2], -sens[3]
+                    rx, ry, rz = sens[7] - xpos[0], sens[8] - xpos[1], sens[9] - xpos[2]
+                    raw[0], raw[1], raw[2] = fx, fy, fz
+                    raw[3] = -sens[4] + ry * fz - rz * fy
+                    raw[4] = -sens[5] + rz * fx - rx * fz
+                    raw[5] = -sens[6] + rx * fy - ry * fx
+                else:
+                    raw[:] = 0.0
+                if self._weld is not None:
+                    self._grasp_wrench(xpos, raw)
             # the estimate of the real arm is band-limited (a momentum observer): first-order
             # low-pass at WRENCH_BANDWIDTH_HZ, so contact impacts do not read as 100 N spikes
-            self._ext += self._alpha * (self._external_wrench() - self._ext)
-            ext = self._ext.copy()
-            f = float(np.sqrt((ext[:3] ** 2).sum()))
-            self.max_force = max(self.max_force, f)
+            ext *= beta
+            ext += alpha * raw
+            f = math.sqrt(ext[0] * ext[0] + ext[1] * ext[1] + ext[2] * ext[2])
+            if f > self.max_force:
+                self.max_force = f
             if self._recovery > 0:
                 self._recovery -= dt_period / n
             elif f > threshold:
@@ -502,7 +609,7 @@ class MujocoSim(EdanSim):
                 self.desired = M.copy()
                 break
         if not stop:
-            wrench = ext
+            wrench = ext.copy()
         measured = self._ee()
         self._contacts()
         self._sync_world()
@@ -534,34 +641,6 @@ class MujocoSim(EdanSim):
             frame = np.repeat(here[None], frame.shape[0], axis=0)
         status = self._control(frame, frame.shape[0] / self.rate)
         return status, linear, frame
-
-    def _external_wrench(self) -> NDArray[np.float64]:
-        """Wrench the environment exerts on the hand (world frame, N, N·m about the EE point):
-        contact forces on the palm and fingers plus the grasp spring (a held object's weight
-        and inertia) — what a momentum observer of the real arm estimates."""
-        mj, m, d = self._mj, self.model, self.data
-        out = np.zeros(6)
-        p0 = d.site_xpos[self._site]
-        f6 = np.zeros(6)
-        n = d.ncon
-        if n:
-            hits = np.flatnonzero(
-                self._is_hand[d.contact.geom1[:n]] | self._is_hand[d.contact.geom2[:n]]
-            )
-        else:
-            hits = ()
-        for i in hits:
-            c = d.contact[int(i)]
-            mj.mj_contactForce(m, d, int(i), f6)
-            fw = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2, world
-            if int(c.geom1) in self._hand_geoms:
-                fw = -fw
-            out[:3] += fw
-            out[3:] += np.cross(c.pos - p0, fw)
-        if self._weld is not None:
-            out[:3] -= self._weld_f[:3]
-            out[3:] -= self._weld_f[3:]
-        return out
 
     def contact_points(self) -> list[tuple[NDArray[np.float64], float]]:
         """Every MuJoCo contact now, as ``(point (3,), normal force N)``."""

@@ -76,6 +76,23 @@ def test_hand_pressed_on_the_table_is_a_contact_with_its_force():
     assert f > 10.0
     assert s.status.wrench[2] > 10.0  # the table pushes the hand up (≈ K · 2 cm)
     assert s.safety_stops == 0
+    # the contact sensor's net wrench equals the sum over the hand's contacts
+    m, d = s.model, s.data
+    mujoco.mj_forward(m, d)
+    p0 = d.site_xpos[s._site]
+    want = np.zeros(6)
+    f6 = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if c.geom1 in s._hand_geoms or c.geom2 in s._hand_geoms:
+            mujoco.mj_contactForce(m, d, i, f6)
+            fw = c.frame.reshape(3, 3).T @ f6[:3] * (-1.0 if c.geom1 in s._hand_geoms else 1.0)
+            want += np.r_[fw, np.cross(c.pos - p0, fw)]
+    sens = s._sens
+    got_f = -sens[1:4]
+    got_t = -sens[4:7] + np.cross(sens[7:10] - p0, got_f)
+    assert want[2] > 10.0
+    assert np.allclose(got_f, want[:3], atol=1e-6) and np.allclose(got_t, want[3:], atol=1e-6)
 
 
 def test_grasp_weld_breaks_above_its_force(monkeypatch):
@@ -90,6 +107,9 @@ def test_grasp_weld_breaks_above_its_force(monkeypatch):
     for _ in range(15):
         s.step_shared(s._ee())
     assert s.slips == 0 and s.world.attached == "thermos$0"  # 0.45 kg: held
+    # the grasp constraint's force is the object's weight on the hand (noise-free estimate)
+    assert s._ext[2] == pytest.approx(-0.45 * 9.81, abs=0.3)
+    assert np.linalg.norm(s._ext[:2]) < 0.3
     monkeypatch.setattr(mb, "WELD_BREAK_N", 3.0)  # weaker than its 4.4 N weight
     for _ in range(15):
         s.step_shared(s._ee())
@@ -112,6 +132,10 @@ def test_open_drawer_on_mujoco():
     assert t.states_visited == ["approach", "push_forward", "push_down", "pull_open", "exit"]
     assert 0.25 <= t.outcome["drawer_opening_m"] <= 0.35  # the slide joint's end stop
     assert t.safety_stops == 0
+    # regression against the all-Python 1 kHz law with a spring grasp (before the contact
+    # sensor and the grasp constraint): 15.0 s, peak 15.0 N on the same nominal trial
+    assert 12.0 <= t.time_s <= 18.0
+    assert 8.0 <= t.max_force_n <= 25.0
 
 
 def test_unknown_physics_backend():
