@@ -16,6 +16,7 @@ from typing import Annotated, Any, TypeVar
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
 
 from sctlearn.errors import ArgumentError, SctlearnError
 from sctlearn.io.atomic import to_jsonable
@@ -28,6 +29,7 @@ __all__ = [
     "console",
     "err_console",
     "progress",
+    "table",
     "fail",
     "Quiet",
     "Verbose",
@@ -44,6 +46,15 @@ def console() -> Console:
 def err_console() -> Console:
     """A rich console on stderr."""
     return Console(file=sys.stderr, soft_wrap=True, width=120)
+
+
+def table(columns: dict[str, Any], **kw: Any) -> Table:
+    """A rich table without outer edge or edge padding; ``columns`` maps each header to its
+    justification ("left", "right", "center"); ``kw`` goes to :class:`rich.table.Table`."""
+    t = Table(show_edge=False, pad_edge=False, **kw)
+    for name, justify in columns.items():
+        t.add_column(name, justify=justify)
+    return t
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:

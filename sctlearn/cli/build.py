@@ -3,61 +3,45 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
 
 import typer
 
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import console, emit_json, handle_errors
 
 __all__ = ["register", "build"]
 
 
+_Fits = opt.option(
+    Path, "--fits", help="fits.json of the same segments ('sctlearn fit').", show_default=False
+)
+_Select = opt.text(
+    "--select",
+    "Constraint per segment, e.g. '1=Cone,2=Line,3=none,4=Prismatic' (default: the suggested "
+    "volume for segment 1, the suggested surface for the others).",
+    metavar="LIST",
+)
+_Transfer = opt.text(
+    "--transfer",
+    "Copy states for segments: '1=open_drawer.approach' (library) or '1=my.yaml:approach' "
+    "(a skill file).",
+    metavar="LIST",
+)
+_Task = opt.text("--task", "Task of the skill ('sctlearn run' uses it), e.g. open_drawer.")
+_ObjectClass = opt.text("--object-class", "Class of the segments' object (default: world).")
+
+
 @handle_errors
 def build(
-    segments: Annotated[
-        Path, typer.Argument(help="segments.json from 'sctlearn segment'.", show_default=False)
-    ],
-    fits: Annotated[
-        Path,
-        typer.Option(
-            "--fits", help="fits.json of the same segments ('sctlearn fit').", show_default=False
-        ),
-    ],
-    out: Annotated[
-        Path, typer.Option("--out", "-o", help="Write the skill file here.", show_default=False)
-    ],
-    select: Annotated[
-        Optional[str],  # noqa: UP045 - typer needs Optional at runtime on 3.10
-        typer.Option(
-            "--select",
-            metavar="LIST",
-            help="Constraint per segment, e.g. '1=Cone,2=Line,3=none,4=Prismatic' (default: "
-            "the suggested volume for segment 1, the suggested surface for the others).",
-        ),
-    ] = None,
-    transfer: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option(
-            "--transfer",
-            metavar="LIST",
-            help="Copy states for segments: '1=open_drawer.approach' (library) or "
-            "'1=my.yaml:approach' (a skill file).",
-        ),
-    ] = None,
-    name: Annotated[str, typer.Option("--name", help="Skill name.")] = "learned",
-    task: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option(
-            "--task", help="Task of the skill ('sctlearn run' uses it), e.g. open_drawer."
-        ),
-    ] = None,
-    object_class: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option("--object-class", help="Class of the segments' object (default: world)."),
-    ] = None,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print the built skill as JSON on stdout.")
-    ] = False,
+    segments: opt.SegmentsFile,
+    fits: _Fits,
+    out: opt.out("Write the skill file here.", required=True),
+    select: _Select = None,
+    transfer: _Transfer = None,
+    name: opt.option(str, "--name", help="Skill name.") = "learned",
+    task: _Task = None,
+    object_class: _ObjectClass = None,
+    json_out: opt.json("Print the built skill as JSON on stdout.") = False,
 ) -> None:
     """Build a skill file from segments and fitted constraints (§6.3.4, §6.4).
 

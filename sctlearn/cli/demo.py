@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Any, Optional
 
 import typer
 from rich.table import Table
 
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import console, emit_json, err_console, handle_errors
 
 __all__ = ["register", "demo"]
@@ -94,37 +95,33 @@ def _print_summary(summary: Any) -> None:
     con.print(f"report: open {Path(summary.out) / 'index.html'} ({summary.wall_seconds:.0f} s)")
 
 
+_Tasks = opt.argument(
+    Optional[list[str]],  # noqa: UP045 - typer needs Optional at runtime on 3.10
+    "open-drawer, open-cabinet, pick-cup, pour or all (default: all).",
+)
+_Out = opt.option(
+    Path,
+    "--out",
+    "-o",
+    help="Report folder (replaced as a whole; an existing non-empty folder that is not a "
+    "previous report is refused).",
+)
+_Trials = opt.option(int, "--trials", "-n", help="Simulated trials per skill, user and control.")
+_Jobs = opt.jobs(
+    "Worker processes (default: all cores).",
+    Optional[int],  # noqa: UP045
+    show_default=False,
+)
+
+
 @handle_errors
 def demo(
-    tasks: Annotated[
-        Optional[list[str]],  # noqa: UP045 - typer needs Optional at runtime on 3.10
-        typer.Argument(
-            help="open-drawer, open-cabinet, pick-cup, pour or all (default: all).",
-            show_default=False,
-        ),
-    ] = None,
-    out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            "-o",
-            help="Report folder (replaced as a whole; an existing non-empty folder that is not "
-            "a previous report is refused).",
-        ),
-    ] = Path("sctlearn-demo"),
-    trials: Annotated[
-        int, typer.Option("--trials", "-n", help="Simulated trials per skill, user and control.")
-    ] = 10,
-    jobs: Annotated[
-        Optional[int],  # noqa: UP045
-        typer.Option(
-            "--jobs", "-j", help="Worker processes (default: all cores).", show_default=False
-        ),
-    ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the fits and the trials.")] = 0,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print summary.json on stdout instead of the table.")
-    ] = False,
+    tasks: _Tasks = None,
+    out: _Out = Path("sctlearn-demo"),
+    trials: _Trials = 10,
+    jobs: _Jobs = None,
+    seed: opt.seed("Seed of the fits and the trials.") = 0,
+    json_out: opt.json("Print summary.json on stdout instead of the table.") = False,
 ) -> None:
     """Learn skills from the bundled demonstrations and prove them in simulation.
 

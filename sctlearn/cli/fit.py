@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Any
 
 import typer
 from rich.table import Table
 
 from sctlearn._wording import plural
 from sctlearn.cli import _io_options as io_opt
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import (
     Quiet,
     Verbose,
@@ -63,24 +64,11 @@ def _print(doc: dict[str, Any], written: list[Path]) -> None:
         if seg["position_only"]:
             head += ", position-only (orientation models skipped)"
         con.print(f"[bold]{head}[/bold]")
-        if seg["surfaces"]:
-            con.print(
-                _table(
-                    "parameterised surfaces (eq. 6.2)",
-                    seg["surfaces"],
-                    seg["suggested"]["surface"],
-                    False,
-                )
-            )
-        if seg["volumes"]:
-            con.print(
-                _table(
-                    "parameterised volumes (eq. 6.3)",
-                    seg["volumes"],
-                    seg["suggested"]["volume"],
-                    True,
-                )
-            )
+        for kind, eq in (("surface", "6.2"), ("volume", "6.3")):
+            rows = seg[f"{kind}s"]
+            if rows:
+                title = f"parameterised {kind}s (eq. {eq})"
+                con.print(_table(title, rows, seg["suggested"][kind], kind == "volume"))
         for s in seg["skipped"]:
             con.print(f"  skipped {s['reason']}")
         con.print("")
@@ -91,78 +79,53 @@ def _print(doc: dict[str, Any], written: list[Path]) -> None:
     )
 
 
+_Source = opt.argument(
+    Path,
+    "segments.json from 'sctlearn segment', or a demonstration file, or a folder of "
+    "demonstrations (then each file is one segment).",
+)
+_Models = opt.text(
+    "--models",
+    "Comma-separated models to fit (default: all nine of §6.2: Plane, Planar, Line, Prismatic, "
+    "ArcCircle, AxialRotation, Cone, CurvedFunnel, Cylinder).",
+    metavar="LIST",
+)
+_Restarts = opt.option(int, "--restarts", "-M", help="CMA-ES runs per model; the best is kept.")
+_Alpha = opt.option(float, "--alpha", help="Metres per radian in the pose distance (eq. 6.1).")
+_Beta = opt.option(float, "--beta", help="Weight of the volume in the volume cost (eq. 6.3).")
+_VolumeProjection = opt.option(
+    str,
+    "--volume-projection",
+    help="Projection of volumes while fitting and in the output: 'inside' (the demonstrations "
+    "fill the volume; default) or 'surface' (they follow its wall).",
+)
+_Target = opt.text(
+    "--object",
+    "Fit demonstration files in this object's frame (a /tf frame), as 'sctlearn segment "
+    "--object' does; not with a segments.json (it has its frame).",
+    metavar="FRAME",
+)
+
+
 @handle_errors
+@io_opt.inputs("rate", "columns", "format", "pose_topic", "frame")
 def fit(
-    source: Annotated[
-        Path,
-        typer.Argument(
-            help="segments.json from 'sctlearn segment', or a demonstration file, or a folder "
-            "of demonstrations (then each file is one segment).",
-            show_default=False,
-        ),
-    ],
-    out: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option(
-            "--out",
-            "-o",
-            help="Write the ranked fits here (JSON). Needed unless --json prints them.",
-            show_default=False,
-        ),
-    ] = None,
-    models: Annotated[
-        Optional[str],  # noqa: UP045 - typer needs Optional at runtime on 3.10
-        typer.Option(
-            "--models",
-            metavar="LIST",
-            help="Comma-separated models to fit (default: all nine of §6.2: Plane, Planar, "
-            "Line, Prismatic, ArcCircle, AxialRotation, Cone, CurvedFunnel, Cylinder).",
-        ),
-    ] = None,
-    restarts: Annotated[
-        int, typer.Option("--restarts", "-M", help="CMA-ES runs per model; the best is kept.")
-    ] = 20,
-    alpha: Annotated[
-        float, typer.Option("--alpha", help="Metres per radian in the pose distance (eq. 6.1).")
-    ] = ALPHA,
-    beta: Annotated[
-        float, typer.Option("--beta", help="Weight of the volume in the volume cost (eq. 6.3).")
-    ] = BETA,
-    seed: Annotated[int, typer.Option("--seed", help="Random seed (same seed, same fits).")] = 0,
-    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Worker processes.")] = 1,
-    volume_projection: Annotated[
-        str,
-        typer.Option(
-            "--volume-projection",
-            help="Projection of volumes while fitting and in the output: 'inside' (the "
-            "demonstrations fill the volume; default) or 'surface' (they follow its wall).",
-        ),
-    ] = "inside",
-    plot: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option("--plot", metavar="PNG", help="Draw the poses and the suggested models."),
-    ] = None,
-    mesh: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option("--mesh", metavar="GLB", help="Export the suggested shapes as a mesh scene."),
-    ] = None,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print the result as JSON on stdout.")
-    ] = False,
-    target: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option(
-            "--object",
-            metavar="FRAME",
-            help="Fit demonstration files in this object's frame (a /tf frame), as "
-            "'sctlearn segment --object' does; not with a segments.json (it has its frame).",
-        ),
-    ] = None,
-    rate: io_opt.Rate = None,
-    columns: io_opt.Columns = None,
-    fmt: io_opt.Format = None,
-    pose_topic: io_opt.PoseTopic = None,
-    frame: io_opt.Frame = None,
+    source: _Source,
+    out: opt.out(
+        "Write the ranked fits here (JSON). Needed unless --json prints them.", show_default=False
+    ) = None,
+    models: _Models = None,
+    restarts: _Restarts = 20,
+    alpha: _Alpha = ALPHA,
+    beta: _Beta = BETA,
+    seed: opt.seed("Random seed (same seed, same fits).") = 0,
+    jobs: opt.jobs() = 1,
+    volume_projection: _VolumeProjection = "inside",
+    plot: opt.path("--plot", "Draw the poses and the suggested models.", "PNG") = None,
+    mesh: opt.path("--mesh", "Export the suggested shapes as a mesh scene.", "GLB") = None,
+    json_out: opt.json("Print the result as JSON on stdout.") = False,
+    target: _Target = None,
+    inputs: io_opt.Inputs = None,
     quiet: Quiet = False,
     verbose: Verbose = False,
 ) -> None:
@@ -193,9 +156,7 @@ def fit(
         raise ArgumentError("give --out FILE to write the fits, or --json to print them")
     kw = {
         k: v
-        for k, v in io_opt.load_kwargs(
-            rate=rate, columns=columns, format=fmt, pose_topic=pose_topic, frame=frame
-        ).items()
+        for k, v in (inputs or {}).items()
         if v is not None and v is not False and v != "header"  # keep --rate 0 (an error)
     }
     with verbosity(quiet, verbose) as v:
@@ -253,4 +214,5 @@ def fit(
 
 
 def register(app: typer.Typer) -> None:
+    """Add ``fit`` to the CLI."""
     app.command("fit")(fit)

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from sctlearn._wording import plural
 from sctlearn.cli import _io_options as io_opt
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import console, emit_json, handle_errors
+from sctlearn.cli._common import table as _table
 from sctlearn.errors import DataWarning
 from sctlearn.io.inspect import inspect_recording
 from sctlearn.io.load import expand_paths
@@ -26,17 +26,16 @@ _ROLES = (
 )
 
 
+_Files = opt.argument(
+    list[Path],
+    "MCAP files, rosbag2 directories, table files (CSV, text, NPZ, MAT), or folders of these.",
+)
+
+
 @handle_errors
 def info(
-    files: Annotated[
-        list[Path],
-        typer.Argument(
-            help="MCAP files, rosbag2 directories, table files (CSV, text, NPZ, MAT), or folders "
-            "of these.",
-            show_default=False,
-        ),
-    ],
-    json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+    files: _Files,
+    json_out: opt.json("Print JSON instead of tables.") = False,
     pose_topic: io_opt.PoseTopic = None,
     allow_truncated: io_opt.AllowTruncated = False,
     format: io_opt.Format = None,  # noqa: A002
@@ -99,15 +98,8 @@ def info(
             f"{plural(len(r['topics']), 'topic')}{split}{extra}"
         )
         if r["topics"]:
-            table = Table(show_edge=False, pad_edge=False)
-            for col, just in (
-                ("topic", "left"),
-                ("schema", "left"),
-                ("encoding", "left"),
-                ("count", "right"),
-                ("role", "left"),
-            ):
-                table.add_column(col, justify=just)  # type: ignore[arg-type]
+            columns = {"topic": "left", "schema": "left", "encoding": "left", "count": "right"}
+            table = _table({**columns, "role": "left"})
             for tp in r["topics"]:
                 count = "?" if tp["count"] is None else str(tp["count"])
                 table.add_row(

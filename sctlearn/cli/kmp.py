@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Any, Optional
 
 import typer
 
 from sctlearn._wording import plural
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import console, emit_json, handle_errors
 from sctlearn.errors import ArgumentError
 
@@ -43,39 +44,32 @@ def _print_summary(summary: dict[str, Any]) -> None:
     )
 
 
+_StdThreshold = opt.option(
+    Optional[float],  # noqa: UP045 - typer needs Optional at runtime on 3.10
+    "--std-threshold",
+    help="Std threshold of the cylinder (default 25).",
+)
+_Mesh = opt.path("--mesh", "Export the generalized cylinder (.glb/.ply/.stl).", "GLB")
+
+
 @handle_errors
 def kmp_fit(
-    segments: Annotated[
-        Path, typer.Argument(help="segments.json from 'sctlearn segment'.", show_default=False)
-    ],
-    segment: Annotated[int, typer.Option("--segment", "-k", help="Segment index K.")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Write the model here (*.kmp.npz).")],
-    plot: Annotated[
-        Optional[Path],  # noqa: UP045 - typer needs Optional at runtime on 3.10
-        typer.Option("--plot", metavar="PNG", help="Draw demos, mean and ± std threshold."),
-    ] = None,
-    mesh: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option(
-            "--mesh", metavar="GLB", help="Export the generalized cylinder (.glb/.ply/.stl)."
-        ),
-    ] = None,
-    std_threshold: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option("--std-threshold", help="Std threshold of the cylinder (default 25)."),
-    ] = None,
-    kernel: Annotated[str, typer.Option("--kernel", help="matern52 or rbf.")] = "matern52",
-    length_scale: Annotated[float, typer.Option("--length-scale", help="ℓ (phase).")] = 0.2,
-    lambda1: Annotated[float, typer.Option("--lambda1", help="λ1 (mean, eq. 7.1).")] = 0.25,
-    lambda2: Annotated[float, typer.Option("--lambda2", help="λ2 (covariance, eq. 7.2).")] = 0.25,
-    alpha: Annotated[float, typer.Option("--alpha", help="α (covariance scale, eq. 7.2).")] = 0.75,
-    components: Annotated[int, typer.Option("--components", help="GMM components.")] = 2,
-    inputs: Annotated[int, typer.Option("--inputs", help="GMR inputs N.")] = 100,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the GMM.")] = 0,
-    object_class: Annotated[
-        str, typer.Option("--object-class", help="Object class of the demos' frame.")
-    ] = "",
-    json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    segments: opt.SegmentsFile,
+    segment: opt.option(int, "--segment", "-k", help="Segment index K."),
+    out: opt.option(Path, "--out", "-o", help="Write the model here (*.kmp.npz)."),
+    plot: opt.path("--plot", "Draw demos, mean and ± std threshold.", "PNG") = None,
+    mesh: _Mesh = None,
+    std_threshold: _StdThreshold = None,
+    kernel: opt.option(str, "--kernel", help="matern52 or rbf.") = "matern52",
+    length_scale: opt.option(float, "--length-scale", help="ℓ (phase).") = 0.2,
+    lambda1: opt.option(float, "--lambda1", help="λ1 (mean, eq. 7.1).") = 0.25,
+    lambda2: opt.option(float, "--lambda2", help="λ2 (covariance, eq. 7.2).") = 0.25,
+    alpha: opt.option(float, "--alpha", help="α (covariance scale, eq. 7.2).") = 0.75,
+    components: opt.option(int, "--components", help="GMM components.") = 2,
+    inputs: opt.option(int, "--inputs", help="GMR inputs N.") = 100,
+    seed: opt.seed("Seed of the GMM.") = 0,
+    object_class: opt.option(str, "--object-class", help="Object class of the demos' frame.") = "",
+    json_out: opt.json() = False,
 ) -> None:
     """Fit a KMP on the positions of one segment (Algorithm 4) and write a model file.
 
@@ -145,22 +139,23 @@ def _parse_delta(text: str) -> list[float]:
         raise ArgumentError(f"--delta {text!r}: expected numbers DX,DY,DZ") from None
 
 
+_Model = opt.argument(Path, "A *.kmp.npz model.")
+_Delta = opt.option(str, "--delta", help="Displacement DX,DY,DZ of the mean at --at (m).")
+_Pattern = opt.option(str, "--pattern", help="Deformation pattern (single, smooth, wide, spaced).")
+_Correlated = opt.option(
+    bool, "--correlated", help="Original NS-KMP (eq. 7.3) instead of eq. 7.6/7.8."
+)
+
+
 @handle_errors
 def kmp_adapt(
-    model_path: Annotated[Path, typer.Argument(help="A *.kmp.npz model.", show_default=False)],
-    at: Annotated[float, typer.Option("--at", help="Phase ŝ in [0, 1] of the modulation.")],
-    delta: Annotated[
-        str, typer.Option("--delta", help="Displacement DX,DY,DZ of the mean at --at (m).")
-    ],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Write the adapted model here.")],
-    pattern: Annotated[
-        str, typer.Option("--pattern", help="Deformation pattern (single, smooth, wide, spaced).")
-    ] = "single",
-    correlated: Annotated[
-        bool,
-        typer.Option("--correlated", help="Original NS-KMP (eq. 7.3) instead of eq. 7.6/7.8."),
-    ] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    model_path: _Model,
+    at: opt.option(float, "--at", help="Phase ŝ in [0, 1] of the modulation."),
+    delta: _Delta,
+    out: opt.option(Path, "--out", "-o", help="Write the adapted model here."),
+    pattern: _Pattern = "single",
+    correlated: _Correlated = False,
+    json_out: opt.json() = False,
 ) -> None:
     """Adapt a KMP by a null-space action (eq. 7.3, decorrelated eq. 7.6/7.8) into a new file.
 
@@ -202,8 +197,8 @@ def kmp_adapt(
 
 @handle_errors
 def kmp_show(
-    model_path: Annotated[Path, typer.Argument(help="A *.kmp.npz model.", show_default=False)],
-    json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+    model_path: _Model,
+    json_out: opt.json("Print the summary as JSON.") = False,
 ) -> None:
     """Settings, N, D, frame, extent and std threshold of a KMP model file."""
     from sctlearn.kmp.io import load_model

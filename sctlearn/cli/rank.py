@@ -3,12 +3,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Any
 
 import typer
 from rich.table import Table
 
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import console, emit_json, handle_errors
 from sctlearn.errors import ArgumentError
 
@@ -50,57 +50,37 @@ def _print(res: Any, doc: dict[str, Any]) -> None:
         con.print(f"skipped {s['skill']}: {s['reason']}")
 
 
+_Skill = opt.text("--skill", "A skill file or bundled skill name to rank against.")
+_Library = opt.path("--library", "Rank against every skill file of DIR.", metavar="DIR")
+_Backend = opt.option(str, "--backend", help="'loky' (local processes) or 'dask' (a cluster).")
+_Scheduler = opt.text("--scheduler", "Dask scheduler, tcp://host:8786.", metavar="ADDRESS")
+_MaxDisplacements = opt.option(
+    int,
+    "--max-displacements",
+    help="L_IM+AC scores at most this many displacements per segment, evenly spaced (0 = all).",
+)
+_ObjectClass = opt.text(
+    "--object-class", "Object-database class of the segments' object (default: from the world)."
+)
+_World = opt.path("--world", "World file the demos were recorded in (default kitchen).")
+
+
 @handle_errors
 def rank(
-    segments: Annotated[
-        Path, typer.Argument(help="segments.json from 'sctlearn segment'.", show_default=False)
-    ],
-    skill: Annotated[
-        Optional[str],  # noqa: UP045 - typer needs Optional at runtime on 3.10
-        typer.Option("--skill", help="A skill file or bundled skill name to rank against."),
-    ] = None,
-    library: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option("--library", metavar="DIR", help="Rank against every skill file of DIR."),
-    ] = None,
-    top: Annotated[int, typer.Option("--top", "-k", help="Best states listed per segment.")] = 3,
-    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local worker processes.")] = 1,
-    backend: Annotated[
-        str, typer.Option("--backend", help="'loky' (local processes) or 'dask' (a cluster).")
-    ] = "loky",
-    scheduler: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option("--scheduler", metavar="ADDRESS", help="Dask scheduler, tcp://host:8786."),
-    ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the evolution strategy.")] = 0,
-    max_displacements: Annotated[
-        int,
-        typer.Option(
-            "--max-displacements",
-            help="L_IM+AC scores at most this many displacements per segment, evenly spaced "
-            "(0 = all).",
-        ),
-    ] = 200,
-    object_class: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option(
-            "--object-class",
-            help="Object-database class of the segments' object (default: from the world).",
-        ),
-    ] = None,
-    world: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option("--world", help="World file the demos were recorded in (default kitchen)."),
-    ] = None,
-    out: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option("--out", "-o", help="Also write the --json document here."),
-    ] = None,
-    plot: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option("--plot", metavar="PNG", help="Save the two matrices as a heatmap."),
-    ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    segments: opt.SegmentsFile,
+    skill: _Skill = None,
+    library: _Library = None,
+    top: opt.option(int, "--top", "-k", help="Best states listed per segment.") = 3,
+    jobs: opt.jobs("Local worker processes.") = 1,
+    backend: _Backend = "loky",
+    scheduler: _Scheduler = None,
+    seed: opt.seed("Seed of the evolution strategy.") = 0,
+    max_displacements: _MaxDisplacements = 200,
+    object_class: _ObjectClass = None,
+    world: _World = None,
+    out: opt.out("Also write the --json document here.") = None,
+    plot: opt.path("--plot", "Save the two matrices as a heatmap.", "PNG") = None,
+    json_out: opt.json() = False,
 ) -> None:
     """Rank segments against known states (Table 6.2): which states could be reused?
 
@@ -170,9 +150,10 @@ def rank(
         plot_heatmap(res, plot)
     if json_out:
         emit_json(out_doc)
-    else:
-        _print(res, out_doc)
+        return
+    _print(res, out_doc)
 
 
 def register(app: typer.Typer) -> None:
+    """Add ``rank`` to the CLI."""
     app.command("rank")(rank)

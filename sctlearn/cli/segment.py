@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Any, Optional
 
 import typer
-from rich.table import Table
 
 from sctlearn.cli import _io_options as io_opt
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import console, emit_json, handle_errors, progress
+from sctlearn.cli._common import table as _table
 from sctlearn.errors import ArgumentError
 from sctlearn.io.demonstration import Demonstration
 
@@ -46,109 +47,97 @@ def _load(
     return demos, records
 
 
+_Demos = opt.argument(
+    list[Path],
+    "Demonstrations of ONE task: MCAP files, rosbag2 directories, folders of them, or table "
+    "files (5-10 demos recommended).",
+)
+_Method = opt.option(
+    str,
+    "--method",
+    help="Boundary signals: 'curvature' (sharp turns of the path), 'orientation' (turns of the "
+    "combined pose path: rotations start, stop, reverse or change axis), 'contact' "
+    "(rising/falling edges of the force; needs a wrench), 'contact_change' (changes of force / "
+    "motion direction while in contact), 'events' (gripper and trigger), or 'auto' (all that "
+    "each demo has).",
+)
+_Object = opt.text(
+    "--object",
+    "Express every demo in this object's frame (a /tf frame) before segmenting (object-centric "
+    "SCT); all demos must end up in one frame.",
+    metavar="NAME",
+)
+_MinLength = opt.option(float, "--min-length", metavar="S", help="Minimum segment duration (s).")
+_Window = opt.option(
+    Optional[float],  # noqa: UP045 - typer needs Optional at runtime on 3.10
+    "--window",
+    metavar="W",
+    help="Consensus window (s of the reference demo): a boundary is kept only if every demo has "
+    "a matching candidate within W after DTW alignment. Default: 10 % of the reference demo's "
+    "duration.",
+)
+_Plot = opt.path(
+    "--plot",
+    "Save a figure: 3-D paths coloured by segment, speed / curvature / force over the aligned "
+    "phase with the boundaries (.png, .pdf, .svg).",
+)
+_MinTurn = opt.option(
+    float,
+    "--min-turn",
+    metavar="DEG",
+    help="Smallest turn of the path (degrees) counted as a curvature candidate.",
+)
+
+
+def _force_threshold(name: str, help: str) -> Any:
+    """A contact-force threshold on |force| in N (default: from the data)."""
+    return opt.option(Optional[float], name, metavar="N", help=help)  # noqa: UP045
+
+
+_ForceOn = _force_threshold(
+    "--force-on",
+    "Contact threshold on |force| (N). Default: 30 % between the baseline and the contact level.",
+)
+_ForceOff = _force_threshold(
+    "--force-off",
+    "Release threshold on |force| (N), <= --force-on. Default: 20 % between baseline and contact "
+    "level.",
+)
+_Explain = opt.option(
+    bool,
+    "--explain",
+    help="List every candidate of every demo and whether the consensus kept or dropped it, and "
+    "why (with --json: an 'explain' entry in the document).",
+)
+
+
 @handle_errors
+@io_opt.inputs(
+    "pose_topic",
+    "wrench_topic",
+    "trigger_topic",
+    "gripper_topic",
+    "frame",
+    "time_base",
+    "rate",
+    "columns",
+    "format",
+    "allow_truncated",
+)
 def segment(
-    demos: Annotated[
-        list[Path],
-        typer.Argument(
-            help="Demonstrations of ONE task: MCAP files, rosbag2 directories, folders of "
-            "them, or table files (5-10 demos recommended).",
-            show_default=False,
-        ),
-    ],
-    method: Annotated[
-        str,
-        typer.Option(
-            "--method",
-            help="Boundary signals: 'curvature' (sharp turns of the path), 'orientation' "
-            "(turns of the combined pose path: rotations start, stop, reverse or change "
-            "axis), 'contact' (rising/falling edges of the force; needs a wrench), "
-            "'contact_change' (changes of force / motion direction while in contact), "
-            "'events' (gripper and trigger), or 'auto' (all that each demo has).",
-        ),
-    ] = "auto",
-    obj: Annotated[
-        Optional[str],  # noqa: UP045 - typer needs Optional at runtime on 3.10
-        typer.Option(
-            "--object",
-            metavar="NAME",
-            help="Express every demo in this object's frame (a /tf frame) before segmenting "
-            "(object-centric SCT); all demos must end up in one frame.",
-        ),
-    ] = None,
-    min_length: Annotated[
-        float,
-        typer.Option("--min-length", metavar="S", help="Minimum segment duration (s)."),
-    ] = 0.5,
-    window: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option(
-            "--window",
-            metavar="W",
-            help="Consensus window (s of the reference demo): a boundary is kept only if "
-            "every demo has a matching candidate within W after DTW alignment. Default: 10 % "
-            "of the reference demo's duration.",
-        ),
-    ] = None,
-    out: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option("--out", "-o", help="Write the segments document here (JSON)."),
-    ] = None,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print the segments document as JSON on stdout.")
-    ] = False,
-    plot: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option(
-            "--plot",
-            help="Save a figure: 3-D paths coloured by segment, speed / curvature / force "
-            "over the aligned phase with the boundaries (.png, .pdf, .svg).",
-        ),
-    ] = None,
-    min_turn: Annotated[
-        float,
-        typer.Option(
-            "--min-turn",
-            metavar="DEG",
-            help="Smallest turn of the path (degrees) counted as a curvature candidate.",
-        ),
-    ] = 20.0,
-    force_on: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option(
-            "--force-on",
-            metavar="N",
-            help="Contact threshold on |force| (N). "
-            "Default: 30 % between the baseline and the contact level.",
-        ),
-    ] = None,
-    force_off: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option(
-            "--force-off",
-            metavar="N",
-            help="Release threshold on |force| (N), "
-            "<= --force-on. Default: 20 % between baseline and contact level.",
-        ),
-    ] = None,
-    explain: Annotated[
-        bool,
-        typer.Option(
-            "--explain",
-            help="List every candidate of every demo and whether the consensus kept or "
-            "dropped it, and why (with --json: an 'explain' entry in the document).",
-        ),
-    ] = False,
-    pose_topic: io_opt.PoseTopic = None,
-    wrench_topic: io_opt.WrenchTopic = None,
-    trigger_topic: io_opt.TriggerTopic = None,
-    gripper_topic: io_opt.GripperTopic = None,
-    frame: io_opt.Frame = None,
-    time_base: io_opt.TimeBase = "header",
-    rate: io_opt.Rate = None,
-    columns: io_opt.Columns = None,
-    format: io_opt.Format = None,  # noqa: A002
-    allow_truncated: io_opt.AllowTruncated = False,
+    demos: _Demos,
+    method: _Method = "auto",
+    obj: _Object = None,
+    min_length: _MinLength = 0.5,
+    window: _Window = None,
+    out: opt.out("Write the segments document here (JSON).") = None,
+    json_out: opt.json("Print the segments document as JSON on stdout.") = False,
+    plot: _Plot = None,
+    min_turn: _MinTurn = 20.0,
+    force_on: _ForceOn = None,
+    force_off: _ForceOff = None,
+    explain: _Explain = False,
+    inputs: io_opt.Inputs = None,
 ) -> None:
     """Split demonstrations of one task into phases (future SCT states).
 
@@ -172,21 +161,9 @@ def segment(
         from sctlearn.viz.segment import image_format
 
         image_format(plot)  # fail before the work, not after it
-    kw = io_opt.load_kwargs(
-        pose_topic=pose_topic,
-        wrench_topic=wrench_topic,
-        trigger_topic=trigger_topic,
-        gripper_topic=gripper_topic,
-        frame=frame,
-        time_base=time_base,
-        rate=rate,
-        columns=columns,
-        format=format,
-        allow_truncated=allow_truncated,
-    )
     contact_opts = {k: v for k, v in (("on", force_on), ("off", force_off)) if v is not None}
     with progress(enabled=not json_out and sys.stderr.isatty()) as bar:
-        loaded, records = _load(demos, kw, obj, bar)
+        loaded, records = _load(demos, inputs or io_opt.load_kwargs(), obj, bar)
         tasks: dict[str, Any] = {}
 
         def on_progress(stage: str, done: int, total: int) -> None:
@@ -222,11 +199,14 @@ def segment(
         f"[/bold] (method {doc.method}, reference demo {ref}, "
         f"window {doc.params['window_s']:.3g} s)"
     )
-    table = Table(show_edge=False, pad_edge=False)
-    table.add_column("segment", justify="right")
-    table.add_column("opened by")
-    table.add_column("from demo", justify="right")
-    table.add_column("duration (s) min–max", justify="right")
+    table = _table(
+        {
+            "segment": "right",
+            "opened by": "left",
+            "from demo": "right",
+            "duration (s) min–max": "right",
+        }
+    )
     for k, seg in enumerate(doc.segments):
         dur = [t1 - t0 for t0, t1 in seg.times]
         src = "" if k == 0 else str(doc.boundaries[k - 1].demo)
@@ -252,12 +232,8 @@ def _print_explanation(con: Any, explanation: dict[str, Any]) -> None:
             f"\n[bold]demo {rec['demo']}[/bold] {rec['path'] or ''} "
             f"(signals: {', '.join(rec['signals']) or 'none'}{off})"
         )
-        table = Table(show_edge=False, pad_edge=False)
-        table.add_column("time (s)", justify="right")
-        table.add_column("signal")
-        table.add_column("strength", justify="right")
-        table.add_column("status")
-        table.add_column("why")
+        columns = {"time (s)": "right", "signal": "left", "strength": "right"}
+        table = _table({**columns, "status": "left", "why": "left"})
         for c in rec["candidates"]:
             table.add_row(
                 f"{c['time']:.2f}",

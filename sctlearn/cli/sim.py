@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated
 
 import typer
 from rich.table import Table
 
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import console, emit_json, handle_errors, progress
 from sctlearn.errors import ArgumentError, SctlearnError
 
@@ -54,63 +54,57 @@ def _parse_bindings(bind: list[str] | None) -> dict[str, str]:
     return out
 
 
+_World = opt.option(str, "--world", "-w", help="World file or library world name.")
+_User = opt.option(
+    str,
+    "--user",
+    "-u",
+    help="Simulated user: spacemouse (precise), emg (noisy, slow, dropouts) or direct "
+    "(spacemouse in direct control, no skill: the baseline).",
+)
+_Control = opt.option(
+    str | None,
+    "--control",
+    help="Override the scheme: shared or direct (e.g. --user emg --control direct).",
+)
+_Bind = opt.option(
+    list[str] | None,
+    "--bind",
+    help="ENTITY=OBJECT_ID, repeatable (default: first free instance).",
+)
+_Physics = opt.option(
+    str,
+    "--physics",
+    help="Backend: kinematic (quasi-static, fast) or mujoco (rigid-body dynamics, 1 kHz "
+    "impedance control).",
+)
+_Record = opt.option(
+    Path | None,
+    "--record",
+    help="Write the trials as a ROS 2 MCAP (poses, wrench, state, joints, scene).",
+)
+_MaxTime = opt.option(float, "--max-time", help="Time limit per trial, simulated seconds.")
+_ControllerHz = opt.option(
+    float, "--controller-hz", help="Whole-body controller rate, Hz (30-1000)."
+)
+
+
 @handle_errors
 def run(
-    skill: Annotated[
-        str, typer.Argument(help="Skill file or library skill name (open_drawer, pour, …).")
-    ],
-    world: Annotated[
-        str, typer.Option("--world", "-w", help="World file or library world name.")
-    ] = "kitchen",
-    user: Annotated[
-        str,
-        typer.Option(
-            "--user",
-            "-u",
-            help="Simulated user: spacemouse (precise), emg (noisy, slow, dropouts) or direct "
-            "(spacemouse in direct control, no skill: the baseline).",
-        ),
-    ] = "spacemouse",
-    trials: Annotated[int, typer.Option("--trials", "-n", help="Number of trials.")] = 1,
-    seed: Annotated[
-        int,
-        typer.Option(
-            "--seed", help="Seed; trial k draws from the pair (seed, k), so results repeat exactly."
-        ),
-    ] = 0,
-    control: Annotated[
-        str | None,
-        typer.Option(
-            "--control",
-            help="Override the scheme: shared or direct (e.g. --user emg --control direct).",
-        ),
-    ] = None,
-    bind: Annotated[
-        list[str] | None,
-        typer.Option("--bind", help="ENTITY=OBJECT_ID, repeatable (default: first free instance)."),
-    ] = None,
-    max_time: Annotated[
-        float, typer.Option("--max-time", help="Time limit per trial, simulated seconds.")
-    ] = 120.0,
-    controller_hz: Annotated[
-        float, typer.Option("--controller-hz", help="Whole-body controller rate, Hz (30-1000).")
-    ] = 30.0,
-    physics: Annotated[
-        str,
-        typer.Option(
-            "--physics",
-            help="Backend: kinematic (quasi-static, fast) or mujoco (rigid-body dynamics, "
-            "1 kHz impedance control).",
-        ),
-    ] = "kinematic",
-    record_path: Annotated[
-        Path | None,
-        typer.Option(
-            "--record",
-            help="Write the trials as a ROS 2 MCAP (poses, wrench, state, joints, scene).",
-        ),
-    ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    skill: opt.argument(
+        str, "Skill file or library skill name (open_drawer, pour, …).", show_default=True
+    ),
+    world: _World = "kitchen",
+    user: _User = "spacemouse",
+    trials: opt.option(int, "--trials", "-n", help="Number of trials.") = 1,
+    seed: opt.seed("Seed; trial k draws from the pair (seed, k), so results repeat exactly.") = 0,
+    control: _Control = None,
+    bind: _Bind = None,
+    max_time: _MaxTime = 120.0,
+    controller_hz: _ControllerHz = 30.0,
+    physics: _Physics = "kinematic",
+    record_path: _Record = None,
+    json_out: opt.json("Print JSON.") = False,
 ) -> None:
     """Run a skill on the simulated EDAN with a simulated user, and report each trial.
 
@@ -173,20 +167,20 @@ def run(
         con.print(f"recorded {record_path}")
 
 
+_Task = opt.option(
+    str, "--task", "-t", help="open_drawer, open_cabinet, pick_cup or pour.", show_default=False
+)
+
+
 @handle_errors
 def record(
-    task: Annotated[
-        str,
-        typer.Option(
-            "--task", "-t", help="open_drawer, open_cabinet, pick_cup or pour.", show_default=False
-        ),
-    ],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.", show_default=False)],
-    demos: Annotated[int, typer.Option("--demos", "-n", help="Number of demonstrations.")] = 6,
-    seed: Annotated[int, typer.Option("--seed", help="Seed; demo k uses seed + k.")] = 0,
-    world: Annotated[str, typer.Option("--world", "-w", help="World file or name.")] = "kitchen",
-    rate: Annotated[float, typer.Option("--rate", help="Recording rate, Hz (≤ 100).")] = 50.0,
-    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    task: _Task,
+    out: opt.out("Output directory.", required=True),
+    demos: opt.option(int, "--demos", "-n", help="Number of demonstrations.") = 6,
+    seed: opt.seed("Seed; demo k uses seed + k.") = 0,
+    world: opt.option(str, "--world", "-w", help="World file or name.") = "kitchen",
+    rate: opt.option(float, "--rate", help="Recording rate, Hz (≤ 100).") = 50.0,
+    json_out: opt.json("Print JSON.") = False,
 ) -> None:
     """Record scripted kinesthetic demonstrations with ground truth.
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from sctlearn._wording import plural
+from sctlearn.cli import _options as opt
 from sctlearn.cli._common import emit_json, handle_errors
 from sctlearn.errors import ArgumentError, InputFileError
 
@@ -21,15 +22,33 @@ def _odb(objects: Path | None):
     return ObjectDatabase.load(objects)
 
 
+_Skills = opt.argument(
+    list[str],
+    "Skill files or bundled skill names (e.g. open_drawer, ./my_skill.yaml).",
+    show_default=True,
+)
+_Format = opt.option(
+    str,
+    "--format",
+    "-f",
+    help="text (states with mappings, constraints, predicates), mermaid (stateDiagram-v2), dot "
+    "(Graphviz) or yaml (the flattened skill file).",
+)
+_Output = opt.option(
+    Path | None,
+    "--output",
+    "-o",
+    help="Write the schema to this file (atomically) instead of stdout.",
+)
+
+
 @handle_errors
 def validate(
-    skills: list[str] = typer.Argument(
-        ..., help="Skill files or bundled skill names (e.g. open_drawer, ./my_skill.yaml)."
-    ),
-    objects: Path | None = typer.Option(
-        None, "--objects", help="Object database directory (default: the bundled library/objects)."
-    ),
-    json_out: bool = typer.Option(False, "--json", help="Print a JSON report on stdout."),
+    skills: _Skills,
+    objects: opt.path(
+        "--objects", "Object database directory (default: the bundled library/objects)."
+    ) = None,
+    json_out: opt.json("Print a JSON report on stdout.") = False,
 ) -> None:
     """Check skill files and report every error; exit code 1 when any skill is invalid.
 
@@ -79,18 +98,10 @@ def validate(
 
 @handle_errors
 def show(
-    skill: str = typer.Argument(..., help="Skill file or bundled skill name."),
-    fmt: str = typer.Option(
-        "text",
-        "--format",
-        "-f",
-        help="text (states with mappings, constraints, predicates), "
-        "mermaid (stateDiagram-v2), dot (Graphviz) or yaml (the flattened skill file).",
-    ),
-    objects: Path | None = typer.Option(None, "--objects", help="Object database directory."),
-    json_out: bool = typer.Option(
-        False, "--json", help="Print {skill, start, format, text} as JSON."
-    ),
+    skill: opt.argument(str, "Skill file or bundled skill name.", show_default=True),
+    fmt: _Format = "text",
+    objects: opt.path("--objects", "Object database directory.") = None,
+    json_out: opt.json("Print {skill, start, format, text} as JSON.") = False,
 ) -> None:
     """Draw the flattened state machine of a skill (imports expanded as in thesis §4.4.3).
 
@@ -119,9 +130,7 @@ def show(
 
 @handle_errors
 def schema(
-    output: Path | None = typer.Option(
-        None, "--output", "-o", help="Write the schema to this file (atomically) instead of stdout."
-    ),
+    output: _Output = None,
 ) -> None:
     """Print the JSON Schema (draft 2020-12) of skill files, for editor validation.
 

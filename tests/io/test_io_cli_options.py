@@ -110,3 +110,44 @@ def test_io_key_option_chooses_the_npz_array(tmp_path):
     # the options' full set goes to load_demonstrations for any input (key ignored for MCAP)
     kw = io_opt.load_kwargs(key="a")
     assert len(load_demonstrations([f], **{**kw, "columns": "x y z", "rate": 10.0})) == 1
+
+
+def test_inputs_decorator_gives_the_same_options_and_values(repo_dir):
+    """``@io_opt.inputs(...)`` puts the named options where ``inputs`` stands and hands the
+    command their values as one ``load_kwargs`` dict — the same as declaring them one by one."""
+    import pytest
+
+    app = typer.Typer()
+    seen: dict = {}
+
+    @app.command()
+    @io_opt.inputs("pose_topic", "objects", "time_base", "rate")
+    def show(
+        files: Annotated[list[Path], typer.Argument()],
+        inputs: io_opt.Inputs = None,
+        flag: Annotated[bool, typer.Option("--flag")] = False,
+    ) -> None:
+        seen.update(inputs=inputs, flag=flag, n=[d.n for d in load_demonstrations(files, **inputs)])
+
+    @app.command()
+    def other() -> None:
+        pass
+
+    cmd = typer.main.get_command(app).commands["show"]  # type: ignore[attr-defined]
+    assert [p.name for p in cmd.params] == [
+        "files", "pose_topic", "objects", "time_base", "rate", "flag"
+    ]  # fmt: skip
+    sample = repo_dir / "demos" / "samples" / "drawer_demo.mcap"
+    args = [str(sample), "--pose-topic", "/ee_pose", "--object", "drawer_handle", "--rate", "25"]
+    res = CliRunner().invoke(app, ["show", *args, "--flag"])
+    assert res.exit_code == 0, res.output
+    expected = io_opt.load_kwargs(
+        pose_topic="/ee_pose", objects=["drawer_handle"], time_base="header", rate=25.0
+    )
+    assert seen == {"inputs": expected, "flag": True, "n": [213]}
+    res = CliRunner().invoke(app, ["show", str(sample), "--wrench-topic", "/w"])  # not taken
+    assert res.exit_code == 2 and "--wrench-topic" in res.output
+    with pytest.raises(ValueError, match="unknown input option"):
+        io_opt.inputs("pose_topik")
+    with pytest.raises(ValueError, match="no 'inputs' parameter"):
+        io_opt.inputs("rate")(lambda files: None)
