@@ -10,7 +10,9 @@ and refines it by recursive least squares with forgetting from the hand motion i
 each command (so a state whose input mapping differs — the pour mapping tilts the bottle — is
 learnt within about a second). While pushing into a contact (the hand does not move, by
 intent) the belief is not updated. When nothing they try makes progress for their patience,
-or the belief says the wanted motion is out of reach, they wiggle the stick.
+or the belief says the wanted motion is out of reach, they wiggle the stick. When nothing
+they see has brought the task closer for their give-up time (``UserParams.give_up_s``), they
+stop (:attr:`SharedUser.gave_up`); see :meth:`SharedUser._task_progress`.
 """
 
 from __future__ import annotations
@@ -29,6 +31,9 @@ __all__ = ["Goal", "SharedUser"]
 
 #: Weight of rotation (m per rad) when the person trades position against orientation.
 ROT_WEIGHT = 0.3
+#: Improvement of the sub-goal error (its own unit: m, rad, ml or m of opening) that counts
+#: as task progress for the give-up rule.
+PROGRESS_TOL = 0.005
 
 
 @dataclass
@@ -105,6 +110,33 @@ class SharedUser:
         self._since = 0.0
         self.explorations = 0
         self._held = 0
+        self._step: tuple | None = None
+        self._step_best = np.inf
+        self._stalled = 0.0
+        #: True once the person has stopped trying (no task progress for ``give_up_s``).
+        self.gave_up = False
+        #: Longest time without task progress so far, s.
+        self.longest_stall_s = 0.0
+
+    def _task_progress(self, obs: Observation, goal: Goal) -> None:
+        """The give-up rule: count the time without task progress the person can see.
+
+        Progress is a new step of the task — what the hand holds, the fingers, the person's
+        phase of the task change — or the current step's error (:attr:`Goal.err`) falling
+        :data:`PROGRESS_TOL` below its best so far. Waiting for the assistance, pushing
+        without effect and wiggling are not progress; after ``give_up_s`` of none the person
+        gives up.
+        """
+        mem = self.ctx.memory
+        step = (obs.held, obs.fingers_closed, mem.get("phase"), self.ctx.phase)
+        if step != self._step:
+            self._step, self._step_best, self._stalled = step, goal.err, 0.0
+        elif goal.err < self._step_best - PROGRESS_TOL:
+            self._step_best, self._stalled = goal.err, 0.0
+        else:
+            self._stalled += self.dt
+        self.longest_stall_s = max(self.longest_stall_s, self._stalled)
+        self.gave_up = self._stalled > self.p.give_up_s
 
     def _learn(self, obs: Observation, contact: bool) -> None:
         if self._prev is not None and not contact:
@@ -136,6 +168,7 @@ class SharedUser:
     def update(self, obs: Observation) -> tuple[NDArray[np.float64], bool, str | None]:
         """This update's ideal command ``u*`` (3,), trigger wish and correction request."""
         goal = self.task.goal(obs, self.ctx, self.p)
+        self._task_progress(obs, goal)
         self._learn(obs, goal.contact)
         wants_motion = bool(np.any(goal.twist))
         # progress: the sub-goal's error shrinking

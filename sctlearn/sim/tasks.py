@@ -384,7 +384,8 @@ class Pick(Task):
 
 @dataclass(frozen=True)
 class Pour(Task):
-    """Pour from the held container into the target (reference: ≥ 90 %, no spill, upright again).
+    """Pour from the held container into the target (reference: ≥ 90 %, no spill, upright
+    again, and the person finished: the skill reached its exit).
 
     Attributes
     ----------
@@ -483,6 +484,9 @@ class Pour(Task):
             upright = tilt < math.radians(self.upright_deg)
             out.update(poured_ml=got, upright=upright)
             ok = got >= self.success_fraction * self.request_ml and w.spilled_ml == 0.0 and upright
+            # the person must finish (the skill's exit): a bottle that holds enough when the
+            # time runs out was not a finished pour (docs/sim.md "Task success")
+            ok = ok and bool(done)
         return ok, out
 
     def direct_plan(self, ctx: TaskContext, user: Any) -> list[PlanStep]:

@@ -159,6 +159,9 @@ def draw_trial(
     """
     rng = np.random.default_rng([tseed, 3])
     params = sample_params(user, rng)
+    # the give-up time has its own stream, so it leaves every other draw of the seed as it was
+    give_up = np.random.default_rng([tseed, 5]).uniform(*GIVE_UP_RANGE_S)
+    params = replace(params, give_up_s=float(give_up))
     if user_overrides:
         params = replace(params, **user_overrides)
     chair = np.r_[rng.uniform(-0.05, 0.05, 2), math.radians(3.0) * rng.uniform(-1, 1)]
@@ -173,6 +176,12 @@ def draw_trial(
     return TrialSetup(params, chair, q, offs, vision)
 
 
+#: Range (s) of a person's give-up time, drawn per trial (``UserParams.give_up_s``): above the
+#: longest time without visible progress of the successful trials of the library skills
+#: (≈ 20 s, drawer with the spacemouse), so the rule ends stuck trials without failing
+#: slow ones.
+GIVE_UP_RANGE_S = (30.0, 40.0)
+
 #: A hand pressed onto a support (table) harder than this fails the trial, N.
 HAND_CONTACT_FAIL_N = 15.0
 
@@ -181,7 +190,8 @@ def failure_reason(
     ok: bool, outcome: dict[str, Any], sim: EdanSim, done: bool, memory: dict[str, Any]
 ) -> str | None:
     """Why a trial failed (None when it succeeded): the first of ``safety_stop``,
-    ``hand_contact:<id>``, ``spilled``, ``missed_grasp``, ``timeout``, ``task_not_achieved``."""
+    ``hand_contact:<id>``, ``spilled``, ``missed_grasp``, ``gave_up``, ``timeout``,
+    ``task_not_achieved``."""
     if ok:
         return None
     if outcome.get("safety_mode"):
@@ -193,6 +203,8 @@ def failure_reason(
         return "spilled"
     if memory.get("missed"):
         return "missed_grasp"
+    if outcome.get("gave_up"):
+        return "gave_up"
     if not done:
         return "timeout"
     return "task_not_achieved"
@@ -284,8 +296,12 @@ def shared_trial(
         if res.done:
             done = True
             break
+        if person.gave_up:
+            break
     ok, outcome = ctx.task.success(ctx, done)
     outcome["safety_mode"] = safety_mode
+    outcome["gave_up"] = bool(person.gave_up and not done)
+    outcome["longest_stall_s"] = round(person.longest_stall_s, 2)
     hard = any(f > HAND_CONTACT_FAIL_N for f in sim.world.hand_contacts.values())
     ok = ok and not safety_mode and not hard
     outcome["hand_contacts"] = {k: round(f, 2) for k, f in sim.world.hand_contacts.items()}

@@ -68,6 +68,12 @@ class UserParams:
     uses_correction : bool
         Whether the person enters target pose correction (§4.6) when they see the assistance
         aim beside the real target.
+    give_up_s : float
+        Time without task progress after which the person stops trying, s (the trial ends
+        with failure ``gave_up``; :class:`~sctlearn.sim.shared_user.SharedUser`). Drawn per
+        trial from 30–40 s (:func:`~sctlearn.sim.trials.draw_trial`); an assumption — the
+        thesis's participants were not timed out, but nobody keeps at a stuck task for the
+        two minutes of the trial limit.
     """
 
     delay_s: float = 0.2
@@ -77,6 +83,7 @@ class UserParams:
     speed: float = 1.0
     patience_s: float = 2.5
     uses_correction: bool = True
+    give_up_s: float = 35.0
 
 
 @dataclass(frozen=True)

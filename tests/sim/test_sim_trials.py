@@ -11,7 +11,7 @@ import yaml
 from sctlearn.sct import resolve_skill_path
 from sctlearn.sim import run_trials
 from sctlearn.sim.perception import PerceptionError
-from sctlearn.sim.trials import HAND_CONTACT_FAIL_N, draw_trial
+from sctlearn.sim.trials import GIVE_UP_RANGE_S, HAND_CONTACT_FAIL_N, draw_trial
 from sctlearn.sim.users import EmgParams, SpaceMouseParams, sample_params
 
 
@@ -157,3 +157,46 @@ def test_hand_pressed_into_the_table_is_a_recorded_failure(tmp_path):
     assert t.outcome["hand_contacts"]["table$0"] > HAND_CONTACT_FAIL_N
     assert not t.success
     assert t.outcome["failure"] == "hand_contact:table$0"
+
+
+def test_give_up_time_is_drawn_per_person_within_its_range():
+    ids = ["drawer_handle$0"]
+    g = np.array(
+        [draw_trial(s, u, ids).user.give_up_s for s in range(40) for u in ("spacemouse", "emg")]
+    )
+    lo, hi = GIVE_UP_RANGE_S
+    assert np.all((g >= lo) & (g <= hi)) and np.ptp(g) > 0.5 * (hi - lo)
+    # its own stream: every other draw of the seed is what it was without it
+    a = draw_trial(7, "spacemouse", ids)
+    rng = np.random.default_rng([7, 3])
+    assert a.user.delay_s == sample_params("spacemouse", rng).delay_s
+    assert draw_trial(7, "spacemouse", ids, user_overrides={"give_up_s": 1.0}).user.give_up_s == 1.0
+
+
+def test_a_stuck_person_gives_up_before_the_time_limit(tmp_path):
+    # the 20°-rotated drawer axis binds the handle: no progress, the person stops
+    p = _rotated_drawer(tmp_path, 20.0)
+    over = {"give_up_s": 5.0}
+    t = run_trials(
+        p, "kitchen", "spacemouse", 1, seed=0, max_time=60.0, user_overrides=over
+    ).trials[0]
+    assert not t.success and t.outcome["gave_up"] and t.outcome["failure"] == "gave_up"
+    assert t.time_s < 40.0
+    assert t.outcome["longest_stall_s"] == pytest.approx(5.0, abs=0.15)
+    # the reference person (give-up 35 s) on the library skill: no progress stall that long
+    ok = run_trials("open_drawer", "kitchen", "spacemouse", 1, seed=0, vary=False).trials[0]
+    assert ok.success and not ok.outcome["gave_up"] and ok.outcome["longest_stall_s"] < 20.0
+
+
+def test_pour_succeeds_only_when_the_person_finishes():
+    from sctlearn.sim import SimWorld
+    from sctlearn.sim.engine import EdanSim
+    from sctlearn.sim.tasks import Pour, TaskContext
+
+    sim = EdanSim(SimWorld.from_yaml("kitchen"))
+    w = sim.world
+    ctx = TaskContext(sim, {}, Pour(), "red_mug$0", "bottle$0", {})
+    w.get("red_mug$0").received_ml = 150.0  # everything poured, nothing spilled, upright
+    assert Pour().success(ctx, done=True)[0]
+    ok, out = Pour().success(ctx, done=False)  # the time ran out before the person finished
+    assert not ok and out["poured_ml"] == 150.0 and out["upright"]
