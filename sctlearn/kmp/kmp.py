@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -79,6 +80,7 @@ def _positive(name: str, value: Any) -> float:
     return v
 
 
+@dataclass(eq=False, repr=False)
 class KMP:
     """Kernelized Movement Primitive (eq. 7.1–7.2) over a 1-D phase input.
 
@@ -123,21 +125,12 @@ class KMP:
     ((3, 3), (3, 3, 3))
     """
 
-    def __init__(
-        self,
-        kernel: str = "matern52",
-        length_scale: float = 0.2,
-        h: float = 1.0,
-        lambda1: float = 0.25,
-        lambda2: float = 0.25,
-        alpha: float = 0.75,
-    ) -> None:
-        self.kernel = kernel
-        self.length_scale = length_scale
-        self.h = h
-        self.lambda1 = lambda1
-        self.lambda2 = lambda2
-        self.alpha = alpha
+    kernel: str = "matern52"
+    length_scale: float = 0.2
+    h: float = 1.0
+    lambda1: float = 0.25
+    lambda2: float = 0.25
+    alpha: float = 0.75
 
     # ------------------------------------------------------------------ params
     def get_params(self) -> dict[str, Any]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -66,6 +67,7 @@ def gmr_multi(
     return mu, second - np.einsum("mi,mj->mij", mu, mu)
 
 
+@dataclass(eq=False)
 class OrientationMap:
     """Position → orientation map learned from demonstrations (§7.4.5).
 
@@ -97,27 +99,15 @@ class OrientationMap:
         Bounding box (m).
     """
 
-    def __init__(
-        self,
-        step: float = 0.005,
-        kernel: str = "matern52",
-        length_scale: float = 0.05,
-        lambda1: float = 0.25,
-        n_components: int = 3,
-        n_inputs: int = 100,
-        margin: float = 0.0,
-        max_grid: int = 2_000_000,
-        random_state: int | None = 0,
-    ) -> None:
-        self.step = step
-        self.kernel = kernel
-        self.length_scale = length_scale
-        self.lambda1 = lambda1
-        self.n_components = n_components
-        self.n_inputs = n_inputs
-        self.margin = margin
-        self.max_grid = max_grid
-        self.random_state = random_state
+    step: float = 0.005
+    kernel: str = "matern52"
+    length_scale: float = 0.05
+    lambda1: float = 0.25
+    n_components: int = 3
+    n_inputs: int = 100
+    margin: float = 0.0
+    max_grid: int = 2_000_000
+    random_state: int | None = 0
 
     def fit(self, poses: Sequence[npt.ArrayLike]) -> OrientationMap:
         """Fit on demonstrations.

@@ -4,7 +4,6 @@ bad input as one error line."""
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import numpy as np
@@ -14,35 +13,11 @@ from typer.testing import CliRunner
 
 from sctlearn.cli import app
 from sctlearn.kmp.io import load_model
+from tests.test_docs_cli import undocumented
 
 REPO = Path(__file__).resolve().parents[2]
 PICK = sorted(str(p) for p in (REPO / "demos" / "pick_cup").glob("*.mcap"))
 runner = CliRunner()
-
-
-def section(cmd: str) -> str:
-    text = (REPO / "docs" / "cli.md").read_text(encoding="utf-8")
-    m = re.search(rf"^## sctlearn {cmd}\n(.*?)(?=^## |\Z)", text, flags=re.S | re.M)
-    assert m, f"docs/cli.md has no '## sctlearn {cmd}' section"
-    return m.group(1)
-
-
-def keys(obj, skip=frozenset()):
-    out = set()
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            out.add(k)
-            if k not in skip:
-                out |= keys(v, skip)
-    elif isinstance(obj, list):
-        for v in obj:
-            out |= keys(v, skip)
-    return out
-
-
-def undocumented(doc, cmd, skip=frozenset()):
-    sec = section(cmd)
-    return sorted(k for k in keys(doc, skip) if f'"{k}"' not in sec and f"`{k}`" not in sec)
 
 
 @pytest.fixture(scope="module")
