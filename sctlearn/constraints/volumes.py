@@ -13,7 +13,7 @@ along the axis while on the wall slides the end-effector towards the tip.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -36,8 +36,36 @@ Array = NDArray[np.float64]
 __all__ = ["Cone", "Cylinder", "CurvedFunnel", "Sphere", "Box"]
 
 
+class _RevolutionVolume(VolumeModel):
+    """A solid of revolution: an axis from the ``origin`` parameter along ``direction`` over
+    ``[0, length]`` with the radius profile :meth:`_profile`, projected radially (§4.3.2)."""
+
+    #: Name of the parameter the axis starts at (``apex`` or ``point``).
+    origin: ClassVar[str]
+
+    def _set_axis(self, origin: npt.ArrayLike, direction: npt.ArrayLike) -> None:
+        setattr(self, self.origin, vec3(origin, self.origin, self.name))
+        self.direction = unit3(direction, "direction", self.name)
+
+    @staticmethod
+    def _profile(h: Array, length: Any, **shape: Any) -> Array:
+        """Radius ``(…)`` at heights ``h`` along the axis (metres)."""
+        raise NotImplementedError
+
+    @classmethod
+    def _kernel(  # type: ignore[override]
+        cls, p: Array, R: Array, *, direction: Array, length: Any, mode: str, **shape: Any
+    ) -> tuple[Array, None]:
+        origin = shape.pop(cls.origin)
+
+        def profile(h: Array) -> Array:
+            return cls._profile(h, length, **shape)
+
+        return K.project_revolution_points(p, origin, direction, length, profile, mode), None
+
+
 @register
-class Cone(VolumeModel):
+class Cone(_RevolutionVolume):
     """A solid cone with its tip at ``apex`` opening along ``direction``.
 
     Parameters
@@ -58,6 +86,7 @@ class Cone(VolumeModel):
     min_points = 3
     n_params = 7
     param_names = ("apex", "direction", "aperture_angle", "length")
+    origin = "apex"
 
     def __init__(
         self,
@@ -67,8 +96,7 @@ class Cone(VolumeModel):
         length: float = 0.4,
         projection: str = "inside",
     ):
-        self.apex = vec3(apex, "apex", self.name)
-        self.direction = unit3(direction, "direction", self.name)
+        self._set_axis(apex, direction)
         self.aperture_angle = scalar(aperture_angle, "aperture_angle", self.name)
         if self.aperture_angle >= np.pi / 2:
             raise ModelError(
@@ -86,24 +114,12 @@ class Cone(VolumeModel):
         return np.pi * length**3 * np.tan(aperture_angle) ** 2 / 3.0
 
     @staticmethod
-    def _kernel(
-        p: Array,
-        R: Array,
-        *,
-        apex: Array,
-        direction: Array,
-        aperture_angle: Any,
-        length: Any,
-        mode: str,
-    ) -> tuple[Array, None]:
-        def profile(h: Array) -> Array:
-            return np.clip(h, 0.0, length) * np.tan(aperture_angle)
-
-        return K.project_revolution_points(p, apex, direction, length, profile, mode), None
+    def _profile(h: Array, length: Any, *, aperture_angle: Any) -> Array:  # type: ignore[override]
+        return np.clip(h, 0.0, length) * np.tan(aperture_angle)
 
 
 @register
-class Cylinder(VolumeModel):
+class Cylinder(_RevolutionVolume):
     """A solid circular cylinder from ``point`` along ``direction``.
 
     Parameters
@@ -124,6 +140,7 @@ class Cylinder(VolumeModel):
     min_points = 3
     n_params = 7
     param_names = ("point", "direction", "radius", "length")
+    origin = "point"
 
     def __init__(
         self,
@@ -133,8 +150,7 @@ class Cylinder(VolumeModel):
         length: float = 0.4,
         projection: str = "inside",
     ):
-        self.point = vec3(point, "point", self.name)
-        self.direction = unit3(direction, "direction", self.name)
+        self._set_axis(point, direction)
         self.radius = scalar(radius, "radius", self.name)
         self.length = scalar(length, "length", self.name)
         self._set_projection(projection)
@@ -148,24 +164,12 @@ class Cylinder(VolumeModel):
         return np.pi * radius**2 * length
 
     @staticmethod
-    def _kernel(
-        p: Array,
-        R: Array,
-        *,
-        point: Array,
-        direction: Array,
-        radius: Any,
-        length: Any,
-        mode: str,
-    ) -> tuple[Array, None]:
-        def profile(h: Array) -> Array:
-            return np.broadcast_to(np.asarray(radius, dtype=np.float64), np.shape(h))
-
-        return K.project_revolution_points(p, point, direction, length, profile, mode), None
+    def _profile(h: Array, length: Any, *, radius: Any) -> Array:  # type: ignore[override]
+        return np.broadcast_to(np.asarray(radius, dtype=np.float64), np.shape(h))
 
 
 @register
-class CurvedFunnel(VolumeModel):
+class CurvedFunnel(_RevolutionVolume):
     """A funnel of revolution whose radius grows along the axis as a power law.
 
     Radius at height ``h`` ∈ [0, length]: ``neck_radius + (mouth_radius − neck_radius)·
@@ -195,6 +199,7 @@ class CurvedFunnel(VolumeModel):
     min_points = 3
     n_params = 8
     param_names = ("apex", "direction", "length", "mouth_radius", "neck_radius", "exponent")
+    origin = "apex"
 
     def __init__(
         self,
@@ -206,8 +211,7 @@ class CurvedFunnel(VolumeModel):
         exponent: float = 2.0,
         projection: str = "inside",
     ):
-        self.apex = vec3(apex, "apex", self.name)
-        self.direction = unit3(direction, "direction", self.name)
+        self._set_axis(apex, direction)
         self.length = scalar(length, "length", self.name)
         self.mouth_radius = scalar(mouth_radius, "mouth_radius", self.name)
         self.neck_radius = scalar(neck_radius, "neck_radius", self.name, strict=False)
@@ -228,23 +232,11 @@ class CurvedFunnel(VolumeModel):
         return np.pi * length * (a * a + 2 * a * b / (k + 1) + b * b / (2 * k + 1))
 
     @staticmethod
-    def _kernel(
-        p: Array,
-        R: Array,
-        *,
-        apex: Array,
-        direction: Array,
-        length: Any,
-        mouth_radius: Any,
-        neck_radius: Any,
-        exponent: Any,
-        mode: str,
-    ) -> tuple[Array, None]:
-        def profile(h: Array) -> Array:
-            s = np.clip(h / length, 0.0, 1.0)
-            return neck_radius + (mouth_radius - neck_radius) * s**exponent
-
-        return K.project_revolution_points(p, apex, direction, length, profile, mode), None
+    def _profile(  # type: ignore[override]
+        h: Array, length: Any, *, mouth_radius: Any, neck_radius: Any, exponent: Any
+    ) -> Array:
+        s = np.clip(h / length, 0.0, 1.0)
+        return neck_radius + (mouth_radius - neck_radius) * s**exponent
 
 
 @register

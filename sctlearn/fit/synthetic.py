@@ -11,6 +11,7 @@ accident; where it leaves a translation free, the demonstrations cover a range o
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,6 +94,27 @@ def _noisy(
     return clean, noisy
 
 
+def _placement(
+    random_state: int | np.random.Generator | None,
+    model: str,
+    have: Sequence[str],
+    what: str,
+) -> tuple[np.random.Generator, Array, Array, Array, Array]:
+    """The generator, a random centre (within ±0.3 m of (0.6, 0, 0.7) m) and a random unit
+    axis ``n`` with its perpendicular basis ``e1, e2`` — the start of every generator."""
+    rng = (
+        random_state
+        if isinstance(random_state, np.random.Generator)
+        else np.random.default_rng(random_state)
+    )
+    if model not in have:
+        raise ModelError(f"no {what} generator for {model!r} (have: {', '.join(have)})")
+    c = rng.uniform(-0.3, 0.3, 3) + np.array([0.6, 0.0, 0.7])
+    n = _unit(rng)
+    e1, e2 = perp_basis(n)
+    return rng, c, n, e1, e2
+
+
 def make_segment(
     model: str,
     n_demos: int = 5,
@@ -115,16 +137,7 @@ def make_segment(
         Orientation noise, degrees per axis of the rotation vector (default 1°).
     random_state : int or Generator
     """
-    rng = (
-        random_state
-        if isinstance(random_state, np.random.Generator)
-        else np.random.default_rng(random_state)
-    )
-    if model not in GENERATED:
-        raise ModelError(f"no synthetic generator for {model!r} (have: {', '.join(GENERATED)})")
-    c = rng.uniform(-0.3, 0.3, 3) + np.array([0.6, 0.0, 0.7])
-    n = _unit(rng)
-    e1, e2 = perp_basis(n)
+    rng, c, n, e1, e2 = _placement(random_state, model, GENERATED, "synthetic")
     R_ref = _rand_rot(rng)
     s = np.linspace(0.0, 1.0, n_per_demo)
     radius = rng.uniform(0.25, 0.5)
@@ -212,16 +225,7 @@ def make_approach(
     funnel: mouth 8–14 cm, neck 0.5–2 cm, exponent 1.5–2.5, 0.3 m. Orientation wanders
     freely; noise as :func:`make_segment`. The result is one demonstration of ``n_poses``.
     """
-    rng = (
-        random_state
-        if isinstance(random_state, np.random.Generator)
-        else np.random.default_rng(random_state)
-    )
-    if model not in FIT_VOLUMES:
-        raise ModelError(f"no approach generator for {model!r} (have: {', '.join(FIT_VOLUMES)})")
-    c = rng.uniform(-0.3, 0.3, 3) + np.array([0.6, 0.0, 0.7])
-    n = _unit(rng)
-    e1, e2 = perp_basis(n)
+    rng, c, n, e1, e2 = _placement(random_state, model, FIT_VOLUMES, "approach")
     truth: ConstraintModel
     if model == "Cone":
         theta, L = np.deg2rad(rng.uniform(12.0, 22.0)), 0.3

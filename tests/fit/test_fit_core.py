@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sctlearn import se3
-from sctlearn.constraints import Line, Plane, Prismatic
+from sctlearn.constraints import FIT_SURFACES, FIT_VOLUMES, Line, Plane, Prismatic
 from sctlearn.errors import ArgumentError, DataError, FitError, ModelError
 from sctlearn.fit.cmaes import CMAResult, minimize
 from sctlearn.fit.fitting import fit_model, model_cost, population_cost
@@ -176,20 +176,7 @@ def test_bad_options(kwargs, message):
         fit_model("Line", _line_poses(), **kwargs)
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        "Plane",
-        "Planar",
-        "Line",
-        "Prismatic",
-        "ArcCircle",
-        "AxialRotation",
-        "Cone",
-        "CurvedFunnel",
-        "Cylinder",
-    ],
-)
+@pytest.mark.parametrize("name", FIT_SURFACES + FIT_VOLUMES)
 @pytest.mark.parametrize("projection", ["inside", "surface"])
 def test_population_cost_matches_the_built_model(name, projection, rng):
     """The fitter's batched cost of a candidate equals eq. 6.2/6.3 of the model it becomes."""
