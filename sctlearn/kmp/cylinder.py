@@ -42,6 +42,7 @@ __all__ = [
     "DEFAULT_STD_THRESHOLD",
     "DEFAULT_LAMBDA_MIN",
     "closest_point_on_ellipse",
+    "gmr_equivalent_threshold",
 ]
 
 #: Default std threshold c of the ellipses, in standard deviations of the KMP covariance
@@ -49,6 +50,22 @@ __all__ = [
 #: the GMR std, so the thesis value 5 holds only 16–81 % of the samples of the worst real
 #: demonstration; 25 is the smallest multiple of 5 above 95 % on every set (docs/kmp.md).
 DEFAULT_STD_THRESHOLD = 25.0
+
+
+def gmr_equivalent_threshold(kmp: KMP, c_gmr: float) -> float:
+    """The std threshold on the KMP covariance (eq. 7.2) whose ellipses match ``c_gmr``
+    standard deviations of the GMR reference covariances Σ_n the KMP was fitted on.
+
+    ``c_gmr / ρ`` with ρ the median over the N reference inputs of the ratio of the largest
+    semi-axes, ``sqrt(λ_max(Cov[ξ(s_n)])) / sqrt(λ_max(Σ_n))``. The thesis' c = 5 (§7.4.1)
+    matches our default 25 if its ellipsoids were those of Σ_n: ρ is 0.19–0.26 at the thesis
+    settings (N = 100, λ2 = 0.25, α = 0.75) on the bundled and real data sets (docs/kmp.md).
+    """
+    cov = kmp.predict_cov(kmp.s_)
+    rho = np.sqrt(np.linalg.eigvalsh(cov)[:, -1] / np.linalg.eigvalsh(kmp.sigma_)[:, -1])
+    return float(c_gmr) / float(np.median(rho))
+
+
 #: Default minimum input scaling λ_min of eq. 7.9.
 DEFAULT_LAMBDA_MIN = 0.2
 _NEWTON_STEPS = 24

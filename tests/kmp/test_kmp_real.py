@@ -10,7 +10,11 @@ import numpy as np
 import pytest
 from kmp_data import andps_demos, demonstrations, lasa_demos
 
-from sctlearn.kmp.cylinder import DEFAULT_STD_THRESHOLD, GeneralizedCylinder
+from sctlearn.kmp.cylinder import (
+    DEFAULT_STD_THRESHOLD,
+    GeneralizedCylinder,
+    gmr_equivalent_threshold,
+)
 from sctlearn.kmp.pipeline import fit_demonstrations, inside_fractions
 
 pytestmark = pytest.mark.shared
@@ -68,3 +72,15 @@ def test_left_out_demo_inside(datasets_dir, name):
         gc = GeneralizedCylinder(fk.kmp, std_threshold=DEFAULT_STD_THRESHOLD)
         frac = float(np.mean(gc.contains(pos[h])))
         assert frac >= 0.90, (h, frac)
+
+
+@pytest.mark.parametrize("name", list(_cases()))
+def test_thesis_threshold_on_the_gmr_covariance(datasets_dir, name):
+    """c = 5 standard deviations of the GMR reference Σ_n (the thesis' value, if its ellipsoids
+    are those of Σ_n) is c = 19–26 on the eq. 7.2 covariance at the thesis settings; the default
+    25 lies in that band, and at the equivalent threshold every demo is ≥ 90 % inside."""
+    fk = _fit(_positions(datasets_dir, name))
+    c = gmr_equivalent_threshold(fk.kmp, 5.0)
+    assert 15.0 <= c <= 30.0, c
+    gc = GeneralizedCylinder(fk.kmp, std_threshold=c)
+    assert inside_fractions(gc, fk.positions).min() >= 0.90
