@@ -88,10 +88,11 @@ def main() -> None:
         c_stop, w_stop = time.process_time() - c0, time.perf_counter() - w0
         print(f"N={args.n}, P={p} ({args.pattern}), {args.steps} updates, wrote {Path(out).name}")
         med_w, med_c = 1e3 * statistics.median(wall), 1e3 * statistics.median(cpu)
-        p95 = 1e3 * float(np.percentile(wall, 95))
+        p95_w, p95_c = (1e3 * float(np.percentile(x, 95)) for x in (wall, cpu))
         print(
             f"- one update (SkillInstance.step in adaptation mode): median {med_w:.2f} ms wall, "
-            f"{med_c:.2f} ms CPU; 95th percentile {p95:.2f} ms wall (goal < 10 ms)"
+            f"{med_c:.2f} ms CPU; 95th percentile {p95_w:.2f} ms wall, {p95_c:.2f} ms CPU "
+            "(goal < 10 ms)"
         )
         print(
             f"- leaving (write the new file + rebuild the cylinder): {1e3 * w_stop:.1f} ms wall, "
