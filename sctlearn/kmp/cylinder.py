@@ -48,7 +48,8 @@ __all__ = [
 #: Default std threshold c of the ellipses, in standard deviations of the KMP covariance
 #: (eq. 7.2). At the thesis settings (N = 100, λ2 = 0.25, α = 0.75) eq. 7.2 is about 0.2 times
 #: the GMR std, so the thesis value 5 holds only 16–81 % of the samples of the worst real
-#: demonstration; 25 is the smallest multiple of 5 above 95 % on every set (docs/kmp.md).
+#: demonstration; 25 is the smallest multiple of 5 above 95 % on every set, and matches 5 stds
+#: of the GMR covariances (:func:`gmr_equivalent_threshold`, docs/kmp.md).
 DEFAULT_STD_THRESHOLD = 25.0
 
 
@@ -58,8 +59,9 @@ def gmr_equivalent_threshold(kmp: KMP, c_gmr: float) -> float:
 
     ``c_gmr / ρ`` with ρ the median over the N reference inputs of the ratio of the largest
     semi-axes, ``sqrt(λ_max(Cov[ξ(s_n)])) / sqrt(λ_max(Σ_n))``. The thesis' c = 5 (§7.4.1)
-    matches our default 25 if its ellipsoids were those of Σ_n: ρ is 0.19–0.26 at the thesis
-    settings (N = 100, λ2 = 0.25, α = 0.75) on the bundled and real data sets (docs/kmp.md).
+    matches 20–27 (our default: 25) if its ellipsoids were those of Σ_n: ρ is 0.19–0.26 at the
+    thesis settings (N = 100, λ2 = 0.25, α = 0.75) on the bundled and real data sets
+    (docs/kmp.md).
     """
     cov = kmp.predict_cov(kmp.s_)
     rho = np.sqrt(np.linalg.eigvalsh(cov)[:, -1] / np.linalg.eigvalsh(kmp.sigma_)[:, -1])

@@ -77,7 +77,7 @@ def test_left_out_demo_inside(datasets_dir, name):
 @pytest.mark.parametrize("name", list(_cases()))
 def test_thesis_threshold_on_the_gmr_covariance(datasets_dir, name):
     """c = 5 standard deviations of the GMR reference Σ_n (the thesis' value, if its ellipsoids
-    are those of Σ_n) is c = 19–26 on the eq. 7.2 covariance at the thesis settings; the default
+    are those of Σ_n) is c = 20–27 on the eq. 7.2 covariance at the thesis settings; the default
     25 lies in that band, and at the equivalent threshold every demo is ≥ 90 % inside."""
     fk = _fit(_positions(datasets_dir, name))
     c = gmr_equivalent_threshold(fk.kmp, 5.0)
