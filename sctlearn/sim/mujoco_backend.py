@@ -63,6 +63,7 @@ __all__ = [
     "LINK_MASS",
     "EFFECTIVE_MASS",
     "GRASP_SOLREF",
+    "COLLIDING_LINKS",
     "CHAIR_PD",
     "FINGER_PD",
     "WELD_BREAK_N",
@@ -71,6 +72,11 @@ __all__ = [
 
 #: Link masses (kg): tilt-joint housing, then the seven LWR links (an LWR-III-like arm).
 LINK_MASS = np.array([2.0, 2.7, 2.7, 2.7, 2.7, 1.7, 1.6, 0.6])
+#: Links whose capsule (radius 5 cm) collides with tables and fixed boxes: the upper arm (3)
+#: and the forearm (5), which ends 7 cm before the wrist joint. The 7.8 cm wrist flange (7)
+#: does not: the palm box (4 cm high) is smaller than the real hand, and a colliding flange
+#: would reach a table before the palm does.
+COLLIDING_LINKS = (3, 5)
 #: Effective Cartesian mass (kg) of the damping law ``D = 2ζ·sqrt(K·m_eff)``.
 EFFECTIVE_MASS = 3.0
 #: ``solref`` (time constant s, damping ratio) of the grasp constraint (MuJoCo's soft
@@ -134,9 +140,15 @@ def _arm_xml() -> str:
         )
         parts.append(inertial(k + 1))
         if DH_D[k] > 0:
+            # upper arm, forearm and wrist collide with tables (contype 8); the shoulder
+            # column next to the wheelchair does not
+            ct = 8 if k + 1 in COLLIDING_LINKS else 0
+            r = 0.03 if k == 6 else 0.05
+            z1 = DH_D[k] - (0.07 if k == 4 else 0.0)  # the forearm ends 7 cm before the wrist
             parts.append(
-                f'<geom type="capsule" fromto="0 0 0 0 0 {DH_D[k]:.4f}" size="0.05" '
-                f'contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>'
+                f'<geom name="link{k + 1}" type="capsule" '
+                f'fromto="0 0 0 0 0 {z1:.4f}" size="{r}" contype="{ct}" '
+                f'conaffinity="0" rgba="0.7 0.7 0.75 1"/>'
             )
         ca = math.cos(DH_ALPHA[k] / 2)
         sa = math.sin(DH_ALPHA[k] / 2)
@@ -167,7 +179,8 @@ def _arm_xml() -> str:
 
 
 def _object_xml(o: Any) -> str:
-    """One world object (static: contype 1, conaffinity 7 — hand, fingers and objects hit it)."""
+    """One world object (static: contype 1, conaffinity 7 — hand, fingers and objects hit it;
+    tables and fixed boxes 15 — the arm links too)."""
     p = o.params
     H = o.base
     fr = float(p.get("friction", 0.0))
@@ -178,9 +191,10 @@ def _object_xml(o: Any) -> str:
         return (
             f'<body name="{o.id}" {_pose_attrs(H)}>'
             f'<geom name="{o.id}/top" type="box" pos="0 0 {top - 0.015}" '
-            f'size="{sx / 2} {sy / 2} 0.015" contype="1" conaffinity="7" rgba="0.6 0.45 0.3 1"/>'
-            f'<geom type="box" pos="0 0 {(top - 0.03) / 2}" size="0.05 0.05 {(top - 0.03) / 2}" '
-            f'contype="1" conaffinity="7"/></body>'
+            f'size="{sx / 2} {sy / 2} 0.015" contype="1" conaffinity="15" '
+            f'rgba="0.6 0.45 0.3 1"/>'
+            f'<geom name="{o.id}/leg" type="box" pos="0 0 {(top - 0.03) / 2}" '
+            f'size="0.05 0.05 {(top - 0.03) / 2}" contype="1" conaffinity="15"/></body>'
         )
     boxes = p.get("boxes") or []
     geoms = []
@@ -338,6 +352,11 @@ class MujocoSim(EdanSim):
             m.geom(f"{oid}/top").id: oid for oid, o in world.objects.items() if o.kind == "fixed"
         }
         self._hand_geoms = {m.geom(n).id for n in ("palm", "finger_l", "finger_r")}
+        self._arm_geoms = {m.geom(f"link{k}").id for k in COLLIDING_LINKS}
+        self._fixed_geoms = dict(self._table_geoms)
+        self._fixed_geoms.update(
+            {m.geom(f"{oid}/leg").id: oid for oid, o in world.objects.items() if o.kind == "fixed"}
+        )
         sid = m.sensor("hand_contacts").id
         a = int(m.sensor_adr[sid])
         self._sens = self.data.sensordata[a : a + 10]  # found, force (3), torque (3), point (3)
@@ -653,16 +672,21 @@ class MujocoSim(EdanSim):
         return out
 
     def _contacts(self) -> None:
+        """Record the hand's contacts with table tops and the arm links' with tables."""
         mj, m, d = self._mj, self.model, self.data
         f6 = np.zeros(6)
         for i in range(d.ncon):
             c = d.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
-            hand = g1 in self._hand_geoms or g2 in self._hand_geoms
             table = self._table_geoms.get(g1) or self._table_geoms.get(g2)
-            if hand and table:
+            if table and (g1 in self._hand_geoms or g2 in self._hand_geoms):
                 mj.mj_contactForce(m, d, i, f6)
                 self.world.record_contact(table, abs(float(f6[0])))
+                continue
+            fixed = self._fixed_geoms.get(g1) or self._fixed_geoms.get(g2)
+            if fixed and (g1 in self._arm_geoms or g2 in self._arm_geoms):
+                mj.mj_contactForce(m, d, i, f6)
+                self.world.record_contact(fixed, abs(float(f6[0])), part="arm")
 
     def _sync_world(self) -> None:
         d = self.data

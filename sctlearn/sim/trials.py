@@ -305,6 +305,7 @@ def shared_trial(
     hard = any(f > HAND_CONTACT_FAIL_N for f in sim.world.hand_contacts.values())
     ok = ok and not safety_mode and not hard
     outcome["hand_contacts"] = {k: round(f, 2) for k, f in sim.world.hand_contacts.items()}
+    outcome["arm_contacts"] = {k: round(f, 2) for k, f in sim.world.arm_contacts.items()}
     outcome["target_corrections"] = corrections
     outcome["explorations"] = person.explorations
     outcome["failure"] = failure_reason(ok, outcome, sim, done, ctx.memory)
@@ -411,5 +412,6 @@ def direct_trial(
     outcome["safety_mode"] = safety_mode
     outcome["strain_corrections"] = user.corrections
     outcome["hand_contacts"] = {k: round(f, 2) for k, f in sim.world.hand_contacts.items()}
+    outcome["arm_contacts"] = {k: round(f, 2) for k, f in sim.world.arm_contacts.items()}
     outcome["failure"] = failure_reason(ok, outcome, sim, done, ctx.memory)
     return _trial_result(sim, tseed, ok, t, visited, outcome, user.mode_switches)

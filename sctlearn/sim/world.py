@@ -251,6 +251,7 @@ class SimWorld:
         self.stiffness = IMPEDANCE.stiffness
         #: Hand–support contacts since the last reset: object id → largest force, N.
         self.hand_contacts: dict[str, float] = {}
+        self.arm_contacts: dict[str, float] = {}
         self.supported = False
 
     # ------------------------------------------------------------------ loading
@@ -395,6 +396,7 @@ class SimWorld:
         self.spilled_ml = 0.0
         self.poured_ml = 0.0
         self.hand_contacts = {}
+        self.arm_contacts = {}
 
     def get(self, oid: str) -> SimObject:
         if oid not in self.objects:
@@ -412,9 +414,11 @@ class SimWorld:
                 out.append((o.id, o.base, np.array([sx / 2, sy / 2]), float(o.params["top"])))
         return out
 
-    def record_contact(self, oid: str, force: float) -> None:
-        """Note that the hand pressed on ``oid`` with ``force`` N (the largest is kept)."""
-        self.hand_contacts[oid] = max(self.hand_contacts.get(oid, 0.0), float(force))
+    def record_contact(self, oid: str, force: float, part: str = "hand") -> None:
+        """Note that the hand (``part="hand"``) or an arm link (``"arm"``) pressed on ``oid``
+        with ``force`` N (the largest is kept, in :attr:`hand_contacts` / :attr:`arm_contacts`)."""
+        book = self.arm_contacts if part == "arm" else self.hand_contacts
+        book[oid] = max(book.get(oid, 0.0), float(force))
 
     def support_height(self, p: NDArray[np.float64]) -> float:
         """Height (m) of the highest support surface below the point (0 = floor)."""

@@ -58,15 +58,18 @@ def test_gravity_compensated_impedance_holds_and_tracks(sim):
     assert np.linalg.norm(sim.status.wrench[:3]) < 7.0  # free space: only the ±3 N noise
 
 
-def test_hand_pressed_on_the_table_is_a_contact_with_its_force():
-    # a table right under the hand's start
+def _sim_with_a_table(xyz: list[float]) -> mb.MujocoSim:
+    """A MuJoCo sim whose world is one table with its base at ``xyz``."""
     from sctlearn.sct import ObjectDatabase, WorldModel
 
     wm = WorldModel.from_dict(
-        {"objects": [{"id": "table$0", "class": "table", "xyz": [0.85, -0.35, 0.0]}]},
-        ObjectDatabase.load(),
+        {"objects": [{"id": "table$0", "class": "table", "xyz": xyz}]}, ObjectDatabase.load()
     )
-    s = mb.MujocoSim(SimWorld.from_world_model(wm), seed=0)
+    return mb.MujocoSim(SimWorld.from_world_model(wm), seed=0)
+
+
+def test_hand_pressed_on_the_table_is_a_contact_with_its_force():
+    s = _sim_with_a_table([0.85, -0.35, 0.0])  # a table right under the hand's start
     ee = s._ee().copy()
     tgt = ee.copy()
     tgt[2, 3] = 0.75  # the fingertips (1.9 cm below the EE point) 2 cm into the top
@@ -93,6 +96,19 @@ def test_hand_pressed_on_the_table_is_a_contact_with_its_force():
     got_t = -sens[4:7] + np.cross(sens[7:10] - p0, got_f)
     assert want[2] > 10.0
     assert np.allclose(got_f, want[:3], atol=1e-6) and np.allclose(got_t, want[3:], atol=1e-6)
+
+
+def test_the_forearm_on_a_table_is_an_arm_contact():
+    # a table top (1.0 m) through the middle of the descending forearm (elbow at 1.18 m, wrist
+    # joint at 0.80 m); its edge (x 0.5 m) stops short of the palm (from x 0.67 m)
+    s = _sim_with_a_table([0.1, -0.35, 0.25])
+    ee = s._ee().copy()
+    for _ in range(30):
+        s.step_shared(ee)
+    assert s.world.arm_contacts.get("table$0", 0.0) > 1.0
+    assert s.world.hand_contacts == {}
+    # the link's contact is not the hand's: no contact wrench on the hand
+    assert s._sens[0] == 0
 
 
 def test_grasp_weld_breaks_above_its_force(monkeypatch):
