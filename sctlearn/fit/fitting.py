@@ -126,8 +126,8 @@ def population_cost(
     cls = get_model_class(spec.name)
     arrays = spec.decode(X, data)
     p, R = data.p_fit, data.R_fit
-    fast = spec.distances(arrays, p)
-    if fast is not None:  # surfaces whose projection keeps the orientation (Plane, Line)
+    fast = spec.distances(arrays, p, R, alpha)
+    if fast is not None:  # Plane, Line, Planar, Prismatic: from matrix products
         return fast.mean(axis=-1)
     mode = {"mode": projection} if cls.kind == "volume" else {}
     p2, R2 = cls._kernel(p, R, **arrays, **mode)  # type: ignore[attr-defined]

@@ -273,10 +273,10 @@ class ModelSpec:
         """Turn kernel arrays into public constructor arguments (override to rename)."""
         return kw
 
-    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
-        """Pose distances ``(P, N)`` (eq. 6.1) of positions ``p`` ``(N, 3)`` to the decoded
-        population ``arrays`` without forming the projections, for models whose projection
-        keeps the orientation (distance = position distance); None: use the kernel."""
+    def distances(self, arrays: dict[str, Any], p: Array, R: Array, alpha: float) -> Array | None:
+        """Pose distances ``(P, N)`` (eq. 6.1) of poses ``p`` ``(N, 3)``, ``R`` ``(N, 3, 3)``
+        to the decoded population ``arrays`` from matrix products, without forming the
+        projections (Plane, Line, Planar, Prismatic); None: use the model's kernel."""
         return None
 
 
@@ -322,8 +322,31 @@ class _ReferenceOrientation(ModelSpec):
 
     n_rot: ClassVar[int] = 3
 
-    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
-        return None  # the orientation is constrained: the kernel gives both parts
+    def distances(self, arrays: dict[str, Any], p: Array, R: Array, alpha: float) -> Array | None:
+        """Position part from the base model, plus ``α·angle`` to the closest allowed
+        orientation: for Prismatic ``R_ref`` itself, ``cos(θ/2)² = (1 + t)/4``; for Planar
+        the closest twist of ``R_ref`` about the normal, ``cos(θ/2)² = w² + (v·n)² =
+        ((1 + t)² + b²) / (4(1 + t))`` — with ``t = tr(R R_refᵀ)`` and ``b = vee(M − Mᵀ)·n``
+        of ``M = R R_refᵀ`` both sums of ``R`` against ``(P, 9)`` matrices, so ``(N, 9) @ (9,
+        P)`` products (the geodesic angle of :func:`sctlearn.se3.relative_angle`)."""
+        base = super().distances(arrays, p, R, alpha)  # type: ignore[safe-super]
+        if base is None or not alpha:
+            return base
+        R0 = arrays["R_ref"][:, 0]
+        Rf = R.reshape(len(R), 9)
+        t = (Rf @ R0.reshape(-1, 9).T).T
+        if "normal" in arrays:  # Planar: twist about the normal allowed
+            n = arrays["normal"][:, 0]
+            K = np.zeros((len(n), 3, 3))
+            K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -n[:, 2], n[:, 1], -n[:, 0]
+            K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = n[:, 2], -n[:, 1], n[:, 0]
+            b = (Rf @ (K @ R0).reshape(-1, 9).T).T
+            w2 = np.maximum(1.0 + t, 1e-300)
+            c2 = (w2 * w2 + b * b) / (4.0 * w2)
+        else:  # Prismatic: fixed orientation
+            c2 = (1.0 + t) / 4.0
+        angle = 2.0 * np.arccos(np.sqrt(np.clip(c2, 0.0, 1.0)))
+        return base + alpha * angle
 
     base_free: ClassVar[int]
     base_dim: ClassVar[int]
@@ -383,7 +406,7 @@ class PlaneSpec(ModelSpec):
         n = _chart(X[:, None, 0:2], X[:, None, 3:6])
         return {"point": d.c0 + d.s * X[:, None, 2:3] * n, "normal": n}
 
-    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
+    def distances(self, arrays: dict[str, Any], p: Array, R: Array, alpha: float) -> Array | None:
         """``|n·(p − point)|`` as one ``(P, 3) @ (3, N)`` product."""
         n, c = arrays["normal"][:, 0], arrays["point"][:, 0]
         return np.abs(n @ p.T - np.sum(n * c, axis=1)[:, None])
@@ -436,7 +459,7 @@ class LineSpec(ModelSpec):
             "hi": np.inf,
         }
 
-    def distances(self, arrays: dict[str, Any], p: Array) -> Array | None:
+    def distances(self, arrays: dict[str, Any], p: Array, R: Array, alpha: float) -> Array | None:
         """``‖v − (v·u)u‖`` with ``v = p − point`` from ``(P, 3) @ (3, N)`` products (the
         fitting line is unbounded); positions centred first so nothing cancels."""
         u, c = arrays["direction"][:, 0], arrays["point"][:, 0]

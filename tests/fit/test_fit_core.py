@@ -289,10 +289,12 @@ def test_models_describe_geometry_and_fit_model_fits_them():
     assert isinstance(fit.model, Line) and fit.cost > 0
 
 
-@pytest.mark.parametrize("name", ["Plane", "Line"])
-def test_matrix_distances_equal_the_kernel_cost(name):
-    """Plane and Line score populations from (P, 3) @ (3, N) products; the cost is the
-    kernel's eq. 6.2 (their projection keeps the orientation) to rounding."""
+@pytest.mark.parametrize("name", ["Plane", "Line", "Planar", "Prismatic"])
+@pytest.mark.parametrize("spread", [0.5, 3.0])
+def test_matrix_distances_equal_the_kernel_cost(name, spread):
+    """Plane, Line, Planar and Prismatic score populations from matrix products; the cost is
+    the kernel's eq. 6.2 (projection, then eq. 6.1 with α) to rounding, also far from the
+    start (spread 3: orientations and directions far off)."""
     from sctlearn.constraints import get_model_class
 
     seg = make_segment(name, random_state=11)
@@ -300,9 +302,11 @@ def test_matrix_distances_equal_the_kernel_cost(name):
     spec = get_spec(name)
     rng = np.random.default_rng(0)
     x0, st = spec.start(data, rng, 0)
-    X = x0 + 0.5 * rng.standard_normal((25, len(x0))) * st
+    X = x0 + spread * rng.standard_normal((25, len(x0))) * np.maximum(st, 0.3 * (st > 0))
     p2, R2 = get_model_class(name)._kernel(data.p_fit, data.R_fit, **spec.decode(X, data))
-    assert R2 is None
-    ref = np.linalg.norm(p2 - data.p_fit, axis=-1).mean(axis=-1)
-    np.testing.assert_allclose(population_cost(spec, X, data), ref, rtol=0, atol=1e-12)
-    assert get_spec("Planar" if name == "Plane" else "Prismatic").distances({}, data.p) is None
+    ref = np.linalg.norm(p2 - data.p_fit, axis=-1)
+    if R2 is not None:
+        ref = ref + 0.2 * se3.relative_angle(R2, data.R_fit)
+    cost = population_cost(spec, X, data, alpha=0.2)
+    np.testing.assert_allclose(cost, ref.mean(axis=-1), rtol=0, atol=1e-10)
+    assert get_spec("AxialRotation").distances({}, data.p, data.R, 0.2) is None
