@@ -102,12 +102,15 @@ def _boundary_errors(run, truth, k: int) -> list[float]:
                     "push_forward -> push_down transition fires; test_bundled_push_down_is_"
                     "the_contact_onset checks that definition), but truth.json starts "
                     "push_down after the simulated user's 0.2-0.5 s hold in contact, 0.8-1.2 s "
-                    "(5.6-7.1 % of the duration) later. Nothing marks the end of that hold: the "
-                    "8 mm press is shorter than the curvature min_distance (3 cm of arc), it is "
-                    "the first motion inside the contact (the rest before it is not a phase, so "
-                    "the in-contact change points see no change of motion direction), and the "
-                    "force direction turns gradually, not as a step; a candidate there would "
-                    "also lie within the consensus window of the stronger contact edge"
+                    "(5.6-7.1 % of the duration) later: in truth.json the first contact is part "
+                    "of push_forward, in the skill it opens push_down. Nothing marks the "
+                    "truth's press start: the handle is rigid, so the hand barely moves in the "
+                    "8 mm press (one rest from the end of push forward to the pull, with the "
+                    "fingers closing in it: not a hold phase), the force direction turns "
+                    "gradually, not as a step (the orientation / contact_change candidates "
+                    "near it are 0.2-0.45 s off, in one demo within 0.5 s of the contact edge or "
+                    "the fingers closing), and the contact edge "
+                    "every demo shows would have to stop being a boundary"
                 ),
             ),
         ),

@@ -26,7 +26,7 @@ candidates.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +51,8 @@ __all__ = [
     "accumulated_rotation",
     "slowest_middle",
     "path_curvature",
+    "chord_turns",
+    "turn_candidates",
     "curvature_candidates",
     "contact_state",
     "contact_candidates",
@@ -229,14 +231,7 @@ def path_curvature(
     nodes = p[node_idx]
     m = nodes.shape[0]
     w = max(1, int(round(chord / step)))
-    turn = np.zeros(m)
-    if m > 2 * w:
-        back = nodes[w:-w] - nodes[: -2 * w]
-        ahead = nodes[2 * w :] - nodes[w:-w]
-        cosang = np.einsum("ij,ij->i", back, ahead) / (
-            np.linalg.norm(back, axis=1) * np.linalg.norm(ahead, axis=1)
-        )
-        turn[w:-w] = np.arccos(np.clip(cosang, -1.0, 1.0))
+    turn = chord_turns(nodes, w)
     which = np.clip(np.searchsorted(node_idx, np.arange(demo.n), side="right") - 1, 0, m - 1)
     return PathCurvature(
         node_index=node_idx,
@@ -290,24 +285,63 @@ def curvature_candidates(
             f"curvature: min_turn_deg (--min-turn) must be in (0, 180) degrees, got {min_turn_deg}"
         )
     pc = path_curvature(demo, step=step, chord=chord, time_smooth=time_smooth)
-    if pc.turn.size < 3:
-        return []
-    peaks, props = find_peaks(
+    return turn_candidates(
+        demo,
+        demo_index,
         pc.turn,
-        prominence=np.deg2rad(min_turn_deg),
-        distance=max(1, int(round(min_distance / step))),
+        pc.node_index,
+        "curvature",
+        min_turn_deg=min_turn_deg,
+        min_nodes=max(1, int(round(min_distance / step))),
+        speed=lambda: pose_speed(demo, speed_smooth),
     )
-    speed = pose_speed(demo, speed_smooth)
+
+
+def chord_turns(nodes: NDArray[np.float64], w: int) -> NDArray[np.float64]:
+    """Turning angle (rad, shape (M,)) at each of the ``M`` arc-length ``nodes`` (M, D):
+    the angle between the chords to the nodes ``w`` behind and ``w`` ahead (0 within ``w``
+    of the ends)."""
+    m = nodes.shape[0]
+    turn = np.zeros(m)
+    if m > 2 * w:
+        back = nodes[w:-w] - nodes[: -2 * w]
+        ahead = nodes[2 * w :] - nodes[w:-w]
+        cosang = np.einsum("ij,ij->i", back, ahead) / (
+            np.linalg.norm(back, axis=1) * np.linalg.norm(ahead, axis=1)
+        )
+        turn[w:-w] = np.arccos(np.clip(cosang, -1.0, 1.0))
+    return turn
+
+
+def turn_candidates(
+    demo: Demonstration,
+    demo_index: int,
+    turn: NDArray[np.float64],
+    node_index: NDArray[np.intp],
+    signal: str,
+    *,
+    min_turn_deg: float,
+    min_nodes: int,
+    speed: Callable[[], NDArray[np.float64]],
+) -> list[Candidate]:
+    """Candidates at the peaks of a turning-angle profile (prominence ``min_turn_deg``,
+    at least ``min_nodes`` nodes apart), each placed in the middle of the slowest stretch of
+    ``speed()`` (m/s per sample) between the neighbouring nodes — humans slow down in
+    corners; a pause there puts the boundary in its middle, a pause further along the
+    stroke, beyond one node, does not pull it. Strength: the prominence (rad)."""
+    if turn.size < 3:
+        return []
+    peaks, props = find_peaks(turn, prominence=np.deg2rad(min_turn_deg), distance=min_nodes)
+    if not peaks.size:
+        return []
+    v = speed()
+    m = node_index.shape[0]
     out = []
-    m = pc.node_index.shape[0]
     for k, prom in zip(peaks, props["prominences"], strict=True):
-        # the turn happens where the motion is slowest between the neighbouring nodes
-        # (humans slow down in corners; a pause there puts the boundary in its middle; a
-        # pause further along the stroke, beyond one node, does not pull it)
-        a = int(pc.node_index[max(k - 1, 0)])
-        b = int(pc.node_index[min(k + 1, m - 1)])
-        idx = slowest_middle(speed, a, b)
-        out.append(Candidate(demo_index, idx, float(demo.t[idx]), "curvature", float(prom)))
+        a = int(node_index[max(k - 1, 0)])
+        b = int(node_index[min(k + 1, m - 1)])
+        idx = slowest_middle(v, a, b)
+        out.append(Candidate(demo_index, idx, float(demo.t[idx]), signal, float(prom)))
     return out
 
 

@@ -5,8 +5,8 @@ trajectories within a close time window": candidates are compared in the DTW-ali
 ``s`` (:mod:`sctlearn.segment.align`); a candidate is kept when every other demonstration that
 can produce its family (:data:`~sctlearn.segment.candidates.FAMILY`) has a candidate of that
 family within ``window`` (in phase units) of it — discrete events by their order when every
-demo has as many. Two boundaries of different families within the window are one change: the
-stronger is kept. Each kept boundary records the demonstration and signal that produced it
+demo has as many. Two boundaries of different families within half the window are one change:
+the stronger is kept. Each kept boundary records the demonstration and signal that produced it
 and its matched members; :class:`Decision` records what happened to every candidate.
 """
 
@@ -88,7 +88,10 @@ def consensus(
     suppress_window : float, optional
         Two boundaries of different families closer than this (phase units) are one phase
         change seen by two signals: only the stronger (:data:`PRIORITY`, then strength) is
-        kept. Default: ``window``.
+        kept. Default: half the ``window`` — the window is the tolerance for matching one
+        demo's candidate to another's; the boundaries of two signals seeing one change lie
+        closer than that (their phases are means over every demo), and two boundaries
+        further apart are two changes (a short last in-contact stroke before the release).
     decisions : list, optional
         Filled with one list of :class:`Decision` per demo (every candidate, kept or dropped
         and why).
@@ -102,7 +105,7 @@ def consensus(
         segment shorter than ``min_length`` in some demo, are dropped.
     """
     h = len(candidates)
-    sup = window if suppress_window is None else suppress_window
+    sup = 0.5 * window if suppress_window is None else suppress_window
     pool = [[(c, float(phase[c.demo][c.index])) for c in cands] for cands in candidates]
     dec = [[Decision(c, s) for c, s in p] for p in pool]
     fam_demos: dict[str, list[int]] = {}
@@ -197,8 +200,8 @@ def consensus(
             if fam_of(ocl) != fam_of(cl) and abs(s_o - s_cl) < sup:
                 oseed = min((m[0] for m in ocl if m[0] is not None), key=_rank)
                 reason = (
-                    f"the stronger {oseed.signal} boundary at phase {s_o:.3f} is within the "
-                    f"window ({sup:.3f}): one phase change, kept once"
+                    f"the stronger {oseed.signal} boundary at phase {s_o:.3f} is within "
+                    f"{sup:.3f} (half the window): one phase change, kept once"
                 )
                 break
         if not reason:

@@ -17,9 +17,12 @@ phase** when, like every other boundary, the consensus finds it in all demonstra
    for a third of a second is then no longer a rest of its own, and a reversal (tilt →
    untilt with no hold) is a rest of zero length.
 2. **Common rests** (:func:`hold_boundaries`): a rest of the reference demo matched, in every
-   other demo, by the rest nearest in aligned phase within the consensus window (a
-   trailing rest — the recording ends still — by the other demos' trailing rests). The leading rest
-   (before the first motion) is never a phase.
+   other demo, by the longest rest whose aligned phase interval (stop to restart) overlaps
+   the reference's or whose stop or restart is within the consensus window of the
+   reference's (DTW aligns motion, not the inside of a long rest: a short pause next to a
+   hold can be aligned into it); a trailing rest —
+   the recording ends still — by the other demos' trailing rest. The leading rest (before
+   the first motion) is never a phase.
 3. **Hold rule**: a common rest is a hold phase when its **median** duration over the demos
    is at least the minimum segment length (a single long pause in one demo is not enough, a
    zero-length hold in one demo — the pour finished during the tilt — does not veto it), and
@@ -148,18 +151,23 @@ def _stroke_end(
     b: int,
     lo: float,
     hi: float,
+    thr: float,
     *,
     forward: bool,
 ) -> float:
     """Extrapolated end (``forward``) or start of the stroke ``[a, b)``: the zero of the line
     fitted to √v on the contiguous stretch from the peak outwards while ``v ≥ lo·peak``,
-    over its samples with ``v ≤ hi·peak`` (clipped between the peak and the demo's ends)."""
+    over its samples with ``v ≤ hi·peak`` (clipped between the peak and the demo's ends).
+    For a slow stroke whose band reaches below the rest threshold ``thr``, the band is
+    moved up to start at ``thr`` (its width kept)."""
     j = a + int(np.argmax(v[a:b]))
     p = float(v[j])
+    v_lo = max(lo * p, thr)
+    v_hi = v_lo + (hi - lo) * p
     idx = np.arange(j, b) if forward else np.arange(j, a - 1, -1)
-    below = np.flatnonzero(v[idx] < lo * p)
+    below = np.flatnonzero(v[idx] < v_lo)
     idx = idx[: below[0]] if below.size else idx
-    idx = idx[v[idx] <= hi * p]
+    idx = idx[v[idx] <= v_hi]
     edge = float(t[b - 1] if forward else t[a])
     x = _zero_crossing(t[idx], v[idx], edge)
     if forward:
@@ -207,11 +215,11 @@ def motion_rests(
         strokes += [ab for ab in _split(v, int(a), int(b), lo) if v[ab[0] : ab[1]].max() > 2 * thr]
     out: list[Rest] = []
     for k, (a, b) in enumerate(strokes):
-        stop = _stroke_end(t, v, a, b, lo, hi, forward=True)
+        stop = _stroke_end(t, v, a, b, lo, hi, thr, forward=True)
         j = a + int(np.argmax(v[a:b]))
         if k + 1 < len(strokes):
             a2, b2 = strokes[k + 1]
-            start = _stroke_end(t, v, a2, b2, lo, hi, forward=False)
+            start = _stroke_end(t, v, a2, b2, lo, hi, thr, forward=False)
             slow = float(t[_corner(X, j, a2 + int(np.argmax(v[a2:b2])), x_noise)])
             out.append(Rest(stop, start, False, slow))
         elif b < demo.n:
@@ -254,11 +262,11 @@ def hold_boundaries(
     h = len(rests)
     out: list[tuple[list[Candidate], list[Candidate] | None, list[int]]] = []
 
-    def mid_phase(i: int, r: Rest) -> float:
-        return float(phase[i][_index(times[i], r.middle)])
+    def edge_phases(i: int, r: Rest) -> NDArray[np.float64]:
+        return np.array([phase[i][_index(times[i], x)] for x in (r.stop, r.start)])
 
     for r0 in rests[reference]:
-        s0 = mid_phase(reference, r0)
+        s0 = edge_phases(reference, r0)
         match: list[Rest] = []
         for i in range(h):
             best = None
@@ -269,10 +277,12 @@ def hold_boundaries(
                 if cand and r0.trailing:  # the recording's end: one per demo
                     best = cand[0]
                 elif cand:
-                    d = [abs(mid_phase(i, r) - s0) for r in cand]
-                    k = int(np.argmin(d))
-                    if d[k] <= window:
-                        best = cand[k]
+                    ph = [edge_phases(i, r) for r in cand]
+                    overlap = [min(p[1], s0[1]) - max(p[0], s0[0]) for p in ph]
+                    d = [float(np.min(np.abs(p - s0))) for p in ph]
+                    ok = [k for k in range(len(cand)) if overlap[k] > 0 or d[k] <= window]
+                    if ok:  # the longest: a short pause next to the hold is not it
+                        best = cand[max(ok, key=lambda k: cand[k].duration)]
             if best is None:
                 break
             match.append(best)

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import find_peaks
 
 from sctlearn import se3
 from sctlearn.errors import SegmentationError
@@ -41,8 +40,9 @@ from sctlearn.segment.candidates import (
     Candidate,
     _arc_nodes,
     accumulated_rotation,
+    chord_turns,
     pose_speed,
-    slowest_middle,
+    turn_candidates,
 )
 from sctlearn.segment.noise import (
     sigma_samples,
@@ -134,17 +134,8 @@ def pose_path(
     v = np.gradient(X, demo.t, axis=0) if demo.n > 1 else np.zeros_like(X)
     speed = np.linalg.norm(v[:, :3], axis=1) + np.linalg.norm(v[:, 3:], axis=1)
     node_idx = _nodes(X, step_used)
-    nodes = X[node_idx]
-    m = nodes.shape[0]
     w = max(1, int(round(chord_used / step_used)))
-    turn = np.zeros(m)
-    if m > 2 * w:
-        back = nodes[w:-w] - nodes[: -2 * w]
-        ahead = nodes[2 * w :] - nodes[w:-w]
-        cosang = np.einsum("ij,ij->i", back, ahead) / (
-            np.linalg.norm(back, axis=1) * np.linalg.norm(ahead, axis=1)
-        )
-        turn[w:-w] = np.arccos(np.clip(cosang, -1.0, 1.0))
+    turn = chord_turns(X[node_idx], w)
     return PosePath(X, speed, node_idx, turn, float(step_used), float(noise))
 
 
@@ -186,19 +177,13 @@ def orientation_candidates(
             f"orientation: min_turn_deg must be in (0, 180) degrees, got {min_turn_deg}"
         )
     pp = pose_path(demo, alpha=alpha, step=step, chord=chord, time_smooth=time_smooth)
-    if pp.turn.size < 3:
-        return []
-    peaks, props = find_peaks(
+    return turn_candidates(
+        demo,
+        demo_index,
         pp.turn,
-        prominence=np.deg2rad(min_turn_deg),
-        distance=max(1, int(round(min_distance / pp.step))),
+        pp.node_index,
+        "orientation",
+        min_turn_deg=min_turn_deg,
+        min_nodes=max(1, int(round(min_distance / pp.step))),
+        speed=lambda: pose_speed(demo, speed_smooth, alpha),
     )
-    out = []
-    m = pp.node_index.shape[0]
-    speed = pose_speed(demo, speed_smooth, alpha)
-    for k, prom in zip(peaks, props["prominences"], strict=True):
-        a = int(pp.node_index[max(k - 1, 0)])
-        b = int(pp.node_index[min(k + 1, m - 1)])
-        idx = slowest_middle(speed, a, b)
-        out.append(Candidate(demo_index, idx, float(demo.t[idx]), "orientation", float(prom)))
-    return out

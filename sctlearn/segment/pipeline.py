@@ -480,7 +480,11 @@ def _explanation(
             k = where.get((i, dd.candidate.index, dd.candidate.signal))
             if r["status"] == "kept" and k is not None:
                 r["boundary"] = k
-                r["reason"] = f"boundary {k}: a matching candidate in every demo"
+                r["reason"] = f"boundary {k}: " + (
+                    "a rest every demo shares, median length ≥ the minimum length (hold)"
+                    if FAMILY[dd.candidate.signal] == "hold"
+                    else "a matching candidate in every demo"
+                )
             rows.append(r)
         rows.sort(key=lambda r: r["index"])
         per_demo.append(

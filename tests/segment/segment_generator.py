@@ -168,6 +168,12 @@ def random_rotation_task(rng: np.random.Generator, n_segments: int = 5) -> TaskS
             rots.append(axis * ang)
             durs.append(np.rad2deg(ang) / 50.0)
         prev = kind
+    return _free_strokes(pts, rots, durs)
+
+
+def _free_strokes(pts: list, rots: list, durs: list, durations_min: float = 0.0) -> TaskSpec:
+    """A task of free-space strokes (no contact) through ``pts`` with per-stroke rotations
+    and durations, 5 mm waypoint jitter."""
     n = len(durs)
     return TaskSpec(
         np.array(pts),
@@ -176,6 +182,7 @@ def random_rotation_task(rng: np.random.Generator, n_segments: int = 5) -> TaskS
         [f"stroke {k}" for k in range(n)],
         rotations=np.array(rots),
         jitter=np.full(n + 1, 0.005),
+        durations_min=durations_min,
     )
 
 
@@ -273,16 +280,7 @@ def random_hold_task(rng: np.random.Generator) -> TaskSpec:
             pts.append(base.waypoints[k + 1])
             rots.append(rv[k])
             durs.append(base.durations[k])
-    n = len(durs)
-    return TaskSpec(
-        np.array(pts),
-        np.array(durs),
-        np.zeros((n, 3)),
-        [f"stroke {k}" for k in range(n)],
-        rotations=np.array(rots),
-        jitter=np.full(n + 1, 0.005),
-        durations_min=0.6,
-    )
+    return _free_strokes(pts, rots, durs, durations_min=0.6)
 
 
 def pick_hold_task() -> TaskSpec:

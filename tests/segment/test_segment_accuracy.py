@@ -6,6 +6,8 @@ under +-30 % speed variation, pauses and 2 mm noise; open drawer gives its four 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from segment_generator import drawer_task, make_demos, random_task, score
@@ -16,10 +18,18 @@ from sctlearn.segment.pipeline import segment_demonstrations
 SEEDS = range(8)
 
 
+@functools.cache
 def _case(seed: int):
     rng = np.random.default_rng(1000 + seed)
     spec = random_task(rng) if seed % 2 else drawer_task()
     return make_demos(spec, 6, rng)
+
+
+@functools.cache
+def _doc(seed: int, method: str):
+    """One segmentation per case and method for the whole module (the drawer cases of
+    ``test_boundary_accuracy[auto]`` are checked again in ``test_open_drawer_four_segments``)."""
+    return segment_demonstrations(_case(seed).demos, method=method)
 
 
 def _found(doc, h):
@@ -31,7 +41,7 @@ def test_boundary_accuracy(method):
     tot = np.zeros(4, dtype=int)
     for seed in SEEDS:
         sd = _case(seed)
-        doc = segment_demonstrations(sd.demos, method=method)
+        doc = _doc(seed, method)
         tot += score(_found(doc, 6), sd.boundaries, [d.duration for d in sd.demos], tol=0.03)
     n_true, n_hit, n_found, n_spur = tot
     assert n_hit / n_true >= 0.95, tot
@@ -42,7 +52,7 @@ def test_contact_accuracy():
     tot = np.zeros(4, dtype=int)
     for seed in range(1, 8, 2):  # random tasks: contact in every other stroke
         sd = _case(seed)
-        doc = segment_demonstrations(sd.demos, method="contact")
+        doc = _doc(seed, "contact")
         tot += score(_found(doc, 6), sd.boundaries, [d.duration for d in sd.demos], tol=0.03)
         assert [b.signal for b in doc.boundaries] == ["contact_on", "contact_off"] * 2
     assert tot[1] / tot[0] >= 0.95, tot
@@ -52,7 +62,7 @@ def test_contact_accuracy():
 @pytest.mark.parametrize("seed", [0, 2, 4])
 def test_open_drawer_four_segments(seed):
     sd = _case(seed)
-    doc = segment_demonstrations(sd.demos, method="auto")
+    doc = _doc(seed, "auto")
     assert doc.n_segments == 4
     # approach -> push forward at the pre-grasp turn, contact with the handle, pull turn
     # (the push down -> pull turn happens in contact: a path turn or an in-contact change,

@@ -10,14 +10,8 @@ import pytest
 from sctlearn import se3
 from sctlearn.errors import InputFileError, SegmentationError
 from sctlearn.io.demonstration import Demonstration, Provenance
-from sctlearn.segment.document import (
-    Boundary,
-    Segment,
-    SegmentDocument,
-    demo_record,
-    read_segments,
-    write_segments,
-)
+from sctlearn.segment import read_segments, write_segments
+from sctlearn.segment.document import Boundary, Segment, SegmentDocument, demo_record
 
 
 def _demo(n: int, rng: np.random.Generator, path: str = "") -> Demonstration:

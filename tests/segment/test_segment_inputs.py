@@ -28,6 +28,7 @@ def _named(demos):
     ]
 
 
+@pytest.mark.slow  # tslearn compiles its numba kernels first (~30 s here)
 @pytest.mark.parametrize("shape", [(5, 7), (40, 33), (1, 4), (120, 120)])
 def test_dtw_numpy_matches_tslearn(rng, shape):
     a = rng.normal(size=(shape[0], 3))

@@ -3,9 +3,10 @@ pauses, 2 mm / 1° / 1 N noise, short (1-4 cm) in-contact strokes and pure rotat
 
 Goal: ≥ 95 % of the true boundaries within ±3 % of the demo duration, ≤ 5 % spurious.
 Development seeds (looked at while building the detectors): 100-109 of every task shape.
-Held out (never run until the detectors were frozen): seeds 7000-7019 of every shape and the
-``pour_task`` shape entirely. The held-out runs are ``slow``; the default suite runs one
-development case per shape and checks its boundary kinds exactly.
+Held out (never run until the detectors were frozen): seeds 7000-7019 of every shape, and the
+``pour_task``, ``pick_hold_task`` and ``pour_hold_task`` shapes entirely (the hold phases were
+developed on ``random_hold_task`` seeds 100-109 only). The held-out runs are ``slow``; the
+default suite runs one development case per shape and checks its boundary kinds exactly.
 """
 
 from __future__ import annotations
@@ -17,7 +18,10 @@ import pytest
 from segment_generator import (
     drawer_task,
     make_demos,
+    pick_hold_task,
+    pour_hold_task,
     pour_task,
+    random_hold_task,
     random_mixed_task,
     random_press_task,
     random_rotation_task,
@@ -39,6 +43,9 @@ SHAPES = {
     "auto": random_mixed_task,
     "pour": lambda rng: pour_task(),
     "drawer": lambda rng: drawer_task(),
+    "hold": random_hold_task,
+    "pick_hold": lambda rng: pick_hold_task(),
+    "pour_hold": lambda rng: pour_hold_task(),
 }
 #: boundary kinds (segment_generator.boundary_kinds) each single-signal method must find
 KINDS = {
@@ -54,6 +61,8 @@ AUTO_FAMILY = {
     "contact_change": "turn",
     "contact_on": "contact_on",
     "contact_off": "contact_off",
+    "hold": "hold",
+    "hold_end": "hold",
 }
 
 
@@ -81,7 +90,7 @@ def _run(shape: str, method: str, seeds) -> np.ndarray:
 
 @pytest.mark.parametrize(
     "shape",
-    ["orientation", "contact_change", "auto", "pour"],
+    ["orientation", "contact_change", "auto", "pour", "hold"],
 )
 def test_development_case_boundary_kinds(shape):
     sd = _case(shape, 100)
@@ -106,9 +115,13 @@ def test_development_case_boundary_kinds(shape):
         ("pour", "auto"),
         ("pour", "orientation"),
         ("drawer", "auto"),
+        ("hold", "auto"),
+        ("pick_hold", "auto"),
+        ("pour_hold", "auto"),
     ],
 )
 def test_held_out_accuracy(shape, method):
     n_true, n_hit, n_found, n_spur = _run(shape, method, HELD_OUT)
+    print(f"{shape} {method}: true {n_true} hit {n_hit} found {n_found} spurious {n_spur}")
     assert n_hit / n_true >= 0.95, (n_true, n_hit, n_found, n_spur)
     assert n_spur / max(n_found, 1) <= 0.05, (n_true, n_hit, n_found, n_spur)
