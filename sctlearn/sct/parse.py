@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from sctlearn.errors import InputFileError
 from sctlearn.sct._issues import Issues
@@ -37,6 +38,8 @@ from sctlearn.sct.odb import library_dir
 from sctlearn.sct.refs import Attribute
 
 __all__ = ["resolve_skill_path"]
+
+T = TypeVar("T")
 
 _SKILL_KEYS = {
     "schema_version",
@@ -354,28 +357,50 @@ def _parse_input_mapping(m: Any, path: str, issues: Issues) -> InputMapping | No
 
 def _parse_kmp_scaling(d: Any, p: str, issues: Issues) -> KMPScaling | None:
     """``kmp: {model: FILE.kmp.npz, reference: FRAME, lambda_min: 0.2, std_threshold: c}``."""
-    if not isinstance(d, dict):
-        issues.error(p, "expected {model: FILE.kmp.npz, reference: FRAME, lambda_min: L}")
-        return None
-    _unknown_keys(d, _IM_KMP_KEYS, p, issues, "kmp input mapping")
-    model = d.get("model")
-    if not isinstance(model, str) or not model.strip():
-        issues.error(f"{p}.model", f"expected the path of a *.kmp.npz model file, got {model!r}")
+    expected = "{model: FILE.kmp.npz, reference: FRAME, lambda_min: L}"
+    model = _kmp_model(d, p, issues, _IM_KMP_KEYS, "kmp input mapping", expected)
+    if model is None:
         return None
     ref = _frame(d["reference"], f"{p}.reference", issues) if "reference" in d else None
-    lam = 0.2
-    if "lambda_min" in d:
-        lam = _num(d["lambda_min"], f"{p}.lambda_min", issues, nonneg=True, maximum=1.0)
-        if lam is None:
-            return None
-    c_std = None
-    if "std_threshold" in d:
-        c_std = _num(d["std_threshold"], f"{p}.std_threshold", issues, positive=True, finite=True)
-        if c_std is None:
-            return None
-    if "reference" in d and ref is None:
+    lam = _optional_num(d, "lambda_min", p, issues, 0.2, nonneg=True, maximum=1.0)
+    if lam is _INVALID:
+        return None
+    c_std = _optional_num(d, "std_threshold", p, issues, positive=True, finite=True)
+    if c_std is _INVALID or ("reference" in d and ref is None):
         return None
     return KMPScaling(model, ref, lam, c_std, model)
+
+
+#: What :func:`_optional_num` returns for a value that fails its checks (error recorded).
+_INVALID: Any = object()
+
+
+def _optional_num(
+    d: dict[str, Any], key: str, p: str, issues: Issues, default: Any = None, **checks: Any
+) -> Any:
+    """``d[key]`` checked by :func:`_num` (``checks``), ``default`` when the key is absent,
+    :data:`_INVALID` when the value fails (the error is in ``issues``)."""
+    if key not in d:
+        return default
+    v = _num(d[key], f"{p}.{key}", issues, **checks)
+    return _INVALID if v is None else v
+
+
+def _kmp_model(
+    e: Any, p: str, issues: Issues, keys: set[str], what: str, expected: str
+) -> str | None:
+    """The ``model`` file of a ``kmp:`` entry, kept as written (the loader resolves it against
+    the skill file's folder), once the entry is a mapping of known keys; None (error recorded)
+    otherwise."""
+    if not isinstance(e, dict):
+        issues.error(p, f"expected {expected}")
+        return None
+    _unknown_keys(e, keys, p, issues, what)
+    model = e.get("model")
+    if isinstance(model, str) and model.strip():
+        return model
+    issues.error(f"{p}.model", f"expected the path of a *.kmp.npz model file, got {model!r}")
+    return None
 
 
 def _parse_dof_entry(v: Any, path: str, issues: Issues) -> Any:
@@ -521,24 +546,15 @@ def _parse_kmp_constraint(c: dict[str, Any], path: str, issues: Issues) -> Activ
     (:attr:`ActiveConstraint.model_file`).
     """
     _unknown_keys(c, {"kmp"}, path, issues, "active constraint")
-    e = c["kmp"]
-    p = f"{path}.kmp"
-    if not isinstance(e, dict):
-        issues.error(p, "expected {model: FILE.kmp.npz, frame: FRAME, reference: FRAME}")
-        return None
-    _unknown_keys(e, _AC_KMP_KEYS, p, issues, "kmp constraint")
-    model = e.get("model")
-    if not isinstance(model, str) or not model.strip():
-        issues.error(f"{p}.model", f"expected the path of a *.kmp.npz model file, got {model!r}")
+    e, p = c["kmp"], f"{path}.kmp"
+    expected = "{model: FILE.kmp.npz, frame: FRAME, reference: FRAME}"
+    model = _kmp_model(e, p, issues, _AC_KMP_KEYS, "kmp constraint", expected)
+    if model is None:
         return None
     frame = _frame(e.get("frame", "EE"), f"{p}.frame", issues)
     ref = _frame(e["reference"], f"{p}.reference", issues) if "reference" in e else None
-    c_std = None
-    if "std_threshold" in e:
-        c_std = _num(e["std_threshold"], f"{p}.std_threshold", issues, positive=True, finite=True)
-        if c_std is None:
-            return None
-    if frame is None or ("reference" in e and ref is None):
+    c_std = _optional_num(e, "std_threshold", p, issues, positive=True, finite=True)
+    if c_std is _INVALID or frame is None or ("reference" in e and ref is None):
         return None
     return ActiveConstraint(
         "kmp", frame=frame, reference=ref, model=model, model_file=model, std_threshold=c_std, raw=c
@@ -602,6 +618,21 @@ def _parse_parameters(p: Any, path: str, issues: Issues) -> dict[str, Any]:
     return out
 
 
+def _parse_list(
+    raw: Any, path: str, issues: Issues, parse: Callable[[Any, str, Issues], T | None]
+) -> tuple[T, ...]:
+    """Each item of a list of a state (``path[i]``) parsed by ``parse``; items it rejects (it
+    recorded why in ``issues``) are left out. An empty value is an empty list; another
+    non-list is an error."""
+    raw = raw or []
+    if not isinstance(raw, list):
+        issues.error(path, "expected a list")
+        raw = []
+    return tuple(
+        x for i, v in enumerate(raw) if (x := parse(v, f"{path}[{i}]", issues)) is not None
+    )
+
+
 def _parse_state(name: str, s: Any, path: str, issues: Issues) -> State | None:
     if s is None:
         s = {}
@@ -614,33 +645,11 @@ def _parse_state(name: str, s: Any, path: str, issues: Issues) -> State | None:
     params = _parse_parameters(s.get("parameters"), f"{path}.parameters", issues)
     ims: tuple[InputMapping, ...] | None = None
     if "input_mapping" in s:
-        raw = s["input_mapping"] or []
-        if not isinstance(raw, list):
-            issues.error(f"{path}.input_mapping", "expected a list")
-            raw = []
-        ims = tuple(
-            x
-            for i, m in enumerate(raw)
-            if (x := _parse_input_mapping(m, f"{path}.input_mapping[{i}]", issues)) is not None
-        )
-    acs_raw = s.get("active_constraints") or []
-    if not isinstance(acs_raw, list):
-        issues.error(f"{path}.active_constraints", "expected a list")
-        acs_raw = []
-    acs = tuple(
-        x
-        for i, c in enumerate(acs_raw)
-        if (x := _parse_active_constraint(c, f"{path}.active_constraints[{i}]", issues)) is not None
+        ims = _parse_list(s["input_mapping"], f"{path}.input_mapping", issues, _parse_input_mapping)
+    acs = _parse_list(
+        s.get("active_constraints"), f"{path}.active_constraints", issues, _parse_active_constraint
     )
-    tr_raw = s.get("transitions") or []
-    if not isinstance(tr_raw, list):
-        issues.error(f"{path}.transitions", "expected a list")
-        tr_raw = []
-    trs = tuple(
-        x
-        for i, t in enumerate(tr_raw)
-        if (x := _parse_transition(t, f"{path}.transitions[{i}]", issues)) is not None
-    )
+    trs = _parse_list(s.get("transitions"), f"{path}.transitions", issues, _parse_transition)
     imp_state = None
     if "import_state" in s:
         v = s["import_state"]

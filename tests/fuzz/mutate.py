@@ -100,6 +100,11 @@ def mutate_tree(tree: Any, rng: np.random.Generator, n: int = 1) -> Any:
     return tree
 
 
+def mutations_of(tree: Any, most: int = 2) -> Callable[[np.random.Generator], Any]:
+    """A case maker for :func:`run_cases`: ``tree`` with 1 to ``most`` random edits."""
+    return lambda rng: mutate_tree(tree, rng, int(rng.integers(1, most + 1)))
+
+
 def mutate_bytes(data: bytes, rng: np.random.Generator) -> bytes:
     """``data`` with one damage: bit flips, a truncation, a cut-out run, inserted non-UTF-8
     bytes, or a duplicated run."""

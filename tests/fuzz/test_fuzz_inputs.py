@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from mutate import REPO, cases, mutate_bytes, mutate_tree, run_cases
+from mutate import REPO, cases, mutate_bytes, mutate_tree, mutations_of, run_cases
 
 from sctlearn.errors import SctlearnError
 from sctlearn.textfiles import load_json, load_yaml
@@ -218,8 +218,7 @@ def test_fuzz_segments_documents(tmp_path):
     write_segments(segment_demonstrations(demos), doc_path)
     tree = json.loads(doc_path.read_text(encoding="utf-8"))
 
-    def make(rng):
-        return mutate_tree(tree, rng, int(rng.integers(1, 3)))
+    make = mutations_of(tree)
 
     @_quiet
     def call(t):
@@ -422,8 +421,7 @@ def test_fuzz_sim_world_files(tmp_path):
 
     world = yaml.safe_load(WORLD.read_text(encoding="utf-8"))
 
-    def make(rng):
-        return mutate_tree(world, rng, int(rng.integers(1, 3)))
+    make = mutations_of(world)
 
     @_quiet
     def call(tree):

@@ -20,13 +20,18 @@ def cdr_encoder(type_name: str, schema_text: str | None = None) -> Callable[[dic
     return serialize_dynamic(type_name, text)[type_name]
 
 
+def pose_fields(p, q) -> dict:
+    """``{"position": {x, y, z}, "orientation": {x, y, z, w}}`` (ROS and foxglove alike)."""
+    return {
+        "position": dict(zip("xyz", map(float, p), strict=True)),
+        "orientation": dict(zip("xyzw", map(float, q), strict=True)),
+    }
+
+
 def pose_msg(ns: int, frame: str, p, q) -> dict:
     return {
         "header": {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": frame},
-        "pose": {
-            "position": dict(zip("xyz", map(float, p), strict=True)),
-            "orientation": dict(zip("xyzw", map(float, q), strict=True)),
-        },
+        "pose": pose_fields(p, q),
     }
 
 
@@ -111,6 +116,24 @@ class RawMcap:
             self.channels[topic], log_time=int(log_ns), data=data, publish_time=int(log_ns)
         )
 
+    def unsupported_pose_channels(self) -> None:
+        """Two PoseStamped topics sctlearn cannot decode: ``/idl_pose`` (a ros2idl schema) and
+        ``/fb_pose`` (flatbuffer encoding), one message each."""
+        self.channel(
+            "/idl_pose", "geometry_msgs/msg/PoseStamped", "ros2idl", b"module x {};", "cdr"
+        )
+        self.add("/idl_pose", 1_700_000_000_000_000_000, b"\x00\x01\x00\x00")
+        self.channel("/fb_pose", "geometry_msgs/msg/PoseStamped", "flatbuffer", b"..", "flatbuffer")
+        self.add("/fb_pose", 1_700_000_000_000_000_000, b"1234")
+
+    def poses(self, t_ns, p, q, topic: str = "/pose", frame: str = "world") -> Path:
+        """Write a PoseStamped channel (header stamp = log time ``t_ns``) and close the file."""
+        self.ros2_channel(topic, "geometry_msgs/msg/PoseStamped")
+        enc = cdr_encoder("geometry_msgs/msg/PoseStamped")
+        for ns, pi, qi in zip(t_ns, p, q, strict=True):
+            self.add(topic, int(ns), enc(pose_msg(int(ns), frame, pi, qi)))
+        return self.close()
+
     def close(self) -> Path:
         self.w.finish()
         self.fh.close()
@@ -123,6 +146,23 @@ def raw_mcap(tmp_path) -> Callable[..., RawMcap]:
         return RawMcap(tmp_path / name, **kw)
 
     return make
+
+
+@pytest.fixture
+def unlinked_tf_mcap(tmp_path) -> Path:
+    """Five identity poses on /ee_pose with a /tf tree where 'table' hangs under 'world' but
+    'mug' under 'camera', which is not linked to 'world'."""
+    from sctlearn import se3
+    from sctlearn.io import Ros2McapWriter
+
+    n = 5
+    t = np.arange(n) * 0.1
+    path = tmp_path / "tf.mcap"
+    with Ros2McapWriter(path) as w:
+        w.write_pose("/ee_pose", t, se3.identity(n))
+        w.write_tf(t, "world", "table", se3.identity(n))
+        w.write_tf(t, "camera", "mug", se3.identity(n))
+    return path
 
 
 @pytest.fixture
@@ -139,4 +179,6 @@ def msgs():
     """The message-building helpers of this module (test modules cannot import conftest)."""
     from types import SimpleNamespace
 
-    return SimpleNamespace(cdr_encoder=cdr_encoder, pose_msg=pose_msg, tf_msg=tf_msg)
+    return SimpleNamespace(
+        cdr_encoder=cdr_encoder, pose_msg=pose_msg, pose_fields=pose_fields, tf_msg=tf_msg
+    )

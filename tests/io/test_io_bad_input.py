@@ -30,14 +30,6 @@ T0 = 1_700_000_000_000_000_000
 DT = 10_000_000
 
 
-def _poses_file(raw, msgs, t_ns, p, q, topic="/pose"):
-    raw.ros2_channel(topic, "geometry_msgs/msg/PoseStamped")
-    enc = msgs.cdr_encoder("geometry_msgs/msg/PoseStamped")
-    for ns, pi, qi in zip(t_ns, p, q, strict=True):
-        raw.add(topic, int(ns), enc(msgs.pose_msg(int(ns), "world", pi, qi)))
-    return raw.close()
-
-
 def _series(n, rng, unit_quats):
     return T0 + np.arange(n) * DT, rng.normal(size=(n, 3)), unit_quats(n)
 
@@ -151,7 +143,7 @@ def test_io_bad_several_pose_candidates(raw_mcap, msgs, rng, unit_quats):
 
 
 def test_io_bad_unknown_topic(raw_mcap, msgs, rng, unit_quats):
-    path = _poses_file(raw_mcap(), msgs, *_series(3, rng, unit_quats))
+    path = raw_mcap().poses(*_series(3, rng, unit_quats))
     with pytest.raises(
         TopicError,
         match=r"no topic '/ee' for the pose; geometry_msgs/msg/PoseStamped or "
@@ -166,7 +158,7 @@ def test_io_bad_unsupported_schema_for_role(raw_mcap, msgs, rng, unit_quats):
     raw = raw_mcap()
     raw.ros2_channel("/flag", "std_msgs/msg/Bool")
     raw.add("/flag", T0, msgs.cdr_encoder("std_msgs/msg/Bool")({"data": True}))
-    path = _poses_file(raw, msgs, *_series(3, rng, unit_quats))
+    path = raw.poses(*_series(3, rng, unit_quats))
     with pytest.raises(
         UnsupportedSchemaError,
         match=r"topic /flag has schema std_msgs/msg/Bool "
@@ -177,11 +169,8 @@ def test_io_bad_unsupported_schema_for_role(raw_mcap, msgs, rng, unit_quats):
 
 def test_io_bad_unsupported_encoding_and_ros2idl(raw_mcap, msgs, rng, unit_quats):
     raw = raw_mcap()
-    raw.channel("/idl_pose", "geometry_msgs/msg/PoseStamped", "ros2idl", b"module x {};", "cdr")
-    raw.add("/idl_pose", T0, b"\x00\x01\x00\x00")
-    raw.channel("/fb_pose", "geometry_msgs/msg/PoseStamped", "flatbuffer", b"..", "flatbuffer")
-    raw.add("/fb_pose", T0, b"1234")
-    path = _poses_file(raw, msgs, *_series(3, rng, unit_quats))
+    raw.unsupported_pose_channels()
+    path = raw.poses(*_series(3, rng, unit_quats))
     with pytest.raises(UnsupportedSchemaError, match=r"topic /idl_pose has a ros2idl schema"):
         load_demonstration(path, pose_topic="/idl_pose")
     with pytest.raises(
@@ -196,7 +185,7 @@ def test_io_bad_unsupported_encoding_and_ros2idl(raw_mcap, msgs, rng, unit_quats
 def test_io_bad_nan_in_pose_names_topic_and_time(raw_mcap, msgs, rng, unit_quats):
     t, p, q = _series(6, rng, unit_quats)
     p[3, 1] = np.nan
-    path = _poses_file(raw_mcap(), msgs, t, p, q)
+    path = raw_mcap().poses(t, p, q)
     with pytest.raises(
         DataError,
         match=r"topic /pose: NaN or inf in pose at "
@@ -209,14 +198,14 @@ def test_io_bad_inf_in_pose(raw_mcap, msgs, rng, unit_quats):
     t, p, q = _series(6, rng, unit_quats)
     q[1, 0] = np.inf
     with pytest.raises(DataError, match=r"topic /pose: NaN or inf in pose at t=1700000000\.01"):
-        load_demonstration(_poses_file(raw_mcap(), msgs, t, p, q))
+        load_demonstration(raw_mcap().poses(t, p, q))
 
 
 def test_io_bad_zero_quaternion(raw_mcap, msgs, rng, unit_quats):
     t, p, q = _series(5, rng, unit_quats)
     q[2] = 0.0
     with pytest.raises(DataError, match=r"topic /pose: zero quaternion at t=1700000000\.02"):
-        load_demonstration(_poses_file(raw_mcap(), msgs, t, p, q))
+        load_demonstration(raw_mcap().poses(t, p, q))
 
 
 def test_io_bad_far_from_unit_quaternion(raw_mcap, msgs, rng, unit_quats):
@@ -227,7 +216,7 @@ def test_io_bad_far_from_unit_quaternion(raw_mcap, msgs, rng, unit_quats):
         match=r"non-unit \(norm 1\.01\) quaternion at "
         r"t=1700000000\.04.*\|norm-1\| <= 0\.001",
     ):
-        load_demonstration(_poses_file(raw_mcap(), msgs, t, p, q))
+        load_demonstration(raw_mcap().poses(t, p, q))
 
 
 def test_io_bad_slightly_non_unit_quaternion_is_normalised(raw_mcap, msgs, rng, unit_quats):
@@ -235,7 +224,7 @@ def test_io_bad_slightly_non_unit_quaternion_is_normalised(raw_mcap, msgs, rng, 
     q_bad = q.copy()
     q_bad[1] *= 1 + 5e-4
     with pytest.warns(DataWarning, match=r"topic /pose: normalised 1 quaternion with"):
-        d = load_demonstration(_poses_file(raw_mcap(), msgs, t, p, q_bad))
+        d = load_demonstration(raw_mcap().poses(t, p, q_bad))
     np.testing.assert_allclose(d.poses, se3.poses_from_pq(p, q), atol=1e-12)
 
 
@@ -247,7 +236,7 @@ def test_io_bad_unsorted_timestamps_sorted_with_warning(raw_mcap, msgs, rng, uni
         match=r"topic /pose: timestamps not sorted \(2 steps "
         r"backwards\); sorted them",
     ):
-        d = load_demonstration(_poses_file(raw_mcap(), msgs, t[perm], p[perm], q[perm]))
+        d = load_demonstration(raw_mcap().poses(t[perm], p[perm], q[perm]))
     np.testing.assert_allclose(d.t, t * 1e-9, atol=1e-6)
     np.testing.assert_allclose(d.positions, p, atol=1e-12)
 
@@ -256,7 +245,7 @@ def test_io_bad_duplicate_timestamps_dropped_with_warning(raw_mcap, msgs, rng, u
     t, p, q = _series(6, rng, unit_quats)
     t[3] = t[2]
     with pytest.warns(DataWarning, match=r"topic /pose: 1 duplicate timestamps; kept the first"):
-        d = load_demonstration(_poses_file(raw_mcap(), msgs, t, p, q))
+        d = load_demonstration(raw_mcap().poses(t, p, q))
     assert d.n == 5
     np.testing.assert_allclose(d.positions, p[[0, 1, 2, 4, 5]], atol=1e-12)
 
@@ -277,17 +266,11 @@ def test_io_bad_fewer_than_two_after_dedup(raw_mcap, msgs, rng, unit_quats):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DataWarning)
         with pytest.raises(DataError, match="fewer than two samples"):
-            load_demonstration(_poses_file(raw_mcap(), msgs, t, p, q))
+            load_demonstration(raw_mcap().poses(t, p, q))
 
 
-def test_io_bad_unreachable_frame_and_object(tmp_path):
-    n = 5
-    t = np.arange(n) * 0.1
-    path = tmp_path / "tf.mcap"
-    with Ros2McapWriter(path) as w:
-        w.write_pose("/ee_pose", t, se3.identity(n))
-        w.write_tf(t, "world", "table", se3.identity(n))
-        w.write_tf(t, "camera", "mug", se3.identity(n))
+def test_io_bad_unreachable_frame_and_object(unlinked_tf_mcap):
+    path = unlinked_tf_mcap
     with pytest.raises(
         FrameError,
         match=r"--object 'mug': /tf: no path from 'mug' to 'world': "

@@ -37,14 +37,6 @@ def segment(path, *args):
     return runner.invoke(app, ["segment", str(path), *args])
 
 
-def _poses_file(raw, msgs, t_ns, p, q, topic="/pose"):
-    raw.ros2_channel(topic, "geometry_msgs/msg/PoseStamped")
-    enc = msgs.cdr_encoder("geometry_msgs/msg/PoseStamped")
-    for ns, pi, qi in zip(t_ns, p, q, strict=True):
-        raw.add(topic, int(ns), enc(msgs.pose_msg(int(ns), "world", pi, qi)))
-    return raw.close()
-
-
 def _series(n, rng, unit_quats):
     # a slow straight line (long enough for one segment) with random orientations
     p = np.c_[np.linspace(0, 0.3, n), np.zeros(n), np.zeros(n)]
@@ -91,13 +83,10 @@ def test_io_cli_bad_several_pose_candidates(tmp_path):
 
 def test_io_cli_bad_unsupported_schema_and_encoding(raw_mcap, msgs, rng, unit_quats):
     raw = raw_mcap()
-    raw.channel("/idl_pose", "geometry_msgs/msg/PoseStamped", "ros2idl", b"module x {};", "cdr")
-    raw.add("/idl_pose", T0, b"\x00\x01\x00\x00")
-    raw.channel("/fb_pose", "geometry_msgs/msg/PoseStamped", "flatbuffer", b"..", "flatbuffer")
-    raw.add("/fb_pose", T0, b"1234")
+    raw.unsupported_pose_channels()
     raw.ros2_channel("/flag", "std_msgs/msg/Bool")
     raw.add("/flag", T0, msgs.cdr_encoder("std_msgs/msg/Bool")({"data": True}))
-    path = _poses_file(raw, msgs, *_series(200, rng, unit_quats))
+    path = raw.poses(*_series(200, rng, unit_quats))
     one_error(segment(path, "--pose-topic", "/idl_pose"), "topic /idl_pose has a ros2idl schema")
     one_error(
         segment(path, "--pose-topic", "/fb_pose"),
@@ -125,15 +114,13 @@ def test_io_cli_bad_pose_values(raw_mcap, msgs, rng, unit_quats, row, col, value
         q[row] = value
     else:
         q[row] *= value
-    one_error(segment(_poses_file(raw_mcap(), msgs, t, p, q)), fragment)
+    one_error(segment(raw_mcap().poses(t, p, q)), fragment)
 
 
 def test_io_cli_warns_slightly_non_unit_quaternion(raw_mcap, msgs, rng, unit_quats):
     t, p, q = _series(200, rng, unit_quats)
     q[1] *= 1 + 5e-4
-    warned(
-        segment(_poses_file(raw_mcap(), msgs, t, p, q)), "topic /pose: normalised 1 quaternion with"
-    )
+    warned(segment(raw_mcap().poses(t, p, q)), "topic /pose: normalised 1 quaternion with")
 
 
 def test_io_cli_warns_unsorted_timestamps(raw_mcap, msgs, rng, unit_quats):
@@ -141,7 +128,7 @@ def test_io_cli_warns_unsorted_timestamps(raw_mcap, msgs, rng, unit_quats):
     perm = np.arange(200)
     perm[[1, 2]] = perm[[2, 1]]
     warned(
-        segment(_poses_file(raw_mcap(), msgs, t[perm], p[perm], q[perm])),
+        segment(raw_mcap().poses(t[perm], p[perm], q[perm])),
         "topic /pose: timestamps not sorted",
     )
 
@@ -150,7 +137,7 @@ def test_io_cli_warns_duplicate_timestamps(raw_mcap, msgs, rng, unit_quats):
     t, p, q = _series(200, rng, unit_quats)
     t[3] = t[2]
     warned(
-        segment(_poses_file(raw_mcap(), msgs, t, p, q)),
+        segment(raw_mcap().poses(t, p, q)),
         "topic /pose: 1 duplicate timestamps; kept the first",
     )
 
@@ -162,14 +149,8 @@ def test_io_cli_bad_fewer_than_two_samples(samples_mcap):
     )
 
 
-def test_io_cli_bad_unreachable_frame_and_object(tmp_path):
-    n = 5
-    t = np.arange(n) * 0.1
-    path = tmp_path / "tf.mcap"
-    with Ros2McapWriter(path) as w:
-        w.write_pose("/ee_pose", t, se3.identity(n))
-        w.write_tf(t, "world", "table", se3.identity(n))
-        w.write_tf(t, "camera", "mug", se3.identity(n))
+def test_io_cli_bad_unreachable_frame_and_object(unlinked_tf_mcap):
+    path = unlinked_tf_mcap
     one_error(segment(path, "--object", "mug"), "missing link between 'camera'")
     one_error(segment(path, "--frame", "tool0"), "frame 'tool0' does not appear in the tf tree")
 

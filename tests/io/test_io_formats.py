@@ -27,7 +27,7 @@ def _write_poses(raw, msgs, topic, n, p, q, *, schema_name=None, frame="world", 
         raw.add(topic, ns + lag, enc(msgs.pose_msg(ns, frame, p[i], q[i])))
 
 
-def test_io_foxglove_json(raw_mcap, rng, unit_quats):
+def test_io_foxglove_json(raw_mcap, msgs, rng, unit_quats):
     n = 20
     p, q = rng.normal(size=(n, 3)), unit_quats(n)
     raw = raw_mcap(profile="")
@@ -39,14 +39,7 @@ def test_io_foxglove_json(raw_mcap, rng, unit_quats):
         raw.add(
             "/pose",
             ns + 5,
-            {
-                "timestamp": ts,
-                "frame_id": "map",
-                "pose": {
-                    "position": dict(zip("xyz", p[i], strict=True)),
-                    "orientation": dict(zip("xyzw", q[i], strict=True)),
-                },
-            },
+            {"timestamp": ts, "frame_id": "map", "pose": msgs.pose_fields(p[i], q[i])},
         )
         raw.add(
             "/tf",

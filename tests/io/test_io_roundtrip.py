@@ -92,11 +92,7 @@ def test_io_own_writer_plain_mcap_reader(tmp_path, rng):
     assert list(js.name) == ["gripper"] and js.position[0] == d.gripper[2]
 
 
-def _stamp(ns: int, frame: str) -> dict:
-    return {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": frame}
-
-
-def test_io_plain_ros2_writer_to_our_reader(tmp_path, rng):
+def test_io_plain_ros2_writer_to_our_reader(tmp_path, rng, msgs):
     """File written directly with mcap_ros2.writer.Writer; header stamps differ from log time."""
     n = 30
     t_ns = 5_000_000_000 + np.arange(n) * 20_000_000
@@ -111,19 +107,9 @@ def test_io_plain_ros2_writer_to_our_reader(tmp_path, rng):
         )
         s_bool = w.register_msgdef("std_msgs/msg/Bool", SCHEMAS["std_msgs/msg/Bool"])
         for i in range(n):
-            msg = {
-                "header": _stamp(int(t_ns[i]), "base_link"),
-                "pose": {
-                    "position": dict(zip("xyz", p[i], strict=True)),
-                    "orientation": dict(zip("xyzw", q[i], strict=True)),
-                },
-            }
-            w.write_message(
-                "/franka_robot_state_broadcaster/current_pose",
-                s_pose,
-                msg,
-                log_time=int(t_ns[i]) + lag_ns,
-            )
+            msg = msgs.pose_msg(int(t_ns[i]), "base_link", p[i], q[i])
+            topic = "/franka_robot_state_broadcaster/current_pose"
+            w.write_message(topic, s_pose, msg, log_time=int(t_ns[i]) + lag_ns)
         w.write_message("/trigger", s_bool, {"data": True}, log_time=int(t_ns[10]) + lag_ns)
     d = load_demonstration(path)
     np.testing.assert_allclose(d.t, t_ns * 1e-9, atol=2e-9)

@@ -95,15 +95,19 @@ def test_suggest_ee_frame_rules():
     assert suggest_ee_frame(tree(("world", "camera", True))) == (None, [])
 
 
-def test_info_tf_ambiguous_lists_leaves(raw_mcap, msgs):
-    raw = raw_mcap()
+def _two_moving_leaves(raw, msgs, n):
+    """A /tf-only recording: 'left_tool0' and 'right_tool0' both move under 'world'."""
     raw.ros2_channel("/tf", "tf2_msgs/msg/TFMessage")
     enc = msgs.cdr_encoder("tf2_msgs/msg/TFMessage")
-    for i in range(4):
+    for i in range(n):
         ns = T0 + i * DT
         for child in ("left_tool0", "right_tool0"):
             raw.add("/tf", ns, enc(msgs.tf_msg(ns, "world", child, [i, 0, 0], IDENT)))
-    path = raw.close()
+    return raw.close()
+
+
+def test_info_tf_ambiguous_lists_leaves(raw_mcap, msgs):
+    path = _two_moving_leaves(raw_mcap(), msgs, 4)
     assert inspect_recording(path)["suggested_frame"] is None
     out = CliRunner().invoke(app, ["info", str(path)]).output
     assert "pass --frame with the end-effector's tf frame (leaves: left_tool0, right_tool0)" in out
@@ -129,12 +133,5 @@ def test_load_without_pose_topic_lists_moving_leaves_when_ambiguous(raw_mcap, ms
 
     from sctlearn.errors import TopicError
 
-    raw = raw_mcap()
-    raw.ros2_channel("/tf", "tf2_msgs/msg/TFMessage")
-    enc = msgs.cdr_encoder("tf2_msgs/msg/TFMessage")
-    for i in range(3):
-        ns = T0 + i * DT
-        for child in ("left_tool0", "right_tool0"):
-            raw.add("/tf", ns, enc(msgs.tf_msg(ns, "world", child, [i, 0, 0], IDENT)))
     with pytest.raises(TopicError, match=r"one of left_tool0, right_tool0\)$"):
-        load_demonstration(raw.close())
+        load_demonstration(_two_moving_leaves(raw_mcap(), msgs, 3))

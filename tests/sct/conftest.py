@@ -66,3 +66,8 @@ def distance_transition(to: str, range_: list) -> dict:
         "range": range_,
     }
     return {"to": to, "predicates": [{"aux_fct": aux}]}
+
+
+def on_trigger(to: str, **state: object) -> dict:
+    """A skill-file state (``state`` keys) whose one transition goes to ``to`` on the trigger."""
+    return {**state, "transitions": [{"to": to, "predicates": [{"trigger": True}]}]}

@@ -10,7 +10,7 @@ import yaml
 
 from sctlearn.errors import SkillError
 from sctlearn.sct import ObjectDatabase, check_skill, load_skill
-from tests.sct.conftest import LIBRARY_BINDINGS
+from tests.sct.conftest import LIBRARY_BINDINGS, on_trigger
 
 EMPTY_ODB = ObjectDatabase.from_dict({})
 
@@ -37,6 +37,12 @@ SUB = {
 }
 
 
+def _beyond(to: str, dist: float) -> dict:
+    """A transition to ``to`` once EE is more than ``dist`` m from the world origin."""
+    aux = {"frame": "EE", "reference": "world", "mapping": [1, 1, 1, 0, 0, 0]}
+    return {"to": to, "predicates": [{"aux_fct": {**aux, "range": [dist, "inf"]}}]}
+
+
 def _write(d: Path, name: str, data: dict) -> Path:
     p = d / f"{name}.yaml"
     p.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -45,8 +51,7 @@ def _write(d: Path, name: str, data: dict) -> Path:
 
 def _importer(to: str = "exit", entities: bool = True, **states: dict) -> dict:
     """Skill 'm' whose state A imports skill 'sub' and goes on to ``to`` on a trigger."""
-    a = {"import_skill": "sub", "transitions": [{"to": to, "predicates": [{"trigger": True}]}]}
-    d: dict = {"name": "m", "states": {"A": a, **states}}
+    d: dict = {"name": "m", "states": {"A": on_trigger(to, import_skill="sub"), **states}}
     if entities:
         d["entities"] = {"target": {}}
     return d
@@ -133,26 +138,8 @@ def test_state_import_precedence(tmp_path: Path) -> None:
 
 
 def test_import_cycle_is_reported(tmp_path: Path) -> None:
-    a = {
-        "name": "a",
-        "states": {
-            "s": {
-                "import_skill": "b",
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            }
-        },
-    }
-    b = {
-        "name": "b",
-        "states": {
-            "t": {
-                "import_skill": "a",
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            }
-        },
-    }
-    _write(tmp_path, "a", a)
-    _write(tmp_path, "b", b)
+    _write(tmp_path, "a", {"name": "a", "states": {"s": on_trigger("exit", import_skill="b")}})
+    _write(tmp_path, "b", {"name": "b", "states": {"t": on_trigger("exit", import_skill="a")}})
     _, issues = check_skill(tmp_path / "a.yaml", EMPTY_ODB)
     assert any("import cycle: a -> b -> a" in e.message for e in issues.errors), issues.errors
     with pytest.raises(SkillError, match="import cycle"):
@@ -163,14 +150,8 @@ def test_state_import_cycle_within_a_skill(tmp_path: Path) -> None:
     d = {
         "name": "c",
         "states": {
-            "a": {
-                "import_state": "b",
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            },
-            "b": {
-                "import_state": "a",
-                "transitions": [{"to": "a", "predicates": [{"trigger": True}]}],
-            },
+            "a": on_trigger("exit", import_state="b"),
+            "b": on_trigger("a", import_state="a"),
         },
     }
     _, issues = check_skill(_write(tmp_path, "c", d), EMPTY_ODB)
@@ -179,9 +160,7 @@ def test_state_import_cycle_within_a_skill(tmp_path: Path) -> None:
 
 def test_name_clash_after_flattening(tmp_path: Path) -> None:
     _write(tmp_path, "sub", SUB)
-    d = _importer(
-        **{"A.orient": {"transitions": [{"to": "exit", "predicates": [{"trigger": True}]}]}}
-    )
+    d = _importer(**{"A.orient": on_trigger("exit")})
     _, issues = check_skill(_write(tmp_path, "m", d), EMPTY_ODB)
     msgs = [str(e) for e in issues.errors]
     assert any("clashes" in m and "A.orient" in m for m in msgs), msgs
@@ -252,41 +231,8 @@ def test_warnings_are_emitted_on_load(tmp_path: Path) -> None:
     d = {
         "name": "osc",
         "states": {
-            "a": {
-                "transitions": [
-                    {
-                        "to": "b",
-                        "predicates": [
-                            {
-                                "aux_fct": {
-                                    "frame": "EE",
-                                    "reference": "world",
-                                    "mapping": [1, 1, 1, 0, 0, 0],
-                                    "range": [0.5, "inf"],
-                                }
-                            }
-                        ],
-                    }
-                ]
-            },
-            "b": {
-                "transitions": [
-                    {
-                        "to": "a",
-                        "predicates": [
-                            {
-                                "aux_fct": {
-                                    "frame": "EE",
-                                    "reference": "world",
-                                    "mapping": [1, 1, 1, 0, 0, 0],
-                                    "range": [1.0, "inf"],
-                                }
-                            }
-                        ],
-                    },
-                    {"to": "exit", "predicates": [{"trigger": True}]},
-                ]
-            },
+            "a": {"transitions": [_beyond("b", 0.5)]},
+            "b": {"transitions": [_beyond("a", 1.0), on_trigger("exit")["transitions"][0]]},
         },
     }
     with pytest.warns(SkillWarning, match="transitions a -> b and b -> a can hold at once"):

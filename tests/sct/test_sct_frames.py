@@ -11,7 +11,7 @@ from sctlearn import se3
 from sctlearn.sct import SkillInstance, check_skill, load_skill
 from sctlearn.sct._issues import Issues
 from sctlearn.sct.frames import FrameContext, FrameSpec, parse_frame
-from tests.sct.conftest import pose
+from tests.sct.conftest import on_trigger, pose
 
 
 class _At:
@@ -103,21 +103,19 @@ def test_bad_frame_specs() -> None:
     assert FrameSpec("EE").is_simple_ee() and not FrameSpec("EE", axis="X").is_simple_ee()
 
 
+def _one_state_skill(constraint: dict, name: str = "d") -> dict:
+    """Skill ``name``: one state with a translational input mapping and ``constraint`` (entity
+    'target' of class red_mug), leaving on the trigger."""
+    im = [{"mapping": ["tx", "ty", "tz", 0, 0, 0]}]
+    state = on_trigger("exit", input_mapping=im, active_constraints=[constraint])
+    return {"name": name, "entities": {"target": {"class": "red_mug"}}, "states": {"s": state}}
+
+
 def _dof_skill(mapping, reference=None):
     c = {"mapping": mapping}
     if reference:
         c["reference"] = reference
-    return {
-        "name": "d",
-        "entities": {"target": {"class": "red_mug"}},
-        "states": {
-            "s": {
-                "input_mapping": [{"mapping": ["tx", "ty", "tz", 0, 0, 0]}],
-                "active_constraints": [c],
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            }
-        },
-    }
+    return _one_state_skill(c)
 
 
 def test_dof_fix_values_and_ranges_in_reference(world) -> None:
@@ -186,17 +184,7 @@ def test_model_in_an_object_frame_follows_the_object(world) -> None:
     models); the constraint moves with the object and matches the world-frame equivalent."""
 
     def skill(model):
-        return {
-            "name": "p",
-            "entities": {"target": {"class": "red_mug"}},
-            "states": {
-                "s": {
-                    "input_mapping": [{"mapping": ["tx", "ty", "tz", 0, 0, 0]}],
-                    "active_constraints": [{"explicit_model": model}],
-                    "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-                }
-            },
-        }
+        return _one_state_skill({"explicit_model": model}, "p")
 
     local = skill(
         {
