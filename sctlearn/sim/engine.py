@@ -240,7 +240,20 @@ class EdanSim:
                 self.desired = A.copy()
                 wrench = np.zeros(6)
                 break
-        self.desired = measured.copy() if stop else targets[-1].copy()
+        return self._end_period(targets[-1], measured, wrench, stop, dt_period)
+
+    def _end_period(
+        self,
+        target: NDArray[np.float64],
+        measured: NDArray[np.float64],
+        wrench: NDArray[np.float64],
+        stop: bool,
+        dt_period: float,
+    ) -> SimStatus:
+        """Close a controller period (both backends): the desired pose (the period's target,
+        or the measured pose after a stop), the wrench noise, the liquid, the clock and
+        :attr:`status` from :attr:`ctrl`'s joints."""
+        self.desired = measured.copy() if stop else target.copy()
         noise = self._wrench_noise(dt_period)
         self.world.flow(dt_period)
         self.t += dt_period

@@ -632,25 +632,9 @@ class MujocoSim(EdanSim):
         measured = self._ee()
         self._contacts()
         self._sync_world()
-        self.desired = measured.copy() if stop else targets[-1].copy()
-        noise = self._wrench_noise(dt_period)
-        self.world.flow(dt_period)
-        self.t += dt_period
         self.ctrl.q = d.qpos[self._arm_q].copy()
         self.ctrl.chair = d.qpos[self._chair_q].copy()
-        self.status = SimStatus(
-            t=self.t,
-            ee_frame=self.interp.output.copy(),
-            ee_measured=measured,
-            ee_desired=self.desired.copy(),
-            wrench=wrench + noise,
-            q=self.ctrl.q.copy(),
-            chair=self.ctrl.chair.copy(),
-            fingers_closed=self.fingers_closed,
-            attached=self.world.attached,
-            safety_stop=stop,
-        )
-        return self.status
+        return self._end_period(targets[-1], measured, wrench, stop, dt_period)
 
     def step_shared(self, ee_sct, v_max=None, w_max=None):  # type: ignore[override]
         linear, frame = self.interp.period(ee_sct, v_max=v_max, w_max=w_max)

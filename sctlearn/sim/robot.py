@@ -161,22 +161,41 @@ def chain_transforms1(q: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def jacobian1(frames: NDArray[np.float64], point_index: int = 9) -> NDArray[np.float64]:
-    """Fast single-configuration :func:`jacobian` from :func:`chain_transforms1` output."""
+def _joint_axes(
+    frames: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Joint axes and origins ``(8, 3)`` (world) from :func:`chain_transforms1` output."""
     axes = np.empty((8, 3))
     origins = np.empty((8, 3))
     axes[0] = frames[0, :3, 1]
     origins[0] = frames[0, :3, 3]
     axes[1:] = frames[0:7, :3, 2]
     origins[1:] = frames[0:7, :3, 3]
-    d = frames[point_index, :3, 3] - origins
-    J = np.empty((6, 8))
-    J[0] = axes[:, 1] * d[:, 2] - axes[:, 2] * d[:, 1]
-    J[1] = axes[:, 2] * d[:, 0] - axes[:, 0] * d[:, 2]
-    J[2] = axes[:, 0] * d[:, 1] - axes[:, 1] * d[:, 0]
-    J[3:] = axes.T
+    return axes, origins
+
+
+def _position_rows(
+    axes: NDArray[np.float64],
+    origins: NDArray[np.float64],
+    p: NDArray[np.float64],
+    n: int,
+    out: NDArray[np.float64],
+) -> None:
+    """Write ``axis × (p − origin)`` of the first ``n`` joints into ``out[:3, :n]``."""
+    a = axes[:n]
+    d = p - origins[:n]
+    out[0, :n] = a[:, 1] * d[:, 2] - a[:, 2] * d[:, 1]
+    out[1, :n] = a[:, 2] * d[:, 0] - a[:, 0] * d[:, 2]
+    out[2, :n] = a[:, 0] * d[:, 1] - a[:, 1] * d[:, 0]
+
+
+def jacobian1(frames: NDArray[np.float64], point_index: int = 9) -> NDArray[np.float64]:
+    """Fast single-configuration :func:`jacobian` from :func:`chain_transforms1` output."""
+    axes, origins = _joint_axes(frames)
     n_active = 8 if point_index >= 7 else point_index + 1
-    J[:, n_active:] = 0.0
+    J = np.zeros((6, 8))
+    _position_rows(axes, origins, frames[point_index, :3, 3], n_active, J)
+    J[3:, :n_active] = axes[:n_active].T
     return J
 
 
@@ -186,25 +205,12 @@ def jacobians1(frames: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArra
     Equal to ``jacobian1(frames)`` and ``jacobian1(frames, ELBOW_INDEX)[:3]`` (the joint axes
     and origins are shared; the controller needs both every iteration).
     """
-    axes = np.empty((8, 3))
-    origins = np.empty((8, 3))
-    axes[0] = frames[0, :3, 1]
-    origins[0] = frames[0, :3, 3]
-    axes[1:] = frames[0:7, :3, 2]
-    origins[1:] = frames[0:7, :3, 3]
+    axes, origins = _joint_axes(frames)
     J = np.empty((6, 8))
-    d = frames[9, :3, 3] - origins
-    J[0] = axes[:, 1] * d[:, 2] - axes[:, 2] * d[:, 1]
-    J[1] = axes[:, 2] * d[:, 0] - axes[:, 0] * d[:, 2]
-    J[2] = axes[:, 0] * d[:, 1] - axes[:, 1] * d[:, 0]
+    _position_rows(axes, origins, frames[9, :3, 3], 8, J)
     J[3:] = axes.T
     Je = np.zeros((3, 8))
-    n = ELBOW_INDEX + 1
-    a = axes[:n]
-    d = frames[ELBOW_INDEX, :3, 3] - origins[:n]
-    Je[0, :n] = a[:, 1] * d[:, 2] - a[:, 2] * d[:, 1]
-    Je[1, :n] = a[:, 2] * d[:, 0] - a[:, 0] * d[:, 2]
-    Je[2, :n] = a[:, 0] * d[:, 1] - a[:, 1] * d[:, 0]
+    _position_rows(axes, origins, frames[ELBOW_INDEX, :3, 3], ELBOW_INDEX + 1, Je)
     return J, Je
 
 

@@ -47,6 +47,24 @@ def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
     return float(rng.uniform(lo, hi))
 
 
+def _person(
+    rng: np.random.Generator,
+    delay: tuple[float, float],
+    noise: tuple[float, float],
+    direction_deg: tuple[float, float],
+) -> dict[str, float]:
+    """The :class:`UserParams` fields every user model draws, in this order: delay, noise and
+    direction error from the given ranges, vision σ 2–6 mm, speed 0.6–1, patience 1.5–3.5 s."""
+    return {
+        "delay_s": _u(rng, *delay),
+        "noise": _u(rng, *noise),
+        "direction_error_deg": _u(rng, *direction_deg),
+        "vision_sigma_m": _u(rng, 0.002, 0.006),
+        "speed": _u(rng, 0.6, 1.0),
+        "patience_s": _u(rng, 1.5, 3.5),
+    }
+
+
 @dataclass(frozen=True)
 class UserParams:
     """What every simulated person has, whatever the interface (one trial's draw).
@@ -94,14 +112,7 @@ class SpaceMouseParams(UserParams):
     def sample(cls, rng: np.random.Generator) -> SpaceMouseParams:
         """One trial's person: delay 0.15–0.35 s, noise 2–5 %, direction error 5–12°,
         vision σ 2–6 mm, speed 0.6–1, patience 1.5–3.5 s."""
-        return cls(
-            delay_s=_u(rng, 0.15, 0.35),
-            noise=_u(rng, 0.02, 0.05),
-            direction_error_deg=_u(rng, 5.0, 12.0),
-            vision_sigma_m=_u(rng, 0.002, 0.006),
-            speed=_u(rng, 0.6, 1.0),
-            patience_s=_u(rng, 1.5, 3.5),
-        )
+        return cls(**_person(rng, (0.15, 0.35), (0.02, 0.05), (5.0, 12.0)))
 
 
 @dataclass(frozen=True)
@@ -150,12 +161,7 @@ class EmgParams(UserParams):
         0.1–0.2, dropouts 3–8 %/s, trigger 85–97 % after 0.4–0.7 s, axis switch 0.2–0.6 s,
         vision σ 2–6 mm, speed 0.6–1, patience 1.5–3.5 s."""
         return cls(
-            delay_s=_u(rng, 0.2, 0.4),
-            noise=_u(rng, 0.20, 0.32),
-            direction_error_deg=_u(rng, 6.0, 14.0),
-            vision_sigma_m=_u(rng, 0.002, 0.006),
-            speed=_u(rng, 0.6, 1.0),
-            patience_s=_u(rng, 1.5, 3.5),
+            **_person(rng, (0.2, 0.4), (0.20, 0.32), (6.0, 14.0)),
             lowpass_hz=_u(rng, 1.0, 2.0),
             threshold=_u(rng, 0.10, 0.20),
             dropout_rate=_u(rng, 0.03, 0.08),

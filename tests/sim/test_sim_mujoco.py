@@ -133,17 +133,13 @@ def test_grasp_weld_breaks_above_its_force(monkeypatch):
     assert s.world.get("thermos$0").pose()[2, 3] < H[2, 3] - 0.05  # it fell onto the table
 
 
+def _nominal_on_mujoco(skill="open_drawer", **kw):
+    """The nominal trial (seed 0, reference person) of ``skill`` on the MuJoCo backend."""
+    return run_trials(skill, "kitchen", "spacemouse", 1, seed=0, vary=False, physics="mujoco", **kw)
+
+
 def test_open_drawer_on_mujoco():
-    t = run_trials(
-        "open_drawer",
-        "kitchen",
-        "spacemouse",
-        1,
-        seed=0,
-        vary=False,
-        physics="mujoco",
-        max_time=40.0,
-    ).trials[0]
+    t = _nominal_on_mujoco(max_time=40.0).trials[0]
     assert t.success, t
     assert t.states_visited == ["approach", "push_forward", "push_down", "pull_open", "exit"]
     assert 0.25 <= t.outcome["drawer_opening_m"] <= 0.35  # the slide joint's end stop
@@ -165,17 +161,7 @@ def test_record_on_mujoco_writes_the_same_topics_plus_contacts(tmp_path):
     from mcap.reader import make_reader
 
     out = tmp_path / "run.mcap"
-    run_trials(
-        "open_drawer",
-        "kitchen",
-        "spacemouse",
-        1,
-        seed=0,
-        vary=False,
-        physics="mujoco",
-        max_time=2.0,
-        record=out,
-    )
+    _nominal_on_mujoco(max_time=2.0, record=out)
     with open(out, "rb") as fh:
         summary = make_reader(fh).get_summary()
     topics = {c.topic for c in summary.channels.values()}
@@ -184,9 +170,7 @@ def test_record_on_mujoco_writes_the_same_topics_plus_contacts(tmp_path):
 
 @pytest.mark.slow
 def test_pour_and_a_rotated_drawer_axis_on_mujoco(tmp_path):
-    pour = run_trials(
-        "pour", "kitchen", "spacemouse", 1, seed=0, vary=False, physics="mujoco", max_time=40.0
-    ).trials[0]
+    pour = _nominal_on_mujoco("pour", max_time=40.0).trials[0]
     assert pour.success and pour.spill_ml == 0.0
     import yaml
 
@@ -198,15 +182,6 @@ def test_pour_and_a_rotated_drawer_axis_on_mujoco(tmp_path):
     d["name"], d["task"] = "open_drawer_rot20", "open_drawer"
     skill = tmp_path / "rot.yaml"
     skill.write_text(yaml.safe_dump(d, sort_keys=False))
-    rot = run_trials(
-        skill,
-        "kitchen",
-        "spacemouse",
-        1,
-        seed=0,
-        vary=False,
-        physics="mujoco",
-        max_time=60.0,
-    ).trials[0]
+    rot = _nominal_on_mujoco(skill, max_time=60.0).trials[0]
     assert not rot.success or rot.safety_stops > 0
     assert rot.outcome["drawer_opening_m"] < 0.25 or rot.safety_stops > 0

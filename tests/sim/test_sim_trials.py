@@ -82,27 +82,11 @@ def test_skill_frames_use_the_perceived_pose_physics_the_true_one():
 def test_five_cm_pour_target_error_spills_without_correction_and_not_with_it():
     bias = {"red_mug$0": [0.05, 0.0, 0.0]}
     exact = PerceptionError(0.0, 0.0, 0.0)
+    kw = {"seed": 1, "perception": exact, "perception_bias": bias, "max_time": 90.0}
     off = run_trials(
-        "pour",
-        "kitchen",
-        "spacemouse",
-        2,
-        seed=1,
-        perception=exact,
-        perception_bias=bias,
-        user_overrides={"uses_correction": False},
-        max_time=90.0,
+        "pour", "kitchen", "spacemouse", 2, user_overrides={"uses_correction": False}, **kw
     )
-    on = run_trials(
-        "pour",
-        "kitchen",
-        "spacemouse",
-        2,
-        seed=1,
-        perception=exact,
-        perception_bias=bias,
-        max_time=90.0,
-    )
+    on = run_trials("pour", "kitchen", "spacemouse", 2, **kw)
     assert all(not t.success and t.spill_ml > 0 for t in off.trials)
     assert all(t.outcome["failure"] == "spilled" for t in off.trials)
     assert any(t.success and t.outcome["target_corrections"] >= 1 for t in on.trials)
