@@ -59,7 +59,7 @@ _Method = opt.option(
     "combined pose path: rotations start, stop, reverse or change axis), 'contact' "
     "(rising/falling edges of the force; needs a wrench), 'contact_change' (changes of force / "
     "motion direction while in contact), 'events' (gripper and trigger), or 'auto' (all that "
-    "each demo has).",
+    "each demo has, plus hold phases: a rest every demo shares).",
 )
 _Object = opt.text(
     "--object",
