@@ -24,7 +24,6 @@ from sctlearn.cli._common import (
 )
 from sctlearn.constraints.base import BETA
 from sctlearn.errors import ArgumentError
-from sctlearn.io.atomic import write_json
 from sctlearn.se3 import ALPHA
 
 __all__ = ["register", "fit"]
@@ -44,7 +43,7 @@ def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume
             r["model"],
             f"{r['cost']:.5f}",
             f"({r['dofs'][0]},{r['dofs'][1]})",
-            f"{r['bic']:.0f}",
+            "—" if r.get("bic") is None else f"{r['bic']:.0f}",
         ]
         if volume:
             cells.append(f"{1000 * r['volume']:.2f}")
@@ -99,6 +98,11 @@ _VolumeProjection = opt.option(
     help="Projection of volumes while fitting and in the output: 'inside' (the demonstrations "
     "fill the volume; default) or 'surface' (they follow its wall).",
 )
+_Backend = opt.option(str, "--backend", help="'loky' (local processes) or 'dask' (a cluster).")
+_Scheduler = opt.text("--scheduler", "Dask scheduler, tcp://host:8786.", metavar="ADDRESS")
+_ObjectClass = opt.text(
+    "--object-class", "Object class stored in the KMP models (with --models ...,KMP)."
+)
 _Target = opt.text(
     "--object",
     "Fit demonstration files in this object's frame (a /tf frame), as 'sctlearn segment "
@@ -120,6 +124,9 @@ def fit(
     beta: _Beta = BETA,
     seed: opt.seed("Random seed (same seed, same fits).") = 0,
     jobs: opt.jobs() = 1,
+    backend: _Backend = "loky",
+    scheduler: _Scheduler = None,
+    object_class: _ObjectClass = None,
     volume_projection: _VolumeProjection = "inside",
     plot: opt.path("--plot", "Draw the poses and the suggested models.", "PNG") = None,
     mesh: opt.path("--mesh", "Export the suggested shapes as a mesh scene.", "GLB") = None,
@@ -139,21 +146,26 @@ def fit(
     slightly better.
 
     Position-only recordings skip the orientation models (Planar, Prismatic,
-    AxialRotation), said in the output.
+    AxialRotation), said in the output. --models ...,KMP adds the KMP generalized cylinder
+    of each segment as a volume (written beside --out as <stem>.seg<K>.kmp.npz; never
+    suggested). --backend dask --scheduler ADDRESS fits on a Dask cluster (as 'sctlearn
+    rank'; the same fits as a local run).
 
     Progress goes to stderr (a bar in a terminal, else a line every few seconds).
 
     Example: sctlearn fit segments.json --out fits.json --plot fits.png
     """
     from sctlearn.fit.fitting import check_options
-    from sctlearn.fit.pipeline import fit_segments, load_segments, parse_models
+    from sctlearn.fit.kmp_volume import KMP, write_fits
+    from sctlearn.fit.pipeline import check_backend, fit_segments, load_segments, parse_models
 
     check_options(restarts, alpha, beta, volume_projection)
     names = parse_models(models)
-    if jobs < 1:
-        raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
+    check_backend(backend, jobs, scheduler)
     if out is None and not json_out:
         raise ArgumentError("give --out FILE to write the fits, or --json to print them")
+    if KMP in names and out is None:
+        raise ArgumentError("--models KMP writes a .kmp.npz beside the fits: give --out FILE")
     kw = {
         k: v
         for k, v in (inputs or {}).items()
@@ -191,12 +203,15 @@ def fit(
                 projection=volume_projection,
                 on_progress=on_progress,
                 on_result=on_result,
+                backend=backend,
+                scheduler=scheduler,
+                kmp_stem=Path(out).name.removesuffix(".json") if out is not None else "fits",
+                kmp_object_class=object_class,
             )
     doc = report.document
     written: list[Path] = []
     if out is not None:
-        write_json(out, doc)
-        written.append(out)
+        written.extend(write_fits(report, out))
     if plot is not None:
         from sctlearn.viz.fit import plot_fits
 

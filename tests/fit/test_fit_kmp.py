@@ -167,3 +167,30 @@ def test_write_fits_is_all_or_nothing(tmp_path, monkeypatch):
     assert not (tmp_path / "fits.json").exists()
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["demo0.csv", "demo1.csv", "demo2.csv", "segments.json"]
+
+
+def test_fit_cli_kmp_writes_the_model_beside_fits(tmp_path):
+    from cli_checks import one_error
+    from typer.testing import CliRunner
+
+    from sctlearn.cli import app
+
+    runner = CliRunner()
+    seg = make_segment("Line", n_demos=3, n_per_demo=50, random_state=0)
+    path = _segments_json(tmp_path, [seg])
+    out = tmp_path / "out" / "run.json"
+    out.parent.mkdir()
+    args = ["fit", str(path), "--models", "Line,KMP", "-M", "2", "--out", str(out)]
+    res = runner.invoke(app, [*args, "--object-class", "drawer"])
+    assert res.exit_code == 0, res.stderr
+    model_file = out.parent / "run.seg0.kmp.npz"
+    assert model_file.is_file() and str(model_file) in res.stdout
+    assert "KMP" in res.stdout and "—" in res.stdout  # no BIC in the table
+    row = next(r for r in read_fits(out)["segments"][0]["volumes"] if r["model"] == "KMP")
+    assert row["params"]["file"] == "run.seg0.kmp.npz"
+    assert row["params"]["object_class"] == "drawer"
+    _check_row(row, load_segments(path)[0].poses, out.parent)
+    one_error(
+        runner.invoke(app, ["fit", str(path), "--models", "KMP", "--json"]),
+        "--models KMP writes a .kmp.npz beside the fits: give --out FILE",
+    )
