@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from cli_checks import one_error
 from typer.testing import CliRunner
 
 from sctlearn import se3
@@ -142,11 +143,14 @@ def test_fit_cli_nan_and_missing_input(tmp_path):
         (["--restarts", "0"], "restarts must be >= 1"),
         (["--jobs", "0"], "jobs must be >= 1"),
         (["--volume-projection", "around"], "projection must be one of"),
+        (["--backend", "spark"], "--backend 'spark': expected one of loky, dask"),
+        (["--backend", "dask"], "--backend dask needs --scheduler"),
+        (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler is only used with --backend dask"),
     ],
 )
 def test_fit_cli_bad_options(tmp_path, args, message):
     d = tmp_path / "a.csv"
     _write_demo(d, make_segment("Line", n_demos=1, random_state=0).poses)
     res = runner.invoke(app, ["fit", str(d), "--out", str(tmp_path / "f.json"), *args])
-    assert res.exit_code == 2
-    assert message in res.stderr
+    one_error(res, message)
+    assert not (tmp_path / "f.json").exists()

@@ -90,20 +90,3 @@ def test_unreachable_scheduler_is_one_error_within_10_s(tmp_path):
     assert time.monotonic() - t0 < 10.0
     one_error(res, "cannot reach the Dask scheduler")
     assert not out.exists() and not png.exists()
-
-
-@pytest.mark.parametrize(
-    ("args", "fragment"),
-    [
-        (["--backend", "spark"], "--backend 'spark': expected one of loky, dask"),
-        (["--backend", "dask"], "--backend dask needs --scheduler"),
-        (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler is only used with --backend dask"),
-    ],
-)
-def test_fit_cli_backend_bad_input(tmp_path, args, fragment):
-    seg = make_segment("Line", n_demos=2, n_per_demo=40, random_state=0)
-    path = _segments_json(tmp_path, [seg])
-    out = tmp_path / "fits.json"
-    res = runner.invoke(app, ["fit", str(path), "--models", "Line", "--out", str(out), *args])
-    one_error(res, fragment)
-    assert not out.exists()
