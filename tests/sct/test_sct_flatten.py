@@ -43,6 +43,11 @@ def _beyond(to: str, dist: float) -> dict:
     return {"to": to, "predicates": [{"aux_fct": {**aux, "range": [dist, "inf"]}}]}
 
 
+def _skill(name: str, states: dict, *entities: str) -> dict:
+    """Skill file ``name`` with ``states`` and the class-less ``entities``."""
+    return {"name": name, "entities": {e: {} for e in entities}, "states": states}
+
+
 def _write(d: Path, name: str, data: dict) -> Path:
     p = d / f"{name}.yaml"
     p.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -106,23 +111,14 @@ def test_skill_import_reproduces_section_4_4_3_example(tmp_path: Path) -> None:
 def test_state_import_precedence(tmp_path: Path) -> None:
     """§4.4.3.1: parameters override key by key, an input mapping replaces, constraints layer."""
     _write(tmp_path, "sub", SUB)
-    main = {
-        "name": "m",
-        "entities": {"target": {}},
-        "states": {
-            "b": {
-                "import_state": {"skill": "sub", "state": "orient"},
-                "parameters": {"k_trans": 0.02},
-                "input_mapping": [{"mapping": [0, 0, "tz", 0, 0, 0]}],
-                "active_constraints": [{"mapping": [0.1, "x", "x", "x", "x", "x"]}],
-                "transitions": [{"to": "c", "predicates": [{"trigger": True}]}],
-            },
-            "c": {
-                "import_state": "b",
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            },
-        },
-    }
+    b = on_trigger(
+        "c",
+        import_state={"skill": "sub", "state": "orient"},
+        parameters={"k_trans": 0.02},
+        input_mapping=[{"mapping": [0, 0, "tz", 0, 0, 0]}],
+        active_constraints=[{"mapping": [0.1, "x", "x", "x", "x", "x"]}],
+    )
+    main = _skill("m", {"b": b, "c": on_trigger("exit", import_state="b")}, "target")
     sk = load_skill(_write(tmp_path, "m", main), EMPTY_ODB)
     b = sk.states["b"]
     assert b.parameters["k_trans"] == 0.02
@@ -167,18 +163,8 @@ def test_name_clash_after_flattening(tmp_path: Path) -> None:
 
 
 def test_import_with_entity_renaming(tmp_path: Path) -> None:
-    sub = {
-        "name": "s",
-        "entities": {"target": {}},
-        "states": {
-            "x": {
-                "active_constraints": [
-                    {"mapping": ["x", "x", "x", 0, 0, 0], "reference": "target.grasp_frame"}
-                ],
-                "transitions": [{"to": "exit", "predicates": [{"trigger": True}]}],
-            }
-        },
-    }
+    fix = {"mapping": ["x", "x", "x", 0, 0, 0], "reference": "target.grasp_frame"}
+    sub = _skill("s", {"x": on_trigger("exit", active_constraints=[fix])}, "target")
     _write(tmp_path, "s", sub)
     d = {
         "name": "m",
