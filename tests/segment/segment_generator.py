@@ -171,17 +171,25 @@ def random_rotation_task(rng: np.random.Generator, n_segments: int = 5) -> TaskS
     return _free_strokes(pts, rots, durs)
 
 
-def _free_strokes(pts: list, rots: list, durs: list, durations_min: float = 0.0) -> TaskSpec:
+def _free_strokes(
+    pts: list | NDArray[np.float64],
+    rots: list | NDArray[np.float64],
+    durs: list | NDArray[np.float64],
+    *,
+    durations_min: float = 0.0,
+    names: list[str] | None = None,
+    jitter: list[float] | None = None,
+) -> TaskSpec:
     """A task of free-space strokes (no contact) through ``pts`` with per-stroke rotations
-    and durations, 5 mm waypoint jitter."""
+    and durations; default names ``stroke k`` and 5 mm waypoint jitter."""
     n = len(durs)
     return TaskSpec(
-        np.array(pts),
-        np.array(durs),
+        np.array(pts, dtype=float),
+        np.array(durs, dtype=float),
         np.zeros((n, 3)),
-        [f"stroke {k}" for k in range(n)],
-        rotations=np.array(rots),
-        jitter=np.full(n + 1, 0.005),
+        names if names is not None else [f"stroke {k}" for k in range(n)],
+        rotations=np.array(rots, dtype=float),
+        jitter=np.full(n + 1, 0.005) if jitter is None else np.array(jitter),
         durations_min=durations_min,
     )
 
@@ -245,17 +253,13 @@ def random_mixed_task(rng: np.random.Generator) -> TaskSpec:
 def pour_task() -> TaskSpec:
     """Pour (held out from tuning): approach the receiver (20 cm), tilt by 100° about the
     horizontal x axis, untilt (back), retreat (15 cm)."""
-    rot = np.array([[0, 0, 0], [np.deg2rad(100), 0, 0], [-np.deg2rad(100), 0, 0], [0, 0, 0]])
-    w = np.array(
-        [[0.3, 0.1, 0.25], [0.1, 0.0, 0.1], [0.1, 0.0, 0.1], [0.1, 0.0, 0.1], [0.25, 0.05, 0.15]]
-    )
-    return TaskSpec(
-        waypoints=w,
-        durations=np.array([2.0, 2.0, 2.0, 1.5]),
-        forces=np.zeros((4, 3)),
+    tilt = [np.deg2rad(100), 0, 0]
+    return _free_strokes(
+        [[0.3, 0.1, 0.25], [0.1, 0.0, 0.1], [0.1, 0.0, 0.1], [0.1, 0.0, 0.1], [0.25, 0.05, 0.15]],
+        [[0, 0, 0], tilt, np.negative(tilt), [0, 0, 0]],
+        [2.0, 2.0, 2.0, 1.5],
         names=["approach", "tilt", "untilt", "retreat"],
-        rotations=rot,
-        jitter=np.array([0.03, 0.01, 0.01, 0.01, 0.02]),
+        jitter=[0.03, 0.01, 0.01, 0.01, 0.02],
     )
 
 
@@ -286,41 +290,26 @@ def random_hold_task(rng: np.random.Generator) -> TaskSpec:
 def pick_hold_task() -> TaskSpec:
     """Pick and hold (held out from tuning): approach (20 cm), descend onto the object
     (8 cm), lift (10 cm), hold still for 1.2 s at the end."""
-    w = np.array(
-        [[0.3, 0.2, 0.3], [0.0, 0.0, 0.12], [0.0, 0.0, 0.04], [0.0, 0.0, 0.14], [0.0, 0.0, 0.14]]
-    )
-    return TaskSpec(
-        waypoints=w,
-        durations=np.array([2.5, 1.5, 1.8, 1.2]),
-        forces=np.zeros((4, 3)),
+    return _free_strokes(
+        [[0.3, 0.2, 0.3], [0.0, 0.0, 0.12], [0.0, 0.0, 0.04], [0.0, 0.0, 0.14], [0.0, 0.0, 0.14]],
+        np.zeros((4, 3)),
+        [2.5, 1.5, 1.8, 1.2],
         names=["approach", "grasp", "lift", "hold"],
-        jitter=np.array([0.03, 0.01, 0.005, 0.005, 0.005]),
+        jitter=[0.03, 0.01, 0.005, 0.005, 0.005],
     )
 
 
 def pour_hold_task() -> TaskSpec:
     """Pour with a hold (held out from tuning): approach (20 cm), tilt 100°, hold the tilt
     1.0 s, untilt, retreat (15 cm)."""
-    rot = np.array(
-        [[0, 0, 0], [np.deg2rad(100), 0, 0], [0, 0, 0], [-np.deg2rad(100), 0, 0], [0, 0, 0]]
-    )
-    w = np.array(
-        [
-            [0.3, 0.1, 0.25],
-            [0.1, 0.0, 0.1],
-            [0.1, 0.0, 0.1],
-            [0.1, 0.0, 0.1],
-            [0.1, 0.0, 0.1],
-            [0.25, 0.05, 0.15],
-        ]
-    )
-    return TaskSpec(
-        waypoints=w,
-        durations=np.array([2.0, 2.0, 1.0, 2.0, 1.5]),
-        forces=np.zeros((5, 3)),
+    tilt = [np.deg2rad(100), 0, 0]
+    at = [0.1, 0.0, 0.1]
+    return _free_strokes(
+        [[0.3, 0.1, 0.25], at, at, at, at, [0.25, 0.05, 0.15]],
+        [[0, 0, 0], tilt, [0, 0, 0], np.negative(tilt), [0, 0, 0]],
+        [2.0, 2.0, 1.0, 2.0, 1.5],
         names=["approach", "tilt", "pour", "untilt", "retreat"],
-        rotations=rot,
-        jitter=np.array([0.03, 0.01, 0.0, 0.0, 0.01, 0.02]),
+        jitter=[0.03, 0.01, 0.0, 0.0, 0.01, 0.02],
     )
 
 
