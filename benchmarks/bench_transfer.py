@@ -44,13 +44,20 @@ def bench_im(seed: int, popsize: int) -> None:
     seg = _drawer_segment(501)
     for state in ("approach", "pull_open"):
         t0, c0 = time.perf_counter(), time.process_time()
-        s = score_state(sk, state, b, seg, seed, ESConfig(popsize=popsize))
+        s = score_state(sk, state, b, seg, seed, ESConfig(popsize=popsize), baseline=False)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         print(
             f"L_IM+AC {state}: {s.n_displacements} displacements, {s.evaluations} look-ahead "
             f"evaluations ({s.evaluations / s.n_displacements:.0f}/displacement): "
             f"{wall:.2f} s wall, {cpu:.2f} s CPU (goal < 2 s); L_AC {s.l_ac:.4f}, "
             f"L_IM+AC {s.l_im_ac:.4f}"
+        )
+        c0 = time.process_time()
+        s = score_state(sk, state, b, seg, seed, ESConfig(popsize=popsize))
+        print(
+            f"  with the free-motion baseline ({8 * 240} negatives): "
+            f"{time.process_time() - c0:.2f} s CPU; restriction {s.restriction:.2f}, "
+            f"relative {s.relative:.3f}"
         )
 
 
@@ -63,7 +70,7 @@ def bench_es(seed: int) -> None:
         times = {}
         for batched in (True, False):
             t0 = time.process_time()
-            s = score_state(sk, "approach", b, seg, seed, cfg, batched=batched)
+            s = score_state(sk, "approach", b, seg, seed, cfg, batched=batched, baseline=False)
             times[batched] = (time.process_time() - t0, s.l_im_ac, s.evaluations)
         (tb, lb, eb), (tl, ll, el) = times[True], times[False]
         assert eb == el and abs(lb - ll) < 1e-12

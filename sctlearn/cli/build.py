@@ -17,8 +17,8 @@ _Fits = opt.option(
 )
 _Select = opt.text(
     "--select",
-    "Constraint per segment, e.g. '1=Cone,2=Line,3=none,4=Prismatic' (default: the suggested "
-    "volume for segment 1, the suggested surface for the others).",
+    "Constraint per segment, e.g. '1=Cone,2=Line,3=none,4=KMP' (default: the suggested "
+    "surface for segments in contact with the object, the suggested volume for the others).",
     metavar="LIST",
 )
 _Transfer = opt.text(
@@ -45,10 +45,12 @@ def build(
 ) -> None:
     """Build a skill file from segments and fitted constraints (§6.3.4, §6.4).
 
-    One state per segment: the chosen constraint in the object frame, a translational input
-    mapping scaled by the demonstrated speed, the gripper configuration, and a transition from
-    what opened the next segment (distance, contact force with a margin, trigger). States
-    given with --transfer are copied from the library. The file has comments saying where
+    One state per segment: the chosen constraint in the object frame (with room for the
+    perception error; anchored at the hand where a contact starts the segment), a
+    translational input mapping scaled by the demonstrated speed, the gripper configuration,
+    and a transition from what opened the next segment (distance, contact force with a
+    margin, trigger). States given with --transfer are copied with their transitions. A KMP
+    model (--select K=KMP) is copied beside the skill. The file has comments saying where
     each number came from, and validates.
 
     Example: sctlearn build segs.json --fits fits.json --name my_drawer --task open_drawer
@@ -69,15 +71,24 @@ def build(
         task=task,
         object_class=object_class,
         source=f"{segments.name} + {fits.name}",
+        fits_dir=fits.parent,
     )
-    res.write(out)
+    written = res.write(out)
     if json_out:
         emit_json(
-            {"skill": res.data, "states": res.states, "out": str(out), "warnings": res.warnings}
+            {
+                "skill": res.data,
+                "states": res.states,
+                "out": str(out),
+                "files": [str(w) for w in written],
+                "warnings": res.warnings,
+            }
         )
         return
     con = console()
-    con.print(f"wrote {out}: skill {name!r}, states {', '.join(res.states)}")
+    con.print(
+        f"wrote {', '.join(map(str, written))}: skill {name!r}, states {', '.join(res.states)}"
+    )
     for w in res.warnings:
         con.print(f"warning: {w}")
 

@@ -41,11 +41,18 @@ def _print(res: Any, doc: dict[str, Any]) -> None:
     con.print(t)
     for note in doc["notes"]:
         con.print(f"* {note}")
-    con.print("[bold]best matching states[/bold] (lowest L_IM+AC among constrained states)")
-    for seg in res.segments:
-        rows = [b for b in res.best() if b["segment"] == seg]
-        txt = ", ".join(f"{b['state']} ({b['L_AC']:.3f} / {b['L_IM_AC']:.3f})" for b in rows)
-        con.print(f"  segment {seg}: {txt}")
+    con.print(
+        "[bold]best matching states[/bold] (lowest L_IM+AC relative to free motion; weak: "
+        "restrict less than a quarter of it, not ranked)"
+    )
+    best = res.best()
+    for seg, weak in zip(res.segments, doc["weak"], strict=True):
+        rows = [b for b in best if b["segment"] == seg]
+        txt = ", ".join(
+            f"{b['state']} {b['relative']:.2f} ({b['L_AC']:.3f} / {b['L_IM_AC']:.3f})" for b in rows
+        )
+        more = f"; weak: {', '.join(weak['states'])}" if weak["states"] else ""
+        con.print(f"  segment {seg}: {txt or 'none'}{more}")
     for s in doc["skipped"]:
         con.print(f"skipped {s['skill']}: {s['reason']}")
 

@@ -28,8 +28,10 @@ The YAML carries comments on where each number came from; it is validated before
 
 from __future__ import annotations
 
+import copy
 import math
 import re
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,8 +41,9 @@ import yaml
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn.errors import ArgumentError, FitError, SkillError
+from sctlearn.errors import ArgumentError, FitError, InputFileError, SkillError
 from sctlearn.fit.document import check_fits_document
+from sctlearn.fit.kmp_volume import KMP
 from sctlearn.sct import ObjectDatabase, Skill, load_skill
 from sctlearn.sct.validate import check_skill
 
@@ -48,23 +51,31 @@ __all__ = ["BuiltSkill", "build_skill", "parse_select", "parse_transfer"]
 
 #: Surfaces/volumes that constrain orientation themselves (no extra DoF fix).
 ORIENTED_MODELS = ("Prismatic", "Planar", "AxialRotation")
-#: Force change (N) at a boundary that makes a wrench transition; below: distance.
-MIN_FORCE_EVENT = 10.0
+#: Lowest wrench threshold (N): above the simulated ±3 N sensor noise (two readings differ
+#: by up to 6 N).
+MIN_FORCE_THRESHOLD = 6.5
+#: Force change (N) at a boundary that makes a wrench transition (one the threshold can sit
+#: under); below: distance.
+MIN_FORCE_EVENT = MIN_FORCE_THRESHOLD
 #: Fraction of the observed force change at which the wrench predicate fires.
 FORCE_MARGIN = 0.5
-#: Lowest wrench threshold (N): above the simulated ±3 N sensor noise.
-MIN_FORCE_THRESHOLD = 6.5
 #: Orientation spread (rad) below which a position-only model gets an orientation DoF fix.
 MAX_ORIENTATION_SPREAD = math.radians(20.0)
 #: Extra range at both ends of the demonstrated extent of Line / Prismatic models.
 RANGE_MARGIN = 0.15
-#: ... and at least this much (m): the robot's view of the object is ~1 cm off the demos'.
-MIN_RANGE_MARGIN = 0.02
+#: Room (m) a learned constraint leaves around the demonstrated motion for the perception
+#: error: the robot sees the object ~1 cm (σ) off its true pose, the demos saw it exactly.
+PERCEPTION_MARGIN = 0.02
 #: Contact force (N, p95 of |f|) above which a state asks for the high torque level.
 HIGH_FORCE = 20.0
 
 #: Events whose boundary may be a force threshold (contact_off: the force falls; a distance).
 _EVENTS_FORCE = ("contact_on", "gripper_close", "contact_off")
+#: Boundaries found from the path's shape alone (curvature, a turn of the hand).
+_EVENTS_GEOMETRIC = ("curvature", "orientation")
+#: Events after which the hand touches the object: where the hand is when the state starts
+#: tells where the object really is, better than the perceived object pose.
+_EVENTS_CONTACT = ("contact_on", "gripper_close")
 
 
 @dataclass
@@ -83,6 +94,9 @@ class BuiltSkill:
         State names, one per segment.
     warnings : list of str
         Validation warnings.
+    files : dict
+        Files the skill names, to be copied beside it: name → source path (the ``*.kmp.npz``
+        of ``--select K=KMP``).
     """
 
     text: str
@@ -90,12 +104,22 @@ class BuiltSkill:
     skill: Skill
     states: list[str]
     warnings: list[str] = field(default_factory=list)
+    files: dict[str, Path] = field(default_factory=dict)
 
-    def write(self, path: str | Path) -> None:
-        """Write atomically."""
-        from sctlearn.io.atomic import write_text
+    def write(self, path: str | Path) -> list[Path]:
+        """Write the skill and copy its :attr:`files` beside it, all or nothing (one output
+        group). Returns the paths written."""
+        from sctlearn.io.atomic import atomic_path, output_group, write_text
 
-        write_text(path, self.text)
+        path = Path(path)
+        written = [path]
+        with output_group():
+            write_text(path, self.text)
+            for name, src in self.files.items():
+                with atomic_path(path.parent / name) as tmp:
+                    shutil.copyfile(src, tmp)
+                written.append(path.parent / name)
+        return written
 
 
 def _numbered(text: str | None, n: int, what: str) -> dict[int, str]:
@@ -182,11 +206,18 @@ def parse_transfer(
 # --------------------------------------------------------------------------- statistics
 
 
+#: How ``Skill.to_dict`` spells infinite range bounds (JSON has no infinity).
+_INF_TEXT = {".inf": math.inf, "-.inf": -math.inf}
+
+
 def _round(x: Any, nd: int = 4) -> Any:
+    """Floats rounded to ``nd`` decimals (infinite bounds as floats, so YAML writes .inf)."""
     if isinstance(x, dict):
         return {k: _round(v, nd) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [_round(v, nd) for v in x]
+    if isinstance(x, str) and x in _INF_TEXT:
+        return _INF_TEXT[x]
     if isinstance(x, float):
         if math.isinf(x):
             return x
@@ -279,11 +310,13 @@ def _force_change(cur: _SegStats, nxt: _SegStats, n_avg: int = 15) -> NDArray[np
 # --------------------------------------------------------------------------- pieces
 
 
-def _default_model(k: int, row: dict[str, Any]) -> str | None:
+def _default_model(st: _SegStats, row: dict[str, Any]) -> str | None:
+    """The fit's suggested *surface* for a segment in contact with the object (opened by a
+    contact or a grasp: the motion follows the object), its suggested *volume* for a segment
+    in free space (the approach of §6.4.1, the retreat after letting go: room to steer)."""
     sug = row.get("suggested") or {}
-    if k == 1 and sug.get("volume"):
-        return sug["volume"]
-    return sug.get("surface") or sug.get("volume")
+    first, second = ("surface", "volume") if st.event in _EVENTS_CONTACT else ("volume", "surface")
+    return sug.get(first) or sug.get(second)
 
 
 def _fit_row(row: dict[str, Any], model: str) -> dict[str, Any]:
@@ -293,8 +326,142 @@ def _fit_row(row: dict[str, Any], model: str) -> dict[str, Any]:
     raise FitError(f"segment {row['index'] + 1}: the fit table has no {model}")
 
 
+def _unit(v: Any) -> NDArray[np.float64]:
+    d = np.asarray(v, dtype=np.float64)
+    return d / np.linalg.norm(d)
+
+
+def _radius_at(kw: dict[str, Any], h: float) -> float:
+    """Radius (m) of a fitted CurvedFunnel at height ``h`` ∈ [0, length] along its axis."""
+    L, r0, r1 = float(kw["length"]), float(kw["neck_radius"]), float(kw["mouth_radius"])
+    return r0 + (r1 - r0) * (min(max(h, 0.0), L) / L) ** float(kw["exponent"])
+
+
+def _widen_volume(
+    model: str, kw: dict[str, Any], m: float, entry: NDArray[np.float64] | None = None
+) -> str | None:
+    """Fit a volume for use under the perception error (``m``, m).
+
+    The radius grows by ``m``. With ``entry`` (the next segment's mean first position, object
+    frame: the next state starts in free space) the volume's narrow end — a Cone's apex, a
+    CurvedFunnel's neck, the nearer end of a Cylinder — is moved along the axis onto it, so
+    that the guidance leads to where the next state starts and not past it, and the far end
+    grows by ``m``. Without (the object stops the hand: a contact opens the next segment, or
+    the last segment) both ends grow by ``m``, so that the object, not the volume, stops it.
+    """
+    if model not in ("Cylinder", "CurvedFunnel", "Cone"):
+        return None
+    base = "apex" if model in ("Cone", "CurvedFunnel") else "point"
+    d = _unit(kw["direction"])
+    L = float(kw["length"])
+    h = None if entry is None else float((np.asarray(entry) - np.asarray(kw[base])) @ d)
+    if h is not None and model == "Cylinder" and h > L / 2:  # the entry is at the far end
+        kw["length"], h = max(h, 1e-3) + m, None
+    elif h is not None and h < L:  # narrow end onto the entry
+        if model == "CurvedFunnel":
+            kw["neck_radius"] = _radius_at(kw, h)
+        kw[base] = (np.asarray(kw[base]) + h * d).tolist()
+        kw["length"] = L - h + m
+    elif model == "Cone":  # the apex moves back until the cone holds the m-grown one
+        back = m / math.sin(float(kw["aperture_angle"]))
+        kw["apex"] = (np.asarray(kw["apex"]) - back * d).tolist()
+        kw["length"] = L + back + m
+        h = None
+    else:
+        kw[base] = (np.asarray(kw[base]) - m * d).tolist()
+        kw["length"] = L + 2 * m
+        h = None
+    for r in ("radius", "neck_radius", "mouth_radius"):
+        if r in kw:
+            kw[r] = float(kw[r]) + m
+    if h is not None:
+        return (
+            f"margin: the narrow end of the fitted {model} moved {h:+.3f} m along its axis onto "
+            f"the next segment's mean first pose, radius + {m} m (perception error)"
+        )
+    grown = "the apex moved back" if model == "Cone" else "the radius grown"
+    return (
+        f"margin: the fitted {model} longer by {m} m at both ends, {grown} by {m} m "
+        "(perception error)"
+    )
+
+
+def _towards_start(
+    model: str, kw: dict[str, Any], entry: NDArray[np.float64], frames: dict[str, Any]
+) -> str | None:
+    """Point a free-space volume that leads onto ``entry`` from wherever the hand starts.
+
+    The demonstrations came from one side of the object; another instance of the task starts
+    elsewhere (the robot beside a cabinet instead of in front of a drawer). When an object
+    frame of the object database lies within :data:`PERCEPTION_MARGIN` of the entry, the
+    narrow end (a Cylinder's end at the entry) is put on that frame and the axis runs from it
+    towards ``EE.START_OF_STATE``
+    (``{origin_frame: EE.START_OF_STATE, orientation_to_frame: target.F, axis: -X}``): the
+    volume narrows from the hand's start onto that frame, as the approach cone of §6.4.1
+    does. Returns the note, or None when no frame is close enough (the fitted axis stays).
+    """
+    if model not in ("Cone", "CurvedFunnel", "Cylinder") or not frames:
+        return None
+    name, H = min(frames.items(), key=lambda kv: np.linalg.norm(kv[1][:3, 3] - entry))
+    gap = float(np.linalg.norm(H[:3, 3] - entry))
+    if gap > PERCEPTION_MARGIN:
+        return None
+    ref = f"target.{name}"
+    kw["point" if model == "Cylinder" else "apex"] = {"origin_frame": ref, "axis": "position"}
+    kw["direction"] = {
+        "origin_frame": "EE.START_OF_STATE",
+        "orientation_to_frame": ref,
+        "axis": "-X",
+    }
+    return (
+        f"axis: from {ref} ({100 * gap:.1f} cm from where the next segment starts) towards "
+        "the hand's position at the state's start, so the volume leads there from any side"
+    )
+
+
+def _anchor_at_contact(st: _SegStats, kw: dict[str, Any]) -> str:
+    """Re-anchor a fitted Line / Prismatic at ``EE.START_OF_STATE``: the line keeps its fitted
+    direction (and orientation) in the object frame but passes through the hand where the
+    state starts — the contact tells where the object is. The range is shifted so that the
+    demos' mean first pose of the segment maps onto the start."""
+    d = _unit(kw["direction"])
+    first = np.mean([P[0, :3, 3] for P in st.poses if len(P)], axis=0)
+    t0 = float((first - np.asarray(kw["point"])) @ d)
+    lo, hi = kw["range"]
+    kw["point"] = {"origin_frame": "EE.START_OF_STATE", "axis": "position"}
+    kw["range"] = [lo - t0, hi - t0]
+    return (
+        f"anchor: the line passes through the hand at the state's start (the {st.event} that "
+        f"opened the segment locates the object); the demos started {t0:.3f} m along it"
+    )
+
+
+def _anchor_hinge_at_contact(st: _SegStats, kw: dict[str, Any]) -> str:
+    """Re-anchor a fitted AxialRotation at ``EE.START_OF_STATE``: the axis keeps its fitted
+    direction in the object frame and its fitted offset from the demos' mean first pose of
+    the segment, now taken from the hand where the state starts (the grasp locates the
+    handle; the hinge is where it is relative to the handle)."""
+    first = np.mean([P[0, :3, 3] for P in st.poses if len(P)], axis=0)
+    off = np.asarray(kw["axis_point"], dtype=np.float64) - first
+    kw["axis_point"] = {
+        "origin_frame": "EE.START_OF_STATE",
+        "copy_orientation": "target",
+        "xyz": [float(x) for x in off],
+        "axis": "position",
+    }
+    return (
+        f"anchor: the axis {np.linalg.norm(off[:2]):.3f} m from the hand at the state's start "
+        f"(the {st.event} that opened the segment locates the object), as in the demos"
+    )
+
+
 def _constraint(
-    st: _SegStats, k: int, row: dict[str, Any], model: str
+    st: _SegStats,
+    k: int,
+    row: dict[str, Any],
+    model: str,
+    entry: NDArray[np.float64] | None = None,
+    frames: dict[str, Any] | None = None,
 ) -> tuple[list[dict[str, Any]], list[str]]:
     fit = _fit_row(row, model)
     kwargs = dict(fit["params"])
@@ -304,12 +471,24 @@ def _constraint(
     ]
     if model in ("Line", "Prismatic") and "range" in kwargs:
         lo, hi = kwargs["range"]
-        m = max(RANGE_MARGIN * (hi - lo), MIN_RANGE_MARGIN)
+        m = max(RANGE_MARGIN * (hi - lo), PERCEPTION_MARGIN)
         kwargs["range"] = [lo - m, hi + m]
         notes.append(
             f"range: demonstrated extent {hi - lo:.3f} m, {m:.3f} m margin at both ends "
-            f"({100 * RANGE_MARGIN:.0f} %, >= {MIN_RANGE_MARGIN} m: perception error)"
+            f"({100 * RANGE_MARGIN:.0f} %, >= {PERCEPTION_MARGIN} m: perception error)"
         )
+        if st.event in _EVENTS_CONTACT:
+            notes.append(_anchor_at_contact(st, kwargs))
+    elif model == "AxialRotation" and st.event in _EVENTS_CONTACT:
+        notes.append(_anchor_hinge_at_contact(st, kwargs))
+    elif "volume" in fit:
+        note = _widen_volume(model, kwargs, PERCEPTION_MARGIN, entry)
+        if note:
+            notes.append(note)
+        if entry is not None:
+            note = _towards_start(model, kwargs, entry, frames or {})
+            if note:
+                notes.append(note)
     em: dict[str, Any] = {"name": model, "frame": "EE", "reference": "target", "kwargs": kwargs}
     if fit.get("projection"):
         em["projection"] = fit["projection"]
@@ -321,6 +500,49 @@ def _constraint(
             notes.append(fix[1])
     out.append({"explicit_model": em})
     return out, notes
+
+
+def _kmp_constraint(
+    st: _SegStats, k: int, row: dict[str, Any], fits_dir: Path | None, skill_name: str
+) -> tuple[list[dict[str, Any]], list[str], str, Path]:
+    """``--select K=KMP``: the generalized cylinder of the fit's KMP row (thesis §7.3.1) as a
+    ``kmp`` constraint in the object frame; the model file is copied beside the skill as
+    ``<skill>.seg<K>.kmp.npz``. Returns (constraints, notes, copied name, source path).
+
+    Raises
+    ------
+    InputFileError
+        When the model file the row names is not beside the fits document.
+    """
+    fit = _fit_row(row, "KMP")
+    prm = fit["params"]
+    src = (fits_dir or Path(".")) / prm["file"]
+    if not src.is_file():
+        raise InputFileError(
+            f"--select {k}=KMP: the KMP model {src} named by the fit table is missing (keep the "
+            "*.kmp.npz files 'sctlearn fit' wrote beside fits.json)"
+        )
+    name = f"{skill_name}.seg{k}.kmp.npz"
+    ac: dict[str, Any] = {
+        "kmp": {
+            "model": name,
+            "frame": "EE",
+            "reference": "target",
+            "std_threshold": float(prm["std_threshold"]),
+        }
+    }
+    notes = [
+        f"constraint: KMP generalized cylinder fitted to segment {k} ({prm['n_reference']} "
+        f"reference points, {prm['std_threshold']:g} std), cost {fit['cost']:.4f} (eq. 6.3); "
+        f"model {prm['file']} copied beside this file as {name}"
+    ]
+    out: list[dict[str, Any]] = []
+    fix = _orientation_fix(st)  # the cylinder passes the orientation through
+    if fix is not None:
+        out.append(fix[0])
+        notes.append(fix[1])
+    out.append(ac)
+    return out, notes, name, src
 
 
 def _orientation_fix(st: _SegStats) -> tuple[dict[str, Any], str] | None:
@@ -348,47 +570,34 @@ def _mapping(st: _SegStats, k_trans: float) -> tuple[list[dict[str, Any]], str]:
     )
 
 
-def _transition(
-    cur: _SegStats, nxt: _SegStats, to: str, released: bool
-) -> tuple[dict[str, Any], str]:
-    ev = nxt.event
-    if ev in ("trigger", "gripper_open"):
-        return (
-            {"to": to, "predicates": [{"trigger": True}]},
-            f"{ev} opened segment {nxt.index + 1}: the user's trigger (the person decides "
-            "when to let go)",
-        )
-    if released:
-        T = cur.duration()
-        return (
-            {"to": to, "predicates": [{"timeout": round(T, 2)}]},
-            f"after the release the demos took {T:.2f} s (median) in segment {cur.index + 1}",
-        )
-    if ev in _EVENTS_FORCE[:2]:
-        df = _force_change(cur, nxt)
-        if df is not None and float(np.linalg.norm(df)) >= MIN_FORCE_EVENT:
-            mag = float(np.linalg.norm(df))
-            d = df / mag
-            thr = max(MIN_FORCE_THRESHOLD, FORCE_MARGIN * mag)
-            pred = {
-                "aux_fct": {
-                    "wrench": "EE",
-                    "frame": "target",
-                    "relative": "start_of_state",
-                    "mapping": [*[float(x) for x in d], 0, 0, 0],
-                    "range": [-math.inf, thr],
-                }
-            }
-            return (
-                {"to": to, "predicates": [pred]},
-                f"{ev} opened segment {nxt.index + 1}: force change {mag:.1f} N along "
-                f"{np.round(d, 2).tolist()} (object frame) since the state's start; fires at "
-                f"{thr:.1f} N ({100 * FORCE_MARGIN:.0f} % margin, >= {MIN_FORCE_THRESHOLD} N)",
-            )
+def _wrench_predicate(direction: NDArray[np.float64], threshold: float) -> dict[str, Any]:
+    """Force along ``direction`` (object frame) since the state's start above ``threshold``."""
+    return {
+        "aux_fct": {
+            "wrench": "EE",
+            "frame": "target",
+            "relative": "start_of_state",
+            "mapping": [*[float(x) for x in direction], 0, 0, 0],
+            "range": [-math.inf, threshold],
+        }
+    }
+
+
+def _distance_transition(nxt: _SegStats, to: str) -> tuple[dict[str, Any], str]:
+    """Within 2× the demos' spread of the next segment's mean first pose, at least
+    :data:`PERCEPTION_MARGIN` + 1 cm (the perceived point is up to that far from the one the
+    person steers to, who sees it with their own error), at most twice that — or, when the
+    next segment starts with closing the hand (it must close on the object, so no earlier
+    than the perception error requires), :data:`PERCEPTION_MARGIN` to 1.5× that."""
     first = np.array([P[0, :3, 3] for P in nxt.poses if len(P)])
     centre = first.mean(axis=0)
     spread = float(np.max(np.linalg.norm(first - centre, axis=1))) if len(first) > 1 else 0.0
-    radius = float(min(0.03, max(0.015, 2.0 * spread)))
+    r_min, r_max = (
+        (PERCEPTION_MARGIN, 1.5 * PERCEPTION_MARGIN)
+        if nxt.event == "gripper_close"
+        else (PERCEPTION_MARGIN + 0.01, 2 * (PERCEPTION_MARGIN + 0.01))
+    )
+    radius = float(min(r_max, max(r_min, 2.0 * spread)))
     pred = {
         "aux_fct": {
             "frame": "EE",
@@ -400,9 +609,72 @@ def _transition(
     }
     return (
         {"to": to, "predicates": [pred]},
-        f"{ev} opened segment {nxt.index + 1}: within {100 * radius:.1f} cm of its mean first "
-        f"pose (object frame; spread over the demos {100 * spread:.1f} cm)",
+        f"within {100 * radius:.1f} cm of its mean first pose (object frame; spread over the "
+        f"demos {100 * spread:.1f} cm)",
     )
+
+
+def _transition(
+    cur: _SegStats, nxt: _SegStats, to: str, released: bool
+) -> tuple[list[dict[str, Any]], str]:
+    """The transitions (alternatives: the first that holds fires) from ``cur`` to ``nxt``."""
+    ev = nxt.event
+    if ev in ("trigger", "gripper_open"):
+        return (
+            [{"to": to, "predicates": [{"trigger": True}]}],
+            f"{ev} opened segment {nxt.index + 1}: the user's trigger (the person decides "
+            "when to let go)",
+        )
+    if ev in _EVENTS_GEOMETRIC and cur.gripper_closed() and nxt.gripper_closed():
+        return (
+            [{"to": to, "predicates": [{"trigger": True}]}],
+            f"{ev} opened segment {nxt.index + 1} while the hand holds the object: the user's "
+            "trigger (how far to move a held object is the person's decision, not a place)",
+        )
+    if released:
+        T = cur.duration()
+        return (
+            [{"to": to, "predicates": [{"timeout": round(T, 2)}]}],
+            f"after the release the demos took {T:.2f} s (median) in segment {cur.index + 1}",
+        )
+    df = _force_change(cur, nxt) if ev in _EVENTS_FORCE[:2] else None
+    mag = 0.0 if df is None else float(np.linalg.norm(df))
+    if df is not None and mag >= MIN_FORCE_EVENT:
+        d = df / mag
+        thr = max(MIN_FORCE_THRESHOLD, FORCE_MARGIN * mag)
+        return (
+            [{"to": to, "predicates": [_wrench_predicate(d, thr)]}],
+            f"{ev} opened segment {nxt.index + 1}: force change {mag:.1f} N along "
+            f"{np.round(d, 2).tolist()} (object frame) since the state's start; fires at "
+            f"{thr:.1f} N ({100 * FORCE_MARGIN:.0f} % margin, >= {MIN_FORCE_THRESHOLD} N)",
+        )
+    tr, note = _distance_transition(nxt, to)
+    return [tr], f"{ev} opened segment {nxt.index + 1}: {note}"
+
+
+def _transferred_transitions(
+    src: Skill,
+    sname: str,
+    transitions: list[dict[str, Any]],
+    src_to_ours: dict[tuple[str, str], str],
+    nxt: str,
+) -> tuple[list[dict[str, Any]], list[str]]:
+    """A transferred state keeps its transitions (§6.4.2: the states are copied "with their
+    associated transitions"): those to other transferred states renamed, and those to a
+    later state of its own skill (or its exit), which end the transferred phase, led to the
+    next state of the built skill ``nxt``. Returns (transitions, retargeted source names)."""
+    order = list(src.states)
+    here = order.index(sname) if sname in order else -1
+    kept, moved = [], []
+    for t in transitions:
+        tgt = src_to_ours.get((src.name, t["to"]))
+        later = t["to"] == "exit" or (t["to"] in order and order.index(t["to"]) > here)
+        if tgt is None and later:
+            tgt = nxt
+            moved.append(t["to"])
+        if tgt is not None:
+            kept.append({"to": tgt, "predicates": t["predicates"]})
+    return kept, moved
 
 
 def _entity_class(odb: ObjectDatabase, cname: str) -> str:
@@ -429,6 +701,7 @@ def build_skill(
     k_trans: float = 0.08,
     k_rot: float = 0.4,
     source: str = "",
+    fits_dir: str | Path | None = None,
 ) -> BuiltSkill:
     """Build a skill from a segments document and its fits (see the module docstring).
 
@@ -446,6 +719,9 @@ def build_skill(
         Skill name and the top-level ``task:`` key (the simulator's task registry).
     object_class : str, optional
         Class of the segments' object (default: from the bundled world).
+    fits_dir : str or Path, optional
+        Folder of the fits document: the ``*.kmp.npz`` files of its KMP rows are there
+        (default: the working directory).
 
     Raises
     ------
@@ -499,6 +775,8 @@ def build_skill(
         names.append(nm)
     src_to_ours = {(trans[k][0].name, trans[k][1]): names[k - 1] for k in trans}
 
+    fits_dir = None if fits_dir is None else Path(fits_dir)
+    files: dict[str, Path] = {}
     entities: dict[str, Any] = {"target": {"class": ent_cls}}
     states: dict[str, Any] = {}
     comments: dict[str, list[str]] = {}
@@ -514,18 +792,22 @@ def build_skill(
             for en, spec in src.to_dict().get("entities", {}).items():
                 if en not in entities:
                     entities[en] = spec
-            kept = []
-            for t in sd.get("transitions", []):
-                tgt = src_to_ours.get((src.name, t["to"]))
-                if tgt is not None:
-                    kept.append({"to": tgt, "predicates": t["predicates"]})
+            kept, moved = _transferred_transitions(
+                src, sname, sd.get("transitions", []), src_to_ours, names[k] if k < n else "exit"
+            )
             sd.pop("transitions", None)
             sd.pop("description", None)
             state: dict[str, Any] = sd
             state["transitions"] = kept
             notes.append(
                 f"transferred from {src.name}.{sname} (parameters, input mapping, constraints"
-                + (", transitions among the transferred states)" if kept else ")")
+                + (", transitions among the transferred states" if kept else "")
+                + (
+                    f"; its transition to {', '.join(moved)} now leads to the next state"
+                    if moved
+                    else ""
+                )
+                + ")"
             )
         else:
             state = {}
@@ -546,9 +828,20 @@ def build_skill(
             im, note = _mapping(st, k_trans)
             state["input_mapping"] = im
             notes.append(note)
-            model = sel[k] if k in sel else _default_model(k, row)
-            if model is not None:
-                acs, cnotes = _constraint(st, k, row, model)
+            model = sel[k] if k in sel else _default_model(st, row)
+            if model == KMP:
+                acs, cnotes, fname, fsrc = _kmp_constraint(st, k, row, fits_dir, name)
+                files[fname] = fsrc
+                state["active_constraints"] = acs
+                notes.extend(cnotes)
+            elif model is not None:
+                nxt_st = stats[k] if k < n else None
+                entry = (
+                    None
+                    if nxt_st is None or nxt_st.event in _EVENTS_CONTACT
+                    else np.mean([P[0, :3, 3] for P in nxt_st.poses if len(P)], axis=0)
+                )
+                acs, cnotes = _constraint(st, k, row, model, entry, cls.frames)
                 state["active_constraints"] = acs
                 notes.extend(cnotes)
             else:
@@ -558,10 +851,12 @@ def build_skill(
         released = any(stats[j].event == "gripper_open" for j in range(1, k))
         if k < n:
             nxt = names[k]
-            if not any(t["to"] == nxt for t in state["transitions"]):
-                tr, note = _transition(st, stats[k], nxt, released)
-                state["transitions"].append(tr)
-                notes.append("transition: " + note)
+            trs, note = _transition(st, stats[k], nxt, released)
+            new = [t for t in trs if t not in state["transitions"]]
+            if k not in trans or new:
+                state["transitions"].extend(new)
+                alt = " (another way out)" if k in trans else ""
+                notes.append(f"transition{alt}: " + note)
         else:
             exits: list[dict[str, Any]] = [{"to": "exit", "predicates": [{"trigger": True}]}]
             note = "exit: the user presses the trigger when done"
@@ -591,12 +886,25 @@ def build_skill(
     data["start"] = names[0]
     data["states"] = states
     data = _round(data, 5)
-    sk, issues = check_skill(data, odb)
+    sk, issues = check_skill(_with_sources(data, files), odb)
     if issues.errors or sk is None:
         first = issues.errors[0] if issues.errors else "could not be loaded"
         raise SkillError(f"the built skill does not validate: {first}")
     text = _render(data, comments, doc, source, cname)
-    return BuiltSkill(text, data, sk, names, [str(w) for w in issues.warnings])
+    return BuiltSkill(text, data, sk, names, [str(w) for w in issues.warnings], files)
+
+
+def _with_sources(data: dict[str, Any], files: dict[str, Path]) -> dict[str, Any]:
+    """The skill with each copied model file named by its source path (the copies beside the
+    output do not exist before it is written), for validation."""
+    if not files:
+        return data
+    out = copy.deepcopy(data)
+    for st in out["states"].values():
+        for ac in st.get("active_constraints", []):
+            if "kmp" in ac and ac["kmp"]["model"] in files:
+                ac["kmp"]["model"] = str(files[ac["kmp"]["model"]].resolve())
+    return out
 
 
 def _dump(obj: Any, indent: int) -> list[str]:

@@ -5,9 +5,20 @@ pair of one skill or a whole library folder, in parallel with joblib — local p
 (``loky``) or a Dask cluster through joblib's ``dask`` backend (the same code path; every pair
 has its own seed, so the matrix does not depend on the backend or the number of jobs).
 
-Per segment, ``best`` lists the states with the lowest L_IM+AC (ties by L_AC) among the
-states that have active constraints; a state without any has L_AC = 0 by definition and is
-reported as such instead of being ranked first.
+A low cost says a state *allows* the demonstrated motion; a state that constrains little
+allows nearly everything and so has a low cost for any segment (a state without active
+constraints has L_AC = 0 by definition). The ranking therefore normalises each cost by the
+state's **free-motion baseline** (:func:`~sctlearn.transfer.metrics.free_motion_negatives`):
+eq. 6.4 over poses the demonstrator could have reached by moving as much as the segment
+does, in any direction — negative examples, as §6.5 suggests for refining the cost.
+
+* ``restriction = baseline / motion``: the fraction of that free motion the state takes
+  away. A state below :data:`MIN_RESTRICTION` hardly restricts the segment: it is reported
+  as weak (``weak``) and not ranked, like a state without active constraints.
+* ``relative = L_IM+AC / baseline``: what the demonstration still costs in the state as a
+  fraction of what free motion costs. ``best`` lists, per segment, the other states by
+  ascending ``relative``; a segment whose best ``relative`` is :data:`MATCH_RELATIVE` or
+  more matches no state (``notes``).
 """
 
 from __future__ import annotations
@@ -25,7 +36,13 @@ from numpy.typing import NDArray
 from sctlearn.errors import ArgumentError, SctlearnError
 from sctlearn.sct import Skill, WorldModel, load_skill
 from sctlearn.transfer.es import ESConfig
-from sctlearn.transfer.metrics import SegmentData, StateScore, score_state
+from sctlearn.transfer.metrics import (
+    MAX_BASELINE_POSES,
+    N_NEGATIVES,
+    SegmentData,
+    StateScore,
+    score_state,
+)
 from sctlearn.transfer.probe import Binding, SegmentFrame, bind_skill, default_world
 
 __all__ = [
@@ -40,6 +57,10 @@ log = logging.getLogger(__name__)
 
 #: Parallel backends of :func:`rank_segments` (joblib backend names).
 BACKENDS = ("loky", "dask")
+#: Below this fraction of free motion taken away, a state hardly restricts a segment (weak).
+MIN_RESTRICTION = 0.25
+#: A segment whose best state still costs this fraction of free motion matches no state.
+MATCH_RELATIVE = 0.5
 #: Seconds to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT = 5.0
 
@@ -60,6 +81,10 @@ class RankResult:
         Per state: has active constraints (else its L_AC is 0 by definition).
     l_ac, l_im_ac : ndarray (S, Q)
         Eq. 6.4 and eq. 6.5, m + α·rad.
+    baseline : ndarray (S, Q)
+        Eq. 6.4 over the segment's free-motion negatives (m + α·rad).
+    motion : ndarray (S,)
+        Size of each segment's free-motion negatives (mean Dist from their poses).
     top : int
         How many states ``best`` keeps per segment.
     skipped : list of dict
@@ -74,26 +99,64 @@ class RankResult:
     constrained: list[bool]
     l_ac: NDArray[np.float64]
     l_im_ac: NDArray[np.float64]
+    baseline: NDArray[np.float64]
+    motion: NDArray[np.float64]
     top: int = 3
     skipped: list[dict[str, str]] = field(default_factory=list)
     bindings: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def restriction(self) -> NDArray[np.float64]:
+        """``baseline / motion`` (S, Q): the fraction of free motion each state takes away."""
+        m = np.where(self.motion > 0, self.motion, np.inf)
+        return self.baseline / m[:, None]
+
+    @property
+    def relative(self) -> NDArray[np.float64]:
+        """``L_IM+AC / baseline`` (S, Q); inf where the baseline is 0."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(self.baseline > 0, self.l_im_ac / self.baseline, np.inf)
+
+    def ranked(self, i: int) -> list[int]:
+        """Columns ranked for segment row ``i``: constrained, restriction ≥
+        :data:`MIN_RESTRICTION`, by ascending relative cost (ties by L_IM+AC)."""
+        rel, res = self.relative, self.restriction
+        cols = [j for j, c in enumerate(self.constrained) if c and res[i, j] >= MIN_RESTRICTION]
+        return sorted(cols, key=lambda j: (rel[i, j], self.l_im_ac[i, j]))
+
+    def weak(self, i: int) -> list[int]:
+        """Constrained columns that hardly restrict segment row ``i`` (not ranked)."""
+        res = self.restriction
+        return [j for j, c in enumerate(self.constrained) if c and res[i, j] < MIN_RESTRICTION]
+
     def best(self) -> list[dict[str, Any]]:
-        """Per segment, the ``top`` constrained states by L_IM+AC then L_AC."""
+        """Per segment, the ``top`` ranked states (:meth:`ranked`)."""
         out = []
-        cols = [j for j, c in enumerate(self.constrained) if c]
+        rel, res = self.relative, self.restriction
         for i, seg in enumerate(self.segments):
-            order = sorted(cols, key=lambda j: (self.l_im_ac[i, j], self.l_ac[i, j]))
-            for j in order[: self.top]:
+            for j in self.ranked(i)[: self.top]:
                 out.append(
                     {
                         "segment": seg,
                         "state": self.states[j],
                         "L_AC": float(self.l_ac[i, j]),
                         "L_IM_AC": float(self.l_im_ac[i, j]),
+                        "relative": float(rel[i, j]),
+                        "restriction": float(res[i, j]),
                     }
                 )
+        return out
+
+    def unmatched(self) -> list[int]:
+        """Segments (1-based) whose best ranked state still costs :data:`MATCH_RELATIVE` of
+        free motion or more (or that have no ranked state)."""
+        rel = self.relative
+        out = []
+        for i, seg in enumerate(self.segments):
+            r = self.ranked(i)
+            if not r or rel[i, r[0]] >= MATCH_RELATIVE:
+                out.append(seg)
         return out
 
     def winners(self) -> set[tuple[int, str]]:
@@ -115,6 +178,8 @@ class RankResult:
             "states": list(self.states),
             "L_AC": [[float(v) for v in row] for row in self.l_ac],
             "L_IM_AC": [[float(v) for v in row] for row in self.l_im_ac],
+            "baseline": [[float(v) for v in row] for row in self.baseline],
+            "motion": [float(v) for v in self.motion],
             "best": self.best(),
             "unconstrained": [
                 s for s, c in zip(self.states, self.constrained, strict=True) if not c
@@ -123,6 +188,15 @@ class RankResult:
                 f"{s}: no active constraints, L_AC is 0 by definition (not ranked)"
                 for s, c in zip(self.states, self.constrained, strict=True)
                 if not c
+            ]
+            + [
+                f"segment {s}: no state matches it (the best costs >= {MATCH_RELATIVE:g} of "
+                "free motion)"
+                for s in self.unmatched()
+            ],
+            "weak": [
+                {"segment": seg, "states": [self.states[j] for j in self.weak(i)]}
+                for i, seg in enumerate(self.segments)
             ],
             "skipped": list(self.skipped),
             "bindings": self.bindings,
@@ -312,8 +386,12 @@ def rank_segments(
     ]
     scores: list[StateScore] = run_parallel(_score_pair, tasks, jobs, backend, scheduler)
     S, Q = len(segments), len(columns)
-    l_ac = np.array([s.l_ac for s in scores], dtype=np.float64).reshape(S, Q)
-    l_im = np.array([s.l_im_ac for s in scores], dtype=np.float64).reshape(S, Q)
+    mats = {
+        key: np.array([getattr(s, key) for s in scores], dtype=np.float64).reshape(S, Q)
+        for key in ("l_ac", "l_im_ac", "baseline")
+    }
+    # the negatives are the segment's: their size is the same for every state
+    motion = np.array([s.motion for s in scores], dtype=np.float64).reshape(S, Q).max(axis=1)
     constrained = [bool(sk.state(st).active_constraints) for sk, _, st in columns]
     src = source or {"skill": bound[0][0].name}
     return RankResult(
@@ -321,8 +399,8 @@ def rank_segments(
         segments=[seg.index + 1 for seg in segments],
         states=[f"{sk.name}.{st}" for sk, _, st in columns],
         constrained=constrained,
-        l_ac=l_ac,
-        l_im_ac=l_im,
+        **mats,
+        motion=motion,
         top=int(top),
         skipped=skipped,
         bindings={sk.name: describe(b) for sk, b in bound},
@@ -336,6 +414,12 @@ def rank_segments(
                 "max_generations": config.max_generations,
             },
             "object": frame.object_id,
+            "baseline": {
+                "negatives_per_pose": N_NEGATIVES,
+                "max_poses": MAX_BASELINE_POSES,
+                "min_restriction": MIN_RESTRICTION,
+                "match_relative": MATCH_RELATIVE,
+            },
         },
     )
 

@@ -26,10 +26,13 @@ def drawer(tmp_path_factory) -> dict[str, Path]:
     files = [str(DRAWER / f"open_drawer_0{i}.mcap") for i in range(3)]
     res = runner.invoke(app, ["segment", *files, "--object", "drawer_handle$0", "--out", str(segs)])
     assert res.exit_code == 0, res.stderr
+    from sctlearn.fit.kmp_volume import write_fits
     from sctlearn.fit.pipeline import fit_segments, load_segments
 
-    report = fit_segments(load_segments(segs), models="Line,Prismatic,Cone,Cylinder", restarts=1)
-    fits.write_text(json.dumps(report.document))
+    report = fit_segments(
+        load_segments(segs), models="Line,Prismatic,Cone,Cylinder,KMP", restarts=1
+    )
+    write_fits(report, fits)  # fits.json and its fits.seg<K>.kmp.npz beside it
     return {"dir": d, "segs": segs, "fits": fits}
 
 
@@ -144,3 +147,77 @@ def test_build_json_keys_are_documented_in_cli_md(drawer):
         undocumented(doc["skill"], "build", skip=frozenset({"entities", "parameters", "states"}))
         == []
     )
+
+
+def _segments(drawer) -> list[dict]:
+    return json.loads(drawer["segs"].read_text())["segments"]
+
+
+def test_build_contact_segments_follow_the_hand_and_free_ones_leave_room(drawer):
+    res, out = _build(drawer)
+    assert res.exit_code == 0, res.stderr
+    data = yaml.safe_load(out.read_text())
+    fits = json.loads(drawer["fits"].read_text())["segments"]
+    for s, row in zip(_segments(drawer), fits, strict=True):
+        st = data["states"][f"segment_{s['index'] + 1}"]
+        em = st["active_constraints"][-1]["explicit_model"]
+        if s["event"] in ("contact_on", "gripper_close"):
+            # the fitted surface, its line through the hand where the state starts
+            assert em["name"] == row["suggested"]["surface"]
+            if em["name"] in ("Line", "Prismatic"):
+                assert em["kwargs"]["point"] == {
+                    "origin_frame": "EE.START_OF_STATE",
+                    "axis": "position",
+                }
+        else:
+            # the fitted volume, 2 cm wider than fitted (the perception error)
+            assert em["name"] == row["suggested"]["volume"]
+            fitted = next(v for v in row["volumes"] if v["model"] == em["name"])["params"]
+            for r in ("radius", "mouth_radius", "neck_radius"):
+                if r in em["kwargs"]:
+                    assert em["kwargs"][r] >= fitted[r] + 0.02 - 1e-4
+
+
+def test_build_touch_of_the_handle_is_a_force_transition(drawer):
+    res, out = _build(drawer)
+    assert res.exit_code == 0, res.stderr
+    data = yaml.safe_load(out.read_text())
+    k = next(s["index"] for s in _segments(drawer) if s["event"] == "contact_on")
+    aux = data["states"][f"segment_{k}"]["transitions"][0]["predicates"][0]["aux_fct"]
+    # pushing onto the handle: it pushes back out of the drawer (+x of the object frame)
+    assert aux["wrench"] == "EE" and aux["range"][1] == pytest.approx(6.5)
+    assert aux["mapping"][0] > 0.9
+
+
+def test_build_select_kmp_copies_the_model_beside_the_skill(drawer, tmp_path):
+    out = tmp_path / "sub" / "kmp_drawer.yaml"
+    out.parent.mkdir()
+    res = runner.invoke(
+        app,
+        [
+            "build", str(drawer["segs"]), "--fits", str(drawer["fits"]), "--select", "2=KMP",
+            "--name", "kmp_drawer", "--out", str(out),
+        ],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    data = yaml.safe_load(out.read_text())
+    ac = data["states"]["segment_2"]["active_constraints"][-1]["kmp"]
+    assert ac["model"] == "kmp_drawer.seg2.kmp.npz" and ac["reference"] == "target"
+    copied = out.parent / ac["model"]
+    assert copied.read_bytes() == (drawer["dir"] / "fits.seg1.kmp.npz").read_bytes()
+    v = runner.invoke(app, ["validate", str(out), "--json"])
+    assert v.exit_code == 0, v.stdout + v.stderr
+    sk = load_skill(out)
+    assert sk.state("segment_2").active_constraints[-1].kind == "kmp"
+
+
+def test_build_select_kmp_without_its_model_file(drawer, tmp_path):
+    fits = tmp_path / "fits.json"
+    fits.write_text(drawer["fits"].read_text())  # the *.kmp.npz files stay behind
+    out = tmp_path / "x.yaml"
+    res = runner.invoke(
+        app,
+        ["build", str(drawer["segs"]), "--fits", str(fits), "--select", "2=KMP", "--out", str(out)],
+    )
+    one_error(res, "fits.seg1.kmp.npz")
+    assert not out.exists()

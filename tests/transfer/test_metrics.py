@@ -143,3 +143,50 @@ def test_a_handle_of_another_class_binds_by_its_frames(line_skill):
     b = bind_skill(line_skill, SegmentFrame("cabinet_door$0"))
     assert b.bindings == {"target": "cabinet_door$0"}
     assert b.world.get("cabinet_door$0").cls.is_a("_drawer_handle")
+
+
+def _orientation_only_skill():
+    from conftest import line_skill_dict
+
+    from sctlearn.sct import load_skill
+
+    d = line_skill_dict()
+    d["states"]["slide"]["active_constraints"] = d["states"]["slide"]["active_constraints"][:1]
+    return load_skill(d)
+
+
+def test_free_motion_baseline_of_a_line_state_is_the_part_it_removes(line_skill, line_binding):
+    from sctlearn.transfer.metrics import MIN_SCALE, motion_scale
+
+    seg = _seg(np.random.default_rng(0), noise=0.0)
+    e_t, e_r = motion_scale(seg)
+    # 120 poses 1.2 mm apart: p95 distance from the centroid is 0.95 of the half-length
+    assert e_t == pytest.approx(0.95 * 119 * 1.2e-3 / 2, rel=0.02)
+    assert e_r == pytest.approx(MIN_SCALE / se3.ALPHA)  # the orientation does not change
+    s = score_state(line_skill, "slide", line_binding, seg, 0)
+    # uniform directions: the Line keeps the along-track part, E|t_perp| = (pi/4) e_t, and
+    # the orientation fix removes the whole rotation, alpha * e_r
+    want = np.pi / 4 * e_t + se3.ALPHA * e_r
+    assert s.baseline == pytest.approx(want, rel=0.04)
+    assert s.motion == pytest.approx(e_t + se3.ALPHA * e_r, rel=1e-9)
+    assert s.relative < 0.01 and s.restriction > 0.75
+
+
+def test_free_motion_baseline_says_a_state_hardly_restricts(line_binding):
+    from sctlearn.transfer.rank import MIN_RESTRICTION
+
+    seg = _seg(np.random.default_rng(0), noise=0.0)
+    # orientation fixed, position free: only the small rotational part of the negatives goes
+    weak = score_state(_orientation_only_skill(), "slide", line_binding, seg, 0)
+    assert weak.l_ac < 1e-9 and weak.restriction < MIN_RESTRICTION
+    free = score_state(_orientation_only_skill(), "free", line_binding, seg, 0)
+    assert free.baseline == 0.0 and free.restriction == 0.0 and free.relative == np.inf
+
+
+def test_the_negatives_are_the_same_for_every_state(line_skill, line_binding):
+    from sctlearn.transfer.metrics import free_motion_negatives
+
+    seg = _seg(np.random.default_rng(0), noise=NOISE)
+    a, b = free_motion_negatives(seg), free_motion_negatives(seg)
+    np.testing.assert_array_equal(a[0][0], b[0][0])
+    assert len(a[0][0]) == 8 * 120  # every pose (fewer than 240), 8 negatives each

@@ -72,8 +72,9 @@ def test_rank_json_has_the_documented_keys(cabinet_segs, tmp_path):
     S = len(doc["segments"])
     assert S >= 3
     assert np.asarray(doc["L_AC"]).shape == (S, 4) == np.asarray(doc["L_IM_AC"]).shape
-    assert len(doc["best"]) == 2 * S
-    assert set(doc["best"][0]) == {"segment", "state", "L_AC", "L_IM_AC"}
+    assert np.asarray(doc["baseline"]).shape == (S, 4) and len(doc["motion"]) == S
+    assert len(doc["best"]) <= 2 * S
+    assert set(doc["best"][0]) == {"segment", "state", "L_AC", "L_IM_AC", "relative", "restriction"}
     # push_down has no active constraints: L_AC 0 by definition, said, never ranked
     assert all(row[2] == 0.0 for row in doc["L_AC"])
     assert doc["unconstrained"] == ["open_drawer.push_down"]
@@ -84,24 +85,31 @@ def test_rank_json_has_the_documented_keys(cabinet_segs, tmp_path):
     first = next(b for b in doc["best"] if b["segment"] == k)
     assert first["state"] == "open_drawer.push_forward"
     assert first["L_AC"] < 0.02
+    # ... and the ranking says why: it removes most of free motion, the push costs little of it
+    assert first["restriction"] > 0.6 and first["relative"] < 0.3
+    assert all(row[2] == 0.0 for row in doc["baseline"])  # push_down: nothing to remove
+
+
+def test_weakly_constraining_states_are_reported_not_ranked(cabinet_segs):
+    from sctlearn.transfer.rank import MIN_RESTRICTION
+
+    doc = read_segments(cabinet_segs)
+    segs, frame = segments_from_document(doc)
+    k = segment_at(cabinet_segs, 7.0) - 1  # the push onto the handle
+    res = rank_segments([segs[k]], frame, [load_skill("pick")], max_displacements=8, top=4)
+    # pick.approach / reposition fix only the grasp orientation: the push costs almost nothing
+    # in them (L_AC ~ 2 mm), but they take away little of free motion either
+    j = res.states.index("pick.approach")
+    assert res.l_ac[0, j] < 0.005 and res.restriction[0, j] < MIN_RESTRICTION
+    out = res.to_json()
+    assert out["weak"] == [{"segment": k + 1, "states": ["pick.approach", "pick.reposition"]}]
+    assert out["best"] == [] and f"segment {k + 1}: no state matches it" in out["notes"][-1]
 
 
 def test_rank_text_says_l_ac_zero_by_definition_and_writes_plot(cabinet_segs, tmp_path):
     png, out = tmp_path / "heat.png", tmp_path / "rank.json"
-    res = runner.invoke(
-        app,
-        [
-            "rank",
-            str(cabinet_segs),
-            "--skill",
-            "open_drawer",
-            "--plot",
-            str(png),
-            "--out",
-            str(out),
-            *FAST,
-        ],
-    )
+    args = ["--skill", "open_drawer", "--plot", str(png), "--out", str(out), *FAST]
+    res = runner.invoke(app, ["rank", str(cabinet_segs), *args])
     assert res.exit_code == 0, res.stderr
     assert "L_AC is 0 by definition" in res.stdout
     assert png.stat().st_size > 10_000
