@@ -269,18 +269,20 @@ def test_io_bad_fewer_than_two_after_dedup(raw_mcap, msgs, rng, unit_quats):
             load_demonstration(raw_mcap().poses(t, p, q))
 
 
-def test_io_bad_unreachable_frame_and_object(unlinked_tf_mcap):
-    path = unlinked_tf_mcap
-    with pytest.raises(
-        FrameError,
-        match=r"--object 'mug': /tf: no path from 'mug' to 'world': "
-        r"missing link between 'camera'",
-    ):
-        load_demonstration(path, object="mug")
-    with pytest.raises(FrameError, match=r"frame 'spoon' does not appear in the tf tree"):
-        load_demonstration(path, objects=["table", "spoon"])
-    with pytest.raises(FrameError, match=r"frame 'tool0' does not appear in the tf tree"):
-        load_demonstration(path, frame="tool0")
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        (
+            {"object": "mug"},
+            r"--object 'mug': /tf: no path from 'mug' to 'world': missing link between 'camera'",
+        ),
+        ({"objects": ["table", "spoon"]}, r"frame 'spoon' does not appear in the tf tree"),
+        ({"frame": "tool0"}, r"frame 'tool0' does not appear in the tf tree"),
+    ],
+)
+def test_io_bad_unreachable_frame_and_object(unlinked_tf_mcap, kw, match):
+    with pytest.raises(FrameError, match=match):
+        load_demonstration(unlinked_tf_mcap, **kw)
 
 
 def test_io_bad_arguments(tmp_path):
