@@ -24,8 +24,8 @@ contacts by rigid-body dynamics in MuJoCo (CPU, headless, 1 ms steps):
   boundaries act as a spring force on the hand (§3.4.2); after a safety stop the arm only
   compensates gravity for the recovery time. Evaluated in Python every 1 ms step with
   preallocated buffers: ``J`` from ``mj_jacSite`` (every step), ``c`` = MuJoCo's
-  ``qfrc_bias``, ``N`` and the joint-space gains (null space, wheelchair and finger PDs, one
-  13 × 26 matrix) every 10 ms.
+  ``qfrc_bias``; the joint-space gains (wheelchair and finger PDs and the null-space task in
+  one 13 × 26 matrix) once per period, its null-space rows (``N``) every 10 ms.
 * **Grasp**: closing the fingers within 3 cm / 0.5 rad of an object's grasp frame activates
   an equality constraint between hand and object at their relative pose (MuJoCo's soft
   constraint, ``solref`` :data:`GRASP_SOLREF`): a weld for free objects, a connect of the EE
@@ -506,14 +506,14 @@ class MujocoSim(EdanSim):
         return int(round(self.rate / self.sct_rate))  # the 1 kHz samples of a period
 
     def _gain_matrix(
-        self, J: NDArray[np.float64], chair_goal: NDArray[np.float64], want_f: float
+        self, chair_goal: NDArray[np.float64], want_f: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The joint-space part of the control law, linear in ``x = [q, q̇]`` of the 13
-        controlled joints: ``τ = A·x + b``.
+        controlled joints: ``τ = A·x + b`` — for one period, before the null space is set
+        (:meth:`_null_space`).
 
         Rows: wheelchair PD to ``chair_goal`` (:data:`CHAIR_PD`), the arm's elbow null-space
-        task ``N(k_n(q₀ − q) − q̇)`` with ``N = I − J⁺J`` (eq. 3.5), the finger PD to
-        ``want_f``.
+        task (eq. 3.5), the finger PD to ``want_f``.
         """
         nc = self.N_CTRL
         A = np.zeros((nc, 2 * nc))
@@ -522,18 +522,22 @@ class MujocoSim(EdanSim):
         A[0:3, 0:3] = -np.diag(kc)
         A[0:3, nc : nc + 3] = -np.diag(dc)
         b[0:3] = kc * chair_goal
-        # N = I − J⁺J with J⁺ = Jᵀ(JJᵀ + λI)⁻¹ (λ = 1e-9: the pseudo-inverse away from
-        # singularities, finite at them)
-        N = np.eye(8) - J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(6), J)
-        kn = IMPEDANCE.k_null
-        A[3:11, 3:11] = -kn * N
-        A[3:11, nc + 3 : nc + 11] = -N
-        b[3:11] = kn * (N @ self._q_home)
         kf, df = FINGER_PD
         A[11:13, 11:13] = -kf * np.eye(2)
         A[11:13, nc + 11 : nc + 13] = -df * np.eye(2)
         b[11:13] = kf * want_f
         return A, b
+
+    def _null_space(self, J: NDArray[np.float64], A: NDArray[np.float64], b: NDArray[np.float64]):
+        """Set the arm rows of ``A``, ``b`` to the null-space task ``N(k_n(q₀ − q) − q̇)`` with
+        ``N = I − J⁺J``, ``J⁺ = Jᵀ(JJᵀ + λI)⁻¹`` (λ = 1e-9: the pseudo-inverse away from
+        singularities, finite at them)."""
+        nc = self.N_CTRL
+        N = np.eye(8) - J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(6), J)
+        kn = IMPEDANCE.k_null
+        A[3:11, 3:11] = -kn * N
+        A[3:11, nc + 3 : nc + 11] = -N
+        b[3:11] = kn * (N @ self._q_home)
 
     def _control(self, targets: NDArray[np.float64], dt_period: float) -> SimStatus:
         mj, m, d = self._mj, self.model, self.data
@@ -571,7 +575,7 @@ class MujocoSim(EdanSim):
         chair_goal = self.ctrl.chair.copy()
         boundaries = self.world.boundaries if len(self.world.boundaries) else None
         bforce = None
-        A = b = None
+        A, b = self._gain_matrix(chair_goal, want_f)
         mj.mj_jacSite(m, d, jp, jr, site)
         for k in range(n):
             D = targets[k]
@@ -587,8 +591,8 @@ class MujocoSim(EdanSim):
                 e[3] = 0.5 * (Me[2, 1] - Me[1, 2])
                 e[4] = 0.5 * (Me[0, 2] - Me[2, 0])
                 e[5] = 0.5 * (Me[1, 0] - Me[0, 1])
-                if A is None or k % 10 == 0:
-                    A, b = self._gain_matrix(J, chair_goal, want_f)
+                if k % 10 == 0:
+                    self._null_space(J, A, b)
                 x[:nc] = qpos_c
                 x[nc:] = qvel_c
                 tau = A @ x
