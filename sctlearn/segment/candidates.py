@@ -112,7 +112,8 @@ class Candidate:
         One of :data:`SIGNALS`.
     strength : float
         Turning angle (rad) for curvature, orientation and contact_change, force contrast (N)
-        for contact, 1 for events.
+        for contact, 1 for events, the rest's length (s) for hold / hold_end
+        (:mod:`~sctlearn.segment.holds`).
     """
 
     demo: int

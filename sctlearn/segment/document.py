@@ -75,8 +75,9 @@ class Segment:
         Position of the segment in the task (0-based).
     event : str
         Signal of the boundary that opened it: ``"start"`` for the first segment, else e.g.
-        ``"curvature"``, ``"contact_on"``, ``"contact_off"``, ``"gripper_close"``,
-        ``"gripper_open"``, ``"trigger"``.
+        ``"curvature"``, ``"orientation"``, ``"contact_on"``, ``"contact_off"``,
+        ``"contact_change"``, ``"gripper_close"``, ``"gripper_open"``, ``"trigger"``,
+        ``"hold"`` (the hand comes to rest: a hold phase) or ``"hold_end"`` (it moves again).
     ranges : list of (int, int)
         Per demonstration, sample indices ``[start, end)``.
     times : list of (float, float)
