@@ -51,8 +51,9 @@ def test_bundled_pull_door_lift(suggested):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the same tube has a fixed orientation and is straight to ~1 cm: with the model's "
-    "residual scale (needed on real tracks) Prismatic has the lowest BIC (goal not met)",
+    reason="the six approaches share one orientation (identical in every demo) along paths "
+    "within 2.6 cm of a straight line over 30 cm: Prismatic is what the recordings show "
+    "(see docs/fit.md); the demo generator would have to vary the approach (goal not met)",
 )
 def test_bundled_drawer_approach_surface_is_not_prismatic(suggested):
     assert suggested["approach"]["suggested"]["surface"] != "Prismatic"
@@ -60,8 +61,9 @@ def test_bundled_drawer_approach_surface_is_not_prismatic(suggested):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the six simulated approaches leave one home pose and spread by ~2 cm towards the "
-    "pre-grasp: a 2 cm-radius tube, which a Cylinder (BIC) describes better than a Cone",
+    reason="the recordings are not a cone: the six simulated approaches leave one home pose, "
+    "end within 1.5 cm of each other and bow apart by up to 2.6 cm in between (a spindle, "
+    "see docs/fit.md); the demo generator would have to spread the start poses",
 )
 def test_bundled_drawer_approach_volume_is_the_cone(suggested):
     assert suggested["approach"]["suggested"]["volume"] == "Cone"

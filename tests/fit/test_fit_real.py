@@ -61,9 +61,10 @@ def _sturm(datasets_dir, kind):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="BIC at the tracks' noise (0.5 mm from second differences): 4 of the 8 drawer "
-    "tracks bow 1-2 cm sideways over their 46 cm travel, so Plane or ArcCircle explain them "
-    "better than Line (goal not met)",
+    reason="the tracks deviate from a line by 1.3-3.5 mm RMS across it with lag-1 "
+    "autocorrelation 0.82-0.92 (tracking wobble, 3-7x the 0.5 mm white-noise estimate); the "
+    "BIC treats residuals as independent, and for 4 of the 8 tracks a Plane or a large "
+    "ArcCircle (sagitta 4-7 mm) explains that wobble better than Line (goal not met)",
 )
 def test_real_drawers_suggest_prismatic_or_line(datasets_dir):
     files, demos = _sturm(datasets_dir, "drawer")
