@@ -23,16 +23,13 @@ from sctlearn import se3
 from sctlearn.fit.fitting import model_cost, population_cost
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
 from sctlearn.fit.specs import FitData, get_spec
-from sctlearn.fit.synthetic import GENERATED, make_segment, parameter_errors
-
-LIMITS = {
-    "axis_deg": 1.0,
-    "position_m": 0.003,
-    "radius_m": 0.003,
-    "apex_m": 0.005,
-    "aperture_deg": 2.0,
-    "orientation_deg": 1.0,
-}
+from sctlearn.fit.synthetic import (
+    GENERATED,
+    make_case,
+    make_segment,
+    out_of_limits,
+    parameter_errors,
+)
 
 
 def drawer_segments(seed: int = 0) -> list[SegmentInput]:
@@ -231,16 +228,12 @@ def study(per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
     ``per_class`` make_segment cases per class plus ``per_class + 2`` make_approach cases
     per solid (8 → 102 cases, as tests/fit/test_fit_accuracy.py's slow test)."""
     from sctlearn.constraints import FIT_VOLUMES
-    from sctlearn.fit.synthetic import make_approach
 
     plan = [(m, "segment", 1000 + i) for m in GENERATED for i in range(per_class)]
     plan += [(m, "approach", 2000 + i) for m in FIT_VOLUMES for i in range(per_class + 2)]
     segs, truths = [], []
     for j, (m, g, sd) in enumerate(plan):
-        if g == "approach":
-            seg = make_approach(m, random_state=sd)
-        else:
-            seg = make_segment(m, random_state=sd)
+        seg = make_case(m, g, sd)
         segs.append(SegmentInput(j, seg.poses))
         truths.append(seg.truth)
     t0 = time.perf_counter()
@@ -251,12 +244,7 @@ def study(per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
     for (m, _g, _sd), truth, s in zip(plan, truths, rep.segments, strict=True):
         hits.setdefault(m, []).append(s["suggested"][truth.kind] == m)
         e = parameter_errors(truth, rep.fits[(s["index"], m)].model)
-        lim = dict(LIMITS)
-        if m == "Cylinder":
-            lim["axis_deg"] = 2.0
-        if m == "CurvedFunnel":
-            lim["radius_m"] = 0.01
-        ok.setdefault(m, []).append(all(v <= lim[k] for k, v in e.items()))
+        ok.setdefault(m, []).append(not out_of_limits(m, e))
         for k, v in e.items():
             worst.setdefault(m, {})[k] = max(worst[m].get(k, 0.0), v)
     n_ok = sum(sum(v) for v in hits.values())

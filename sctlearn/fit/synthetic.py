@@ -37,7 +37,16 @@ from sctlearn.errors import ModelError
 
 Array = NDArray[np.float64]
 
-__all__ = ["SyntheticSegment", "make_segment", "make_approach", "parameter_errors", "GENERATED"]
+__all__ = [
+    "SyntheticSegment",
+    "make_segment",
+    "make_approach",
+    "make_case",
+    "parameter_errors",
+    "out_of_limits",
+    "ACCURACY_LIMITS",
+    "GENERATED",
+]
 
 #: the models the generator can make segments for: the nine fitted ones
 GENERATED = FIT_SURFACES + FIT_VOLUMES
@@ -267,6 +276,37 @@ def _angle(a: Array, b: Array) -> float:
 def _line_offset(p_true: Array, p_fit: Array, d_fit: Array) -> float:
     v = p_true - p_fit
     return float(np.linalg.norm(v - (v @ d_fit) * d_fit))
+
+
+def make_case(model: str, generator: str, seed: int) -> SyntheticSegment:
+    """A case of the accuracy study: ``generator`` ``"segment"`` (:func:`make_segment`) or
+    ``"approach"`` (:func:`make_approach`), default settings, seeded by ``seed``."""
+    if generator == "approach":
+        return make_approach(model, random_state=seed)
+    return make_segment(model, random_state=seed)
+
+
+#: Accuracy limits of the study (errors of :func:`parameter_errors`): axis 1°, position
+#: 3 mm, radius 3 mm, cone apex 5 mm, aperture 2°, orientation 1°; the cylinder's axis 2°
+#: and the funnel's radii 1 cm (:func:`out_of_limits`).
+ACCURACY_LIMITS: dict[str, float] = {
+    "axis_deg": 1.0,
+    "position_m": 0.003,
+    "radius_m": 0.003,
+    "apex_m": 0.005,
+    "aperture_deg": 2.0,
+    "orientation_deg": 1.0,
+}
+_CLASS_LIMITS: dict[str, dict[str, float]] = {
+    "Cylinder": {"axis_deg": 2.0},
+    "CurvedFunnel": {"radius_m": 0.01},
+}
+
+
+def out_of_limits(model: str, errors: dict[str, float]) -> dict[str, float]:
+    """The errors of a fit of class ``model`` above their limit (empty: within limits)."""
+    lim = {**ACCURACY_LIMITS, **_CLASS_LIMITS.get(model, {})}
+    return {k: v for k, v in errors.items() if v > lim[k]}
 
 
 def parameter_errors(truth: ConstraintModel, fitted: ConstraintModel) -> dict[str, float]:

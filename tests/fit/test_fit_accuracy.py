@@ -17,47 +17,24 @@ import pytest
 from sctlearn.constraints import FIT_VOLUMES
 from sctlearn.fit.fitting import fit_model
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
-from sctlearn.fit.synthetic import GENERATED, make_approach, make_segment, parameter_errors
-
-LIMITS = {
-    "axis_deg": 1.0,
-    "position_m": 0.003,
-    "radius_m": 0.003,
-    "apex_m": 0.005,
-    "aperture_deg": 2.0,
-    "orientation_deg": 1.0,
-}
-
-
-def limits(model: str) -> dict[str, float]:
-    if model == "Cylinder":
-        return {**LIMITS, "axis_deg": 2.0}
-    if model == "CurvedFunnel":
-        return {**LIMITS, "radius_m": 0.01}
-    return LIMITS
-
-
-def case(model: str, generator: str, seed: int):
-    if generator == "approach":
-        return make_approach(model, random_state=seed)
-    return make_segment(model, random_state=seed)
-
-
-def within(model: str, errors: dict[str, float]) -> dict[str, float]:
-    lim = limits(model)
-    return {k: v for k, v in errors.items() if v > lim[k]}
-
+from sctlearn.fit.synthetic import (
+    GENERATED,
+    make_case,
+    make_segment,
+    out_of_limits,
+    parameter_errors,
+)
 
 CASES = [(m, "segment") for m in GENERATED] + [(m, "approach") for m in FIT_VOLUMES]
 
 
 @pytest.mark.parametrize(("model", "generator"), CASES)
 def test_default_fit_recovers_generator(model, generator):
-    seg = case(model, generator, 0)
+    seg = make_case(model, generator, 0)
     # default settings but M = 5 (the slow study runs M = 20)
     fit = fit_model(model, seg.poses, restarts=5, random_state=0)
     errors = parameter_errors(seg.truth, fit.model)
-    assert not within(model, errors), f"{model}/{generator}: {errors}"
+    assert not out_of_limits(model, errors), f"{model}/{generator}: {errors}"
 
 
 def test_noise_free_fit_is_exact():
@@ -107,14 +84,14 @@ def test_accuracy_study_at_default_settings():
     plan += [(m, "approach", 2000 + i) for m in FIT_VOLUMES for i in range(10)]
     segs, truths, bad = [], [], []
     for j, (m, g, sd) in enumerate(plan):
-        seg = case(m, g, sd)
+        seg = make_case(m, g, sd)
         segs.append(SegmentInput(j, seg.poses))
         truths.append(seg.truth)
     rep = fit_segments(segs, seed=7, jobs=2)
     per: dict[str, list[tuple[bool, bool]]] = {}
     for (m, g, sd), truth, s in zip(plan, truths, rep.segments, strict=True):
         ok_s = s["suggested"][truth.kind] == m
-        err = within(m, parameter_errors(truth, rep.fits[(s["index"], m)].model))
+        err = out_of_limits(m, parameter_errors(truth, rep.fits[(s["index"], m)].model))
         per.setdefault(m, []).append((ok_s, not err))
         if not (ok_s and not err):
             bad.append((m, g, sd, s["suggested"][truth.kind], err))
