@@ -271,6 +271,11 @@ class _SegStats:
             return None
         return bool(np.median(np.concatenate(g)) < 0.5 * self.gripper_open)
 
+    def touches(self) -> bool:
+        """The hand is on the object in this segment: a contact or a grasp opened it, or the
+        hand holds the object throughout (it moves with the object, wherever that is)."""
+        return self.event in _EVENTS_CONTACT or bool(self.gripper_closed())
+
     def force_p95(self) -> float | None:
         w = [x for x in self.wrench if x is not None and len(x)]
         if not w:
@@ -312,10 +317,11 @@ def _force_change(cur: _SegStats, nxt: _SegStats, n_avg: int = 15) -> NDArray[np
 
 def _default_model(st: _SegStats, row: dict[str, Any]) -> str | None:
     """The fit's suggested *surface* for a segment in contact with the object (opened by a
-    contact or a grasp: the motion follows the object), its suggested *volume* for a segment
-    in free space (the approach of §6.4.1, the retreat after letting go: room to steer)."""
+    contact or a grasp, or holding it: the motion follows the object), its suggested *volume*
+    for a segment in free space (the approach of §6.4.1, the retreat after letting go: room
+    to steer)."""
     sug = row.get("suggested") or {}
-    first, second = ("surface", "volume") if st.event in _EVENTS_CONTACT else ("volume", "surface")
+    first, second = ("surface", "volume") if st.touches() else ("volume", "surface")
     return sug.get(first) or sug.get(second)
 
 
@@ -355,6 +361,12 @@ def _widen_volume(
     d = _unit(kw["direction"])
     L = float(kw["length"])
     h = None if entry is None else float((np.asarray(entry) - np.asarray(kw[base])) @ d)
+    mirrored = h is not None and model != "Cylinder" and h > L / 2
+    if mirrored:  # it widens towards the entry: mirror it so that it narrows onto it
+        kw[base] = (np.asarray(kw[base]) + L * d).tolist()
+        d = -d
+        kw["direction"] = d.tolist()
+        h = L - h
     if h is not None and model == "Cylinder" and h > L / 2:  # the entry is at the far end
         kw["length"], h = max(h, 1e-3) + m, None
     elif h is not None and h < L:  # narrow end onto the entry
@@ -375,9 +387,10 @@ def _widen_volume(
         if r in kw:
             kw[r] = float(kw[r]) + m
     if h is not None:
+        flip = f"mirrored (the fitted {model} widened towards the entry); " if mirrored else ""
         return (
-            f"margin: the narrow end of the fitted {model} moved {h:+.3f} m along its axis onto "
-            f"the next segment's mean first pose, radius + {m} m (perception error)"
+            f"margin: {flip}the narrow end of the fitted {model} moved {h:+.3f} m along its axis "
+            f"onto the next segment's mean first pose, radius + {m} m (perception error)"
         )
     grown = "the apex moved back" if model == "Cone" else "the radius grown"
     return (
@@ -423,16 +436,19 @@ def _anchor_at_contact(st: _SegStats, kw: dict[str, Any]) -> str:
     """Re-anchor a fitted Line / Prismatic at ``EE.START_OF_STATE``: the line keeps its fitted
     direction (and orientation) in the object frame but passes through the hand where the
     state starts — the contact tells where the object is. The range is shifted so that the
-    demos' mean first pose of the segment maps onto the start."""
+    demos' mean first pose of the segment maps onto the start; a Prismatic keeps the hand's
+    orientation at the start (the object may have turned since the demos)."""
     d = _unit(kw["direction"])
     first = np.mean([P[0, :3, 3] for P in st.poses if len(P)], axis=0)
     t0 = float((first - np.asarray(kw["point"])) @ d)
     lo, hi = kw["range"]
     kw["point"] = {"origin_frame": "EE.START_OF_STATE", "axis": "position"}
     kw["range"] = [lo - t0, hi - t0]
+    if "orientation" in kw:  # a Prismatic: the orientation the hand took hold with
+        kw["orientation"] = {"origin_frame": "EE.START_OF_STATE"}
     return (
-        f"anchor: the line passes through the hand at the state's start (the {st.event} that "
-        f"opened the segment locates the object); the demos started {t0:.3f} m along it"
+        "anchor: the line passes through the hand at the state's start (the hand on the object "
+        f"locates it, {st.event} opened the segment); the demos started {t0:.3f} m along it"
     )
 
 
@@ -451,7 +467,7 @@ def _anchor_hinge_at_contact(st: _SegStats, kw: dict[str, Any]) -> str:
     }
     return (
         f"anchor: the axis {np.linalg.norm(off[:2]):.3f} m from the hand at the state's start "
-        f"(the {st.event} that opened the segment locates the object), as in the demos"
+        f"(the hand on the object locates it, {st.event} opened the segment), as in the demos"
     )
 
 
@@ -477,9 +493,9 @@ def _constraint(
             f"range: demonstrated extent {hi - lo:.3f} m, {m:.3f} m margin at both ends "
             f"({100 * RANGE_MARGIN:.0f} %, >= {PERCEPTION_MARGIN} m: perception error)"
         )
-        if st.event in _EVENTS_CONTACT:
+        if st.touches():
             notes.append(_anchor_at_contact(st, kwargs))
-    elif model == "AxialRotation" and st.event in _EVENTS_CONTACT:
+    elif model == "AxialRotation" and st.touches():
         notes.append(_anchor_hinge_at_contact(st, kwargs))
     elif "volume" in fit:
         note = _widen_volume(model, kwargs, PERCEPTION_MARGIN, entry)
@@ -551,6 +567,12 @@ def _orientation_fix(st: _SegStats) -> tuple[dict[str, Any], str] | None:
     spread = float(np.max(se3.relative_angle(R, M[None])))
     if spread > MAX_ORIENTATION_SPREAD:
         return None
+    if st.touches():  # the hand keeps the orientation it took hold with (the object may turn)
+        return (
+            {"mapping": ["x", "x", "x", 0, 0, 0], "reference": "EE.START_OF_STATE"},
+            f"orientation: held as at the state's start (the hand is on the object; the demos "
+            f"turned it by at most {math.degrees(spread):.1f} deg)",
+        )
     rpy = se3.euler_xyz_from_matrices(M)
     return (
         {"mapping": ["x", "x", "x", *[float(a) for a in rpy]], "reference": "target"},
@@ -838,7 +860,7 @@ def build_skill(
                 nxt_st = stats[k] if k < n else None
                 entry = (
                     None
-                    if nxt_st is None or nxt_st.event in _EVENTS_CONTACT
+                    if nxt_st is None or nxt_st.touches()
                     else np.mean([P[0, :3, 3] for P in nxt_st.poses if len(P)], axis=0)
                 )
                 acs, cnotes = _constraint(st, k, row, model, entry, cls.frames)
