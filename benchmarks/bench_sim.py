@@ -14,7 +14,8 @@ Usage::
     .venv/bin/python benchmarks/bench_sim.py --rtf      # only the real-time factor
     .venv/bin/python benchmarks/bench_sim.py --trials 10 --json /tmp/bench_sim.json
     .venv/bin/python benchmarks/bench_sim.py --no-rtf --sweep   # comparison + notice sweep
-    .venv/bin/python benchmarks/bench_sim.py --battery --trials 10  # every library skill
+    .venv/bin/python benchmarks/bench_sim.py --battery --trials 30  # every library skill
+    python benchmarks/bench_sim.py --battery --trials 8 --physics mujoco --users spacemouse
 
 3. ``--sweep``: direct-control open_drawer with the user noticing a lateral strain at
    10 N, 20 N (default), 30 N or never (``DirectUser.notice_force``), the sensitivity of the
@@ -160,16 +161,24 @@ def backends(trials: int = 5, seed: int = 100) -> list[dict]:
     return rows
 
 
-def battery(trials: int, seed: int = 100, max_time: float = 90.0) -> list[dict]:
+def battery(
+    trials: int,
+    seed: int = 100,
+    max_time: float = 120.0,
+    physics: str = "kinematic",
+    users: tuple[str, ...] = ("spacemouse", "emg"),
+) -> list[dict]:
     """Every library skill with the spacemouse and EMG users: success, median / IQR of the
     time of successful trials, failure reasons counted."""
     from collections import Counter
 
     rows = []
     for skill in LIBRARY_SKILLS:
-        for user in ("spacemouse", "emg"):
-            t0 = time.perf_counter()
-            rep = run_trials(skill, "kitchen", user, trials, seed=seed, max_time=max_time)
+        for user in users:
+            t0, c0 = time.perf_counter(), time.process_time()
+            rep = run_trials(
+                skill, "kitchen", user, trials, seed=seed, max_time=max_time, physics=physics
+            )
             ok = np.array([t.time_s for t in rep.trials if t.success])
             q1, med, q3 = np.percentile(ok, [25, 50, 75]) if ok.size else (None,) * 3
             rows.append(
@@ -187,6 +196,9 @@ def battery(trials: int, seed: int = 100, max_time: float = 90.0) -> list[dict]:
                     "target_corrections": int(
                         sum(t.outcome.get("target_corrections", 0) for t in rep.trials)
                     ),
+                    "physics": physics,
+                    "verdicts": [bool(t.success) for t in rep.trials],
+                    "cpu_s": time.process_time() - c0,
                     "wall_s": time.perf_counter() - t0,
                 }
             )
@@ -233,6 +245,8 @@ def main() -> None:
     ap.add_argument("--sweep", action="store_true", help="also the direct notice-force sweep")
     ap.add_argument("--battery", action="store_true", help="only the library-skill battery")
     ap.add_argument("--mujoco", action="store_true", help="only: MuJoCo RTF + both backends")
+    ap.add_argument("--physics", default="kinematic", help="backend of --battery")
+    ap.add_argument("--users", default="spacemouse,emg", help="user models of --battery")
     ap.add_argument("--json", default=None, help="write all figures to this file")
     args = ap.parse_args()
     out: dict = {"rtf": []}
@@ -245,7 +259,9 @@ def main() -> None:
                 json.dump(out, fh, indent=2)
         return
     if args.battery:
-        out["battery"] = battery(args.trials)
+        out["battery"] = battery(
+            args.trials, physics=args.physics, users=tuple(args.users.split(","))
+        )
         if args.json:
             with open(args.json, "w") as fh:
                 json.dump(out, fh, indent=2)
