@@ -392,9 +392,19 @@ def _task_section(t: Any, data: dict[str, Any], out_root: Path) -> str:
             f"std threshold {km['std_threshold']:g}; mean path {km['path_length']:.3f} m in "
             f"<code>{_e(km['frame'])}</code>. Samples inside the cylinder per demonstration: "
             f"{_e(inside)}. Files: <a href='{_e(f['kmp'])}'>{_e(Path(f['kmp']).name)}</a> · "
-            f"<a href='{_e(f['kmp_mesh'])}'>{_e(Path(f['kmp_mesh']).name)}</a>. The learned "
-            "skill uses the parametric fit of this segment: <code>sctlearn build</code> does "
-            "not take a KMP model in this version.</p>"
+            f"<a href='{_e(f['kmp_mesh'])}'>{_e(Path(f['kmp_mesh']).name)}</a> (mesh). "
+            + (
+                f"The learned skill's state <code>{_e(km['learned_state'])}</code> is "
+                "constrained by this cylinder (a <code>kmp:</code> active constraint, "
+                "§7.3.1; <code>sctlearn build --select "
+                f"{seg + 1}=KMP</code>).</p>"
+                if km.get("learned_state")
+                else "No learned skill uses it.</p>"
+            )
+        )
+        parts.append(
+            f"<img src='{_e(f['kmp_plot'])}' alt='KMP of segment {seg} of {_e(t.task)}' "
+            "class='fig' loading='lazy'>"
         )
 
     parts.append("<h3>Ranking against the library (§6.3.4, as Table 6.2)</h3>")

@@ -8,12 +8,22 @@ learned skill is not available in this version (no placeholder numbers).
 
 The whole report is written into a temporary folder beside ``out`` and swapped in only when it
 is complete, so an error or Ctrl-C leaves the previous report (or nothing) in place.
+
+The work is scheduled across tasks on ``jobs`` worker processes: ingest and segment run in
+this process, task after task; each task's fit (with KMP, build and validation), its ranking
+and each batch of simulated trials is one unit of work. Free workers take the next unit by
+priority — fits first (the learned skill's trials wait for them), then the learned skill's
+trials, then rankings and the library and direct-control trials, which nothing waits for — so
+the fit of one task runs while the trials of another do, and no core idles while work is left.
+Every unit carries its own seeds: the results do not depend on ``jobs`` or the order.
 """
 
 from __future__ import annotations
 
 import contextlib
+import heapq
 import importlib.util
+import itertools
 import logging
 import os
 import shutil
@@ -22,7 +32,8 @@ import tempfile
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass, field
+from concurrent import futures
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +56,10 @@ NOT_AVAILABLE = "learned skill: not available in this version (building a skill)
 class StageEvent:
     """Progress of :func:`run_demo`: a stage of a task started (``seconds is None``) or ended.
 
+    The ``progress`` callback receives one when a stage starts and one when it ends; stages
+    of different tasks interleave (see the module docstring), the stages of one task come in
+    their order.
+
     Attributes
     ----------
     task : str
@@ -52,15 +67,18 @@ class StageEvent:
         ``ingest``, ``segment``, ``fit``, ``rank``, ``build``, ``validate``, ``trials``,
         ``report``.
     seconds : float or None
-        Wall time of the finished stage.
+        Wall time of the finished stage (stages of different tasks overlap).
     detail : str
         One-line result (``5 segments``, ``suggested Cone/Cylinder, …``).
+    cpu_seconds : float or None
+        CPU time of the finished stage, in the process(es) that ran it.
     """
 
     task: str
     stage: str
     seconds: float | None = None
     detail: str = ""
+    cpu_seconds: float | None = None
 
 
 @dataclass
@@ -92,7 +110,9 @@ class TaskSummary:
         Per role (``learned``, ``library``): median spacemouse time in shared control over the
         median direct-control time, or None without a baseline.
     stage_seconds : dict
-        Wall time of each stage.
+        Wall time of each stage (the trials: from the first batch started to the last done).
+    stage_cpu_seconds : dict
+        CPU time of each stage (the trials: summed over the batches).
     files : dict
         Report files of the task, relative to the report folder.
     """
@@ -109,6 +129,7 @@ class TaskSummary:
     trials: dict[str, Any] = field(default_factory=dict)
     shared_direct_ratio: dict[str, float | None] = field(default_factory=dict)
     stage_seconds: dict[str, float] = field(default_factory=dict)
+    stage_cpu_seconds: dict[str, float] = field(default_factory=dict)
     files: dict[str, str] = field(default_factory=dict)
 
 
@@ -218,19 +239,185 @@ def _top_states(rank_doc: dict[str, Any]) -> list[dict[str, Any]]:
     return list(out.values())
 
 
-# --------------------------------------------------------------------------- trials
+# --------------------------------------------------------------------------- work units
+
+#: Priority classes of the work units (lower runs first): what unlocks more work goes first —
+#: the fit of a task (its learned skill's trials wait for it), then those trials, then the
+#: ranking and the library / direct-control trials, which nothing waits for.
+PRIORITY = {"fit": 0, "learned": 1, "trace": 1, "rank": 2, "library": 3, "direct": 3}
 
 
-def _run_jobs(jobs: list[TrialJob], n_jobs: int) -> list[dict[str, Any]]:
-    if n_jobs <= 1 or len(jobs) <= 1:
-        return [stages.run_trial_job(j) for j in jobs]
-    from joblib import Parallel, delayed
+def _timed(fn: Callable[..., Any], *args: Any) -> tuple[Any, float, float]:
+    """``fn(*args)`` with its wall and CPU seconds (of the process that ran it)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = fn(*args)
+    return res, time.perf_counter() - t0, time.process_time() - c0
 
-    return list(
-        Parallel(n_jobs=min(n_jobs, len(jobs)), backend="loky")(
-            delayed(stages.run_trial_job)(j) for j in jobs
-        )
+
+class _Scheduler:
+    """Work units on ``jobs`` worker processes (loky, reused across calls), in priority order.
+
+    At most ``jobs`` units are in flight, so the priority queue decides what a freed worker
+    runs next; a unit's ``done`` callback (run here, in the calling process) may add units.
+    With ``jobs == 1`` the units run in this process, in the same order.
+    """
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = jobs
+        self._heap: list[tuple[Any, ...]] = []
+        self._seq = itertools.count()
+        self._running: dict[Any, Callable[[Any], None]] = {}
+        self._ex: Any = None
+        if jobs > 1:  # before any work, so that abort() always finds the workers to stop
+            from joblib.externals.loky import get_reusable_executor
+
+            self._ex = get_reusable_executor(max_workers=jobs)
+
+    def add(
+        self,
+        priority: tuple[int, int],
+        fn: Callable[..., Any],
+        args: tuple[Any, ...],
+        done: Callable[[tuple[Any, float, float]], None],
+        started: Callable[[], None] | None = None,
+    ) -> None:
+        heapq.heappush(self._heap, (priority, next(self._seq), fn, args, done, started))
+
+    def _pop(self) -> tuple[Callable[..., Any], tuple[Any, ...], Callable[[Any], None]]:
+        _, _, fn, args, done, started = heapq.heappop(self._heap)
+        if started is not None:
+            started()
+        return fn, args, done
+
+    def pump(self, block: bool = False) -> None:
+        """Start queued units on free workers and handle the finished ones; with ``block``,
+        until every unit (including those added meanwhile) is done."""
+        if self.jobs == 1:
+            while block and self._heap:
+                fn, args, done = self._pop()
+                done(_timed(fn, *args))
+            return
+        while True:
+            while self._heap and len(self._running) < self.jobs:
+                fn, args, done = self._pop()
+                self._running[self._ex.submit(_timed, fn, *args)] = done
+            if not self._running:
+                return
+            finished, _ = futures.wait(
+                self._running, timeout=None if block else 0, return_when=futures.FIRST_COMPLETED
+            )
+            if not finished:
+                return
+            for fut in finished:
+                self._running.pop(fut)(fut.result())
+
+    def abort(self) -> None:
+        """Drop the queue and stop the workers (error or Ctrl-C)."""
+        self._heap.clear()
+        for fut in self._running:
+            fut.cancel()
+        self._running.clear()
+        if self._ex is not None:
+            self._ex.shutdown(wait=False, kill_workers=True)
+            self._ex = None
+
+
+def _learn_unit(
+    task: DemoTask,
+    doc: Any,
+    tmp: Path,
+    restarts: int | None,
+    seed: int,
+    build: bool,
+) -> dict[str, Any]:
+    """The fit stage of a task and what follows from it (KMP, build, validate), in one worker:
+    ``tmp/<task>/fits.json`` with its plot and meshes, the KMP model of
+    :attr:`DemoTask.kmp_segment`, the learned skill file. Returns the summary fields, the fit
+    document, the learned skill and per stage ``(name, wall s, CPU s, detail)``."""
+    from sctlearn.fit.kmp_volume import write_fits
+    from sctlearn.viz.fit import export_meshes, plot_fits
+
+    tdir = tmp / task.name
+    out: dict[str, Any] = {"stages": [], "files": {}, "kmp": None, "skill": None}
+
+    def clock() -> Callable[[str, str], None]:
+        t0, c0 = time.perf_counter(), time.process_time()
+
+        def stop(name: str, detail: str) -> None:
+            out["stages"].append((name, time.perf_counter() - t0, time.process_time() - c0, detail))
+
+        return stop
+
+    stop = clock()
+    k = task.kmp_segment if _has("sctlearn.kmp.pipeline") else None
+    report, segs = stages.fit(doc, jobs=1, restarts=restarts, seed=seed, kmp=k is not None)
+    write_fits(report, tdir / "fits.json")
+    plot_fits(report, segs, tdir / "fits.png")
+    export_meshes(report, segs, tdir / "constraints.glb")
+    out["models"] = [{"segment": s["index"], **s["suggested"]} for s in report.document["segments"]]
+    out["fits"] = report.document
+    out["files"].update(
+        fits=f"{task.name}/fits.json",
+        fits_plot=f"{task.name}/fits.png",
+        meshes=f"{task.name}/constraints.glb",
     )
+    stop(
+        "fit",
+        "suggested "
+        + ", ".join(f"{m['surface'] or '—'}/{m['volume'] or '—'}" for m in out["models"]),
+    )
+
+    if k is not None:
+        stop = clock()
+        mesh, plot = f"segment{k}_kmp.glb", f"segment{k}_kmp.png"
+        out["kmp"] = stages.kmp(doc, report, k, tdir / mesh, tdir / plot)
+        out["files"].update(
+            kmp=f"{task.name}/{out['kmp']['meta']['file']}",
+            kmp_mesh=f"{task.name}/{mesh}",
+            kmp_plot=f"{task.name}/{plot}",
+        )
+        inside = out["kmp"]["meta"]["inside_fraction"]
+        stop(
+            "kmp",
+            f"segment {k}: generalized cylinder, {min(inside):.0%}–{max(inside):.0%} of "
+            "each demo inside",
+        )
+
+    out["learned"] = {"available": False, "skill": None, "reason": NOT_AVAILABLE}
+    learned = None
+    if build:
+        stop = clock()
+        built = stages.build(doc, report.document, task, fits_dir=tdir)
+        rel = f"{task.name}/{task.name}.learned.yaml"
+        built.write(tmp / rel)
+        learned = str(tmp / rel)
+        out["learned"] = {"available": True, "skill": rel, "reason": ""}
+        out["files"]["learned_yaml"] = rel
+        out["skill"] = built.skill
+        if out["kmp"] is not None:
+            out["kmp"]["learned_state"] = built.states[k] if built.files else None
+        stop("build", f"{built.skill.name}: states {', '.join(built.states)}")
+
+    stop = clock()
+    out["validation"] = {"library": stages.validate(task.library_skill)}
+    if learned is not None:
+        out["validation"]["learned"] = stages.validate(learned)
+    stop(
+        "validate",
+        "; ".join(
+            f"{role} {v['skill']}: {len(v['errors'])} errors, {len(v['warnings'])} warnings"
+            for role, v in out["validation"].items()
+        ),
+    )
+    return out
+
+
+def _rank_unit(doc: Any, seed: int, displacements: int | None) -> dict[str, Any]:
+    """The rank stage of a task in one worker (``sctlearn rank --json``'s document)."""
+    return stages.rank(doc, jobs=1, seed=seed, max_displacements=displacements)
+
+
+# --------------------------------------------------------------------------- trials
 
 
 def _trial_summary(doc: dict[str, Any]) -> dict[str, Any]:
@@ -255,155 +442,188 @@ def _ratio(trials: dict[str, Any], role: str) -> float | None:
 # --------------------------------------------------------------------------- one task
 
 
-def _run_task(
-    task: DemoTask,
-    tmp: Path,
-    out: Path,
-    *,
-    trials: int,
-    jobs: int,
-    seed: int,
-    restarts: int | None,
-    rank_displacements: int | None,
-    root: Path | None,
-    emit: Callable[[StageEvent], None],
-) -> tuple[TaskSummary, dict[str, Any]]:
-    """Run every stage of ``task`` into ``tmp/<task>``; the summary and the data the page
-    needs (segment document, fit document, trial documents, skill files)."""
-    from sctlearn.fit.pipeline import FitReport
-    from sctlearn.segment.document import write_segments
+class _TaskRun:
+    """The stages of one task: ingest and segment here, then the fit, rank and trial units
+    on the scheduler; the summary and the data the page needs fill in as units finish."""
 
-    tdir = tmp / task.name
-    tdir.mkdir()
-    summ = TaskSummary(task=task.name)
-    data: dict[str, Any] = {"task": task}
+    def __init__(
+        self,
+        index: int,
+        task: DemoTask,
+        tmp: Path,
+        out: Path,
+        opts: dict[str, Any],
+        emit: Callable[[StageEvent], None],
+    ) -> None:
+        self.index, self.task, self.tmp, self.out, self.opts, self.emit = (
+            index,
+            task,
+            tmp,
+            out,
+            opts,
+            emit,
+        )
+        self.summ = TaskSummary(task=task.name)
+        self.data: dict[str, Any] = {"task": task}
+        self.tdir = tmp / task.name
+        self._trial_docs: list[dict[str, Any]] = []
+        self._trials_left = 0
+        self._trials_t0: float | None = None
+        self._trials_cpu = 0.0
+
+    def _ended(self, name: str, wall: float, cpu: float | None, detail: str) -> None:
+        self.summ.stage_seconds[name] = round(wall, 3)
+        if cpu is not None:
+            self.summ.stage_cpu_seconds[name] = round(cpu, 3)
+        self.emit(StageEvent(self.task.name, name, wall, detail, cpu))
 
     @contextlib.contextmanager
-    def stage(name: str) -> Iterator[dict[str, str]]:
-        emit(StageEvent(task.name, name))
-        t0 = time.perf_counter()
+    def _stage(self, name: str) -> Iterator[dict[str, str]]:
+        self.emit(StageEvent(self.task.name, name))
+        t0, c0 = time.perf_counter(), time.process_time()
         info = {"detail": ""}
         yield info
-        dt = time.perf_counter() - t0
-        summ.stage_seconds[name] = round(dt, 3)
-        emit(StageEvent(task.name, name, dt, info["detail"]))
+        self._ended(name, time.perf_counter() - t0, time.process_time() - c0, info["detail"])
 
-    with stage("ingest") as info:
-        demos, records = stages.ingest(task, root)
-        summ.n_demos = len(demos)
-        info["detail"] = f"{len(demos)} demos, object {task.object}"
-
-    with stage("segment") as info:
-        doc = stages.segment(demos, records)
-        summ.segments = doc.n_segments
-        summ.events = [s.event for s in doc.segments]
-        write_segments(doc.relocated(out / task.name), tdir / "segments.json")
+    def start(self, sched: _Scheduler) -> None:
+        """Ingest and segment (here), then queue the fit, rank and library trial units."""
+        from sctlearn.segment.document import write_segments
         from sctlearn.viz.segment import plot_segments
 
-        plot_segments(doc, tdir / "segments.png")
-        summ.files.update(
-            segments=f"{task.name}/segments.json", segments_plot=f"{task.name}/segments.png"
-        )
-        info["detail"] = f"{doc.n_segments} segments ({', '.join(summ.events)})"
-    data["segments"] = doc
-
-    with stage("fit") as info:
-        report, segs = stages.fit(doc, jobs=jobs, restarts=restarts, seed=seed)
-        assert isinstance(report, FitReport)
-        write_json(tdir / "fits.json", report.document)
-        from sctlearn.viz.fit import export_meshes, plot_fits
-
-        plot_fits(report, segs, tdir / "fits.png")
-        export_meshes(report, segs, tdir / "constraints.glb")
-        summ.models = [
-            {"segment": s["index"], **s["suggested"]} for s in report.document["segments"]
-        ]
-        summ.files.update(
-            fits=f"{task.name}/fits.json",
-            fits_plot=f"{task.name}/fits.png",
-            meshes=f"{task.name}/constraints.glb",
-        )
-        info["detail"] = "suggested " + ", ".join(
-            f"{m['surface'] or '—'}/{m['volume'] or '—'}" for m in summ.models
-        )
-    data["fits"] = report.document
-
-    if task.kmp_segment is not None and _has("sctlearn.kmp.pipeline"):
-        with stage("kmp") as info:
-            k = task.kmp_segment
-            summ.kmp = stages.kmp(
-                doc, k, tdir / f"segment{k}.kmp.npz", tdir / f"segment{k}_kmp.glb", seed=seed
-            )
+        task, summ = self.task, self.summ
+        self.tdir.mkdir()
+        with self._stage("ingest") as info:
+            demos, records = stages.ingest(task, self.opts["root"])
+            summ.n_demos = len(demos)
+            info["detail"] = f"{len(demos)} demos, object {task.object}"
+        with self._stage("segment") as info:
+            doc = stages.segment(demos, records)
+            summ.segments = doc.n_segments
+            summ.events = [s.event for s in doc.segments]
+            write_segments(doc.relocated(self.out / task.name), self.tdir / "segments.json")
+            plot_segments(doc, self.tdir / "segments.png")
             summ.files.update(
-                kmp=f"{task.name}/segment{k}.kmp.npz", kmp_mesh=f"{task.name}/segment{k}_kmp.glb"
+                segments=f"{task.name}/segments.json", segments_plot=f"{task.name}/segments.png"
             )
-            inside = summ.kmp["meta"]["inside_fraction"]
-            info["detail"] = (
-                f"segment {k}: generalized cylinder, {min(inside):.0%}–{max(inside):.0%} of "
-                "each demo inside"
-            )
+            info["detail"] = f"{doc.n_segments} segments ({', '.join(summ.events)})"
+        self.data["segments"] = doc
+        self._library_files()
 
-    if transfer_available()["rank"]:
-        with stage("rank") as info:
-            rank_doc = stages.rank(doc, jobs=jobs, seed=seed, max_displacements=rank_displacements)
-            write_json(tdir / "rank.json", rank_doc)
-            summ.files["rank"] = f"{task.name}/rank.json"
-            summ.top_transferred = _top_states(rank_doc)
-            info["detail"] = f"{len(rank_doc['states'])} library states; best " + ", ".join(
-                f"{b['segment']}: {b['state']}" for b in summ.top_transferred
-            )
-        data["rank"] = rank_doc
-
-    learned: str | None = None
-    summ.learned = {"available": False, "skill": None, "reason": NOT_AVAILABLE}
-    if transfer_available()["build"]:
-        with stage("build") as info:
-            built = stages.build(doc, report.document, task)
-            rel = f"{task.name}/{task.name}.learned.yaml"
-            built.write(tmp / rel)
-            learned = str(tmp / rel)
-            summ.learned = {"available": True, "skill": rel, "reason": ""}
-            summ.files["learned_yaml"] = rel
-            info["detail"] = f"{built.skill.name}: states {', '.join(built.states)}"
-        data["skills_learned"] = built.skill
-
-    with stage("validate") as info:
-        summ.validation["library"] = stages.validate(task.library_skill)
-        if learned is not None:
-            summ.validation["learned"] = stages.validate(learned)
-        info["detail"] = "; ".join(
-            f"{role} {v['skill']}: {len(v['errors'])} errors, {len(v['warnings'])} warnings"
-            for role, v in summ.validation.items()
+        avail = transfer_available()
+        o = self.opts
+        sched.add(
+            (PRIORITY["fit"], self.index),
+            _learn_unit,
+            (task, doc, self.tmp, o["restarts"], o["seed"], avail["build"]),
+            self._learned,
+            lambda: self.emit(StageEvent(task.name, "fit")),
         )
-    from sctlearn.demo.report import skill_yaml
-    from sctlearn.sct import load_skill
+        if avail["rank"]:
+            sched.add(
+                (PRIORITY["rank"], self.index),
+                _rank_unit,
+                (doc, o["seed"], o["rank_displacements"]),
+                self._ranked,
+                lambda: self.emit(StageEvent(task.name, "rank")),
+            )
+        self._sched = sched
+        # the library and direct-control trials need nothing learned: queue them now
+        trace = None if avail["build"] else str(self.tdir / "trace.mcap")
+        self._queue_trials(stages.trial_jobs(self.task, o["trials"], o["seed"], None, trace))
+        if avail["build"]:
+            self._trials_left += 3  # learned spacemouse, EMG and the trace, once built
 
-    lib = load_skill(task.library_skill)
-    data["skills"] = {"library": lib}
-    if "skills_learned" in data:
-        data["skills"]["learned"] = data.pop("skills_learned")
-    lib_yaml = f"{task.name}/{lib.name}.library.yaml"
-    write_text(tmp / lib_yaml, skill_yaml(lib))
-    summ.files["library_yaml"] = lib_yaml
+    def _library_files(self) -> None:
+        from sctlearn.demo.report import skill_yaml
+        from sctlearn.sct import load_skill
 
-    with stage("trials") as info:
-        trace = tdir / "trace.mcap"
-        job_list = stages.trial_jobs(task, trials, seed, learned, str(trace))
-        docs = _run_jobs(job_list, jobs)
+        lib = load_skill(self.task.library_skill)
+        self.data["skills"] = {"library": lib}
+        rel = f"{self.task.name}/{lib.name}.library.yaml"
+        write_text(self.tmp / rel, skill_yaml(lib))
+        self.summ.files["library_yaml"] = rel
+
+    def _queue_trials(self, jobs: list[TrialJob]) -> None:
+        for job in jobs:
+            job = replace(job, max_time=self.opts["max_trial_s"])
+            self._trials_left += 1
+            self._sched.add(
+                (PRIORITY["trace" if job.record else job.role], self.index),
+                stages.run_trial_job,
+                (job,),
+                self._trial_done,
+                self._trial_started,
+            )
+
+    def _learned(self, res: tuple[dict[str, Any], float, float]) -> None:
+        out = res[0]
+        summ = self.summ
+        summ.models, summ.kmp, summ.learned = out["models"], out["kmp"], out["learned"]
+        summ.validation = out["validation"]
+        summ.files.update(out["files"])
+        self.data["fits"] = out["fits"]
+        if out["skill"] is not None:
+            self.data["skills"]["learned"] = out["skill"]
+        for i, (name, wall, cpu, detail) in enumerate(out["stages"]):
+            if i:
+                self.emit(StageEvent(self.task.name, name))
+            self._ended(name, wall, cpu, detail)
+        learned = out["learned"]["skill"]
+        if learned is not None:
+            self._trials_left -= 3
+            path = str(self.tmp / learned)
+            jobs = stages.trial_jobs(self.task, self.opts["trials"], self.opts["seed"], path, None)
+            jobs = [j for j in jobs if j.role == "learned"]
+            jobs.append(replace(jobs[0], trials=1, record=str(self.tdir / "trace.mcap")))
+            self._queue_trials(jobs)
+
+    def _ranked(self, res: tuple[dict[str, Any], float, float]) -> None:
+        rank_doc, wall, cpu = res
+        write_json(self.tdir / "rank.json", rank_doc)
+        self.summ.files["rank"] = f"{self.task.name}/rank.json"
+        self.summ.top_transferred = _top_states(rank_doc)
+        self.data["rank"] = rank_doc
+        self._ended(
+            "rank",
+            wall,
+            cpu,
+            f"{len(rank_doc['states'])} library states; best "
+            + ", ".join(f"{b['segment']}: {b['state']}" for b in self.summ.top_transferred),
+        )
+
+    def _trial_started(self) -> None:
+        if self._trials_t0 is None:
+            self._trials_t0 = time.perf_counter()
+            self.emit(StageEvent(self.task.name, "trials"))
+
+    def _trial_done(self, res: tuple[dict[str, Any], float, float]) -> None:
+        self._trial_docs.append(res[0])
+        self._trials_cpu += res[2]
+        self._trials_left -= 1
+        if self._trials_left == 0:
+            self._trials_finished()
+
+    def _trials_finished(self) -> None:
+        summ, name = self.summ, self.task.name
+        order = {k: i for i, k in enumerate(("learned", "library", "direct"))}
+        docs = sorted(self._trial_docs, key=lambda d: (order[d["role"]], d["user"]))
         runs = {d["key"]: d for d in docs if d["key"] != "trace"}
-        write_json(tdir / "trials.json", {"task": task.name, "runs": list(runs.values())})
+        write_json(self.tdir / "trials.json", {"task": name, "runs": list(runs.values())})
         summ.trials = {k: _trial_summary(d) for k, d in runs.items()}
         summ.shared_direct_ratio = {
             role: _ratio(summ.trials, role) for role in ("learned", "library")
         }
         tr = next(d for d in docs if d["key"] == "trace")
-        summ.files.update(trials=f"{task.name}/trials.json", trace=f"{task.name}/trace.mcap")
-        data["trace"] = {"skill": tr["skill"], "role": tr["role"], "trial": tr["trials"][0]}
-        info["detail"] = ", ".join(
-            f"{k} {100 * v['success_rate']:.0f} %" for k, v in summ.trials.items()
+        summ.files.update(trials=f"{name}/trials.json", trace=f"{name}/trace.mcap")
+        self.data["trace"] = {"skill": tr["skill"], "role": tr["role"], "trial": tr["trials"][0]}
+        self.data["runs"] = runs
+        assert self._trials_t0 is not None
+        self._ended(
+            "trials",
+            time.perf_counter() - self._trials_t0,
+            self._trials_cpu,
+            ", ".join(f"{k} {100 * v['success_rate']:.0f} %" for k, v in summ.trials.items()),
         )
-    data["runs"] = runs
-    return summ, data
 
 
 # --------------------------------------------------------------------------- public API
@@ -418,6 +638,7 @@ def run_demo(
     seed: int = 0,
     restarts: int | None = None,
     rank_displacements: int | None = stages.RANK_MAX_DISPLACEMENTS,
+    max_trial_s: float = 120.0,
     demos_root: str | os.PathLike[str] | None = None,
     progress: Callable[[StageEvent], None] | None = None,
 ) -> Summary:
@@ -445,6 +666,9 @@ def run_demo(
     rank_displacements : int, optional
         Displacements per segment scored by L_IM+AC (default 200, as ``sctlearn rank``; None:
         all). Tests lower it; the command does not.
+    max_trial_s : float, default 120
+        Time limit of one simulated trial, s (``sctlearn run``'s); a trial that has not
+        finished by then fails. Tests lower it; the command does not.
     demos_root : path, optional
         Folder holding ``<task folder>/*.mcap`` (default: :func:`stages.demos_dir`).
     progress : callable, optional
@@ -472,6 +696,8 @@ def run_demo(
         raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
     if restarts is not None and int(restarts) < 1:
         raise ArgumentError(f"restarts must be >= 1, got {restarts}")
+    if not float(max_trial_s) > 0:
+        raise ArgumentError(f"max_trial_s must be > 0, got {max_trial_s}")
     out_path = Path(out)
     check_out_dir(out_path)
     root = Path(demos_root) if demos_root is not None else None
@@ -489,26 +715,32 @@ def run_demo(
         "seed": seed,
         "restarts": restarts if restarts is not None else _default_restarts(),
         "rank_displacements": rank_displacements,
+        "max_trial_s": float(max_trial_s),
         "segment_method": "auto",
         "transfer": transfer_available(),
     }
+    opts = {
+        "root": root,
+        "trials": int(trials),
+        "seed": seed,
+        "restarts": restarts,
+        "rank_displacements": rank_displacements,
+        "max_trial_s": float(max_trial_s),
+    }
     with _staging(out_path) as tmp:
-        summaries, datas = [], []
-        for t in selected:
-            s, d = _run_task(
-                t,
-                tmp,
-                out_path,
-                trials=int(trials),
-                jobs=jobs,
-                seed=seed,
-                restarts=restarts,
-                rank_displacements=rank_displacements,
-                root=root,
-                emit=emit,
-            )
-            summaries.append(s)
-            datas.append(d)
+        runs = [_TaskRun(i, t, tmp, out_path, opts, emit) for i, t in enumerate(selected)]
+        sched = None
+        try:
+            sched = _Scheduler(jobs)
+            for r in runs:  # ingest and segment here while the workers fit and run trials
+                r.start(sched)
+                sched.pump()
+            sched.pump(block=True)
+        except BaseException:
+            if sched is not None:
+                sched.abort()
+            raise
+        summaries, datas = [r.summ for r in runs], [r.data for r in runs]
         emit(StageEvent("all", "report"))
         t0 = time.perf_counter()
         summary = Summary(

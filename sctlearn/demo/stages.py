@@ -181,6 +181,7 @@ def fit(
     restarts: int | None = None,
     seed: int = 0,
     on_progress: Callable[[int, int], None] | None = None,
+    kmp: bool = False,
 ) -> tuple[Any, list[Any]]:
     """Fit and rank every constraint model on every segment (§6.3.3, Table 6.1).
 
@@ -192,6 +193,10 @@ def fit(
     restarts : int, optional
         CMA-ES restarts M (default: the fit package's, the thesis value 20).
     seed : int
+    kmp : bool
+        Also fit a KMP generalized cylinder per segment (``sctlearn fit --models …,KMP``,
+        Chapter 7): a volume row named ``KMP`` whose model file is ``fits.seg<K>.kmp.npz``
+        (:func:`sctlearn.fit.kmp_volume.write_fits` writes it beside ``fits.json``).
 
     Returns
     -------
@@ -205,6 +210,11 @@ def fit(
     kw: dict[str, Any] = {"jobs": jobs, "seed": seed, "on_progress": on_progress}
     if restarts is not None:
         kw["restarts"] = restarts
+    if kmp:
+        from sctlearn.fit.kmp_volume import KMP
+        from sctlearn.fit.pipeline import DEFAULT_MODELS
+
+        kw.update(models=[*DEFAULT_MODELS, KMP], kmp_stem="fits")
     return fit_segments(segs, **kw), segs
 
 
@@ -259,36 +269,63 @@ def rank(
     return res.to_json()
 
 
-def kmp(doc: Any, segment: int, out: Path, mesh: Path, seed: int = 0) -> dict[str, Any]:
-    """Fit a KMP generalized cylinder on one segment (``sctlearn kmp fit``, Algorithm 4) at
-    the kmp package's defaults (N = 100 GMR inputs, 2 components, λ1 = λ2 = 0.25, α = 0.75,
-    ℓ = 0.2) and write the model file and its mesh.
+def kmp(doc: Any, report: Any, segment: int, mesh: Path, plot: Path) -> dict[str, Any]:
+    """The KMP generalized cylinder the fit stage fitted on one segment (its ``KMP`` row,
+    Algorithm 4 at the kmp package's defaults: N = 100 GMR inputs, 2 components,
+    λ1 = λ2 = 0.25, α = 0.75, ℓ = 0.2): write its mesh and a plot of the demonstrations
+    against the DTW phase with the KMP mean and the cylinder's width (eq. 7.1 / 7.2).
 
     Returns
     -------
     dict
-        ``kmp show --json``'s summary with ``meta.inside_fraction``: per demonstration the
-        fraction of its samples inside the cylinder (§7.3.1).
+        ``kmp show --json``'s summary, with ``meta.file`` (the model file beside ``fits.json``)
+        and ``meta.inside_fraction``: per demonstration the fraction of its samples inside the
+        cylinder (§7.3.1).
+
+    Raises
+    ------
+    FitError
+        When the fit has no KMP row for the segment (the reason the fit gave is named).
     """
+    from sctlearn.errors import FitError
     from sctlearn.kmp.cylinder import GeneralizedCylinder
-    from sctlearn.kmp.io import save_model
-    from sctlearn.kmp.pipeline import fit_segment, inside_fractions
+    from sctlearn.kmp.pipeline import inside_fractions
+    from sctlearn.kmp.plot import plot_kmp
+    from sctlearn.segment.align import align
 
-    model, fitted = fit_segment(doc, segment, random_state=seed)
+    seg = next(s for s in report.document["segments"] if s["index"] == segment)
+    row = next((r for r in seg["volumes"] if r["model"] == "KMP"), None)
+    if row is None:
+        why = "; ".join(s["reason"] for s in seg.get("skipped", []) if s["model"] == "KMP")
+        raise FitError(f"segment {segment}: no KMP fit ({why or 'not fitted'})")
+    model = report.kmp_models[row["params"]["file"]]
     gc = GeneralizedCylinder(model.kmp, std_threshold=model.std_threshold)
-    model.meta["inside_fraction"] = [
-        round(float(v), 4) for v in inside_fractions(gc, fitted.positions)
-    ]
-    save_model(out, model)
+    demos = doc.segment_demos(segment)
+    positions = [d.positions for d in demos]
     gc.export_mesh(str(mesh))
-    return model.summary()
+    plot_kmp(
+        model.kmp,
+        plot,
+        phases=list(align(demos, features=("position",)).phase),
+        values=positions,
+        std_threshold=model.std_threshold,
+    )
+    summary = model.summary()
+    summary["meta"] = {
+        **summary["meta"],
+        "file": row["params"]["file"],
+        "inside_fraction": [round(float(v), 4) for v in inside_fractions(gc, positions)],
+    }
+    return summary
 
 
-def build(doc: Any, fits: dict[str, Any], task: DemoTask) -> Any:
+def build(doc: Any, fits: dict[str, Any], task: DemoTask, fits_dir: Path | None = None) -> Any:
     """Build the learned skill from the segments and their fits (``sctlearn build`` with the
     suggested models, §6.4.1): one state per segment, transitions from what opened the next
     segment, no state transferred — which library states to reuse is the designer's call,
     guided by the ranking (§6.3.4), so the demo shows the ranking and builds from the fits.
+    The :attr:`DemoTask.kmp_segment` state is constrained by the segment's KMP generalized
+    cylinder (``--select K=KMP``, §7.3.1) when the fit has one.
 
     Parameters
     ----------
@@ -298,6 +335,8 @@ def build(doc: Any, fits: dict[str, Any], task: DemoTask) -> Any:
     task : DemoTask
         Names the skill (``<library skill>_learned``) and its simulator task (the library
         skill's), stored as the file's ``task:`` key.
+    fits_dir : Path, optional
+        Folder of ``fits.json`` (its ``*.kmp.npz`` files are copied beside the skill).
 
     Returns
     -------
@@ -309,12 +348,20 @@ def build(doc: Any, fits: dict[str, Any], task: DemoTask) -> Any:
     from sctlearn.transfer.build import build_skill
 
     lib = load_skill(task.library_skill)
+    select = None
+    k = task.kmp_segment
+    if k is not None:
+        rows = next((s["volumes"] for s in fits["segments"] if s["index"] == k), [])
+        if any(r["model"] == "KMP" for r in rows):
+            select = f"{k + 1}=KMP"
     return build_skill(
         doc,
         fits,
+        select=select,
         name=f"{lib.name}_learned",
         task=task_for(lib).name,
         source=f"sctlearn demo {task.name}",
+        fits_dir=fits_dir,
     )
 
 
@@ -334,6 +381,9 @@ def validate(skill: str | Path) -> dict[str, Any]:
 class TrialJob:
     """One batch of simulated trials: a skill with one user and control scheme.
 
+    A batch is one unit of work of the demo's scheduler (one worker process runs its trials
+    one after the other, as ``sctlearn run --trials N`` does).
+
     Attributes
     ----------
     task : str
@@ -348,6 +398,8 @@ class TrialJob:
     world : str
     record : str, optional
         Write the trials as an MCAP trace here.
+    max_time : float
+        Time limit of a trial, s (``sctlearn run``'s 120 s).
     """
 
     task: str
@@ -358,6 +410,7 @@ class TrialJob:
     seed: int = 0
     world: str = "kitchen"
     record: str | None = None
+    max_time: float = 120.0
 
     @property
     def key(self) -> str:
@@ -406,6 +459,7 @@ def run_trial_job(job: TrialJob) -> dict[str, Any]:
         trials=job.trials,
         seed=job.seed,
         record=job.record,
+        max_time=job.max_time,
     )
     doc = report.to_dict()
     doc.update(task=job.task, role=job.role, key=job.key)

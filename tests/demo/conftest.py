@@ -1,4 +1,4 @@
-"""One small report of the main job shared by the demo tests (open-drawer, 2 trials)."""
+"""One small report of the main job shared by the demo tests (open-drawer, 1 trial per run)."""
 
 from __future__ import annotations
 
@@ -6,15 +6,16 @@ import warnings
 
 import pytest
 
-#: The default suite's run: one task, 2 trials per run, M = 3 CMA-ES restarts (the command
-#: itself always uses the thesis M = 20 and 200 ranked displacements; the full-settings run is
-#: the slow test).
+#: The default suite's run: one task, 1 trial per run (each at most 40 s simulated), M = 2
+#: CMA-ES restarts, 4 ranked displacements (the command itself always uses the thesis M = 20,
+#: 200 ranked displacements and 120 s trials; the full-settings run is the slow test).
 SMALL = {
     "tasks": "open-drawer",
-    "trials": 2,
+    "trials": 1,
     "jobs": 2,
-    "restarts": 3,
-    "rank_displacements": 8,
+    "restarts": 2,
+    "rank_displacements": 4,
+    "max_trial_s": 40.0,
 }
 
 

@@ -124,3 +124,52 @@ def test_an_error_mid_run_keeps_the_previous_report(tmp_path, monkeypatch):
     one_error(res, "segmentation failed on purpose")
     assert _tree(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_sigint_while_workers_fit_exits_130_and_stops_them(tmp_path):
+    """A real SIGINT to the command while the worker processes run the fit: exit 130, the
+    workers are gone, no report and no temporary folder left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import psutil
+
+    out = tmp_path / "report"
+    cmd = [sys.executable, "-c", "from sctlearn.cli import main; main()"]
+    cmd += ["demo", "open-drawer", "--out", str(out), "--jobs", "2"]
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        # a shell's background job ignores SIGINT, and a child would inherit that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+
+    def workers():
+        kids = psutil.Process(proc.pid).children(recursive=True)
+        return [p for p in kids if any("popen_loky" in a for a in p.cmdline())]
+
+    try:
+        for line in proc.stderr:  # the fit is queued on the workers right after segmenting
+            if line.startswith("open-drawer") and " segment " in line:
+                break
+        deadline = time.monotonic() + 120
+        while len(workers()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        busy = workers()
+        assert len(busy) == 2, "the two worker processes did not start"
+        os.kill(proc.pid, signal.SIGINT)
+        rest = proc.stderr.read()
+        assert proc.wait(timeout=120) == 130, rest
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "error: interrupted" in rest and "Traceback" not in rest
+    gone, alive = psutil.wait_procs(busy, timeout=30)
+    assert alive == []
+    assert list(tmp_path.iterdir()) == []

@@ -73,7 +73,8 @@ def test_small_open_drawer_pull_is_prismatic_along_the_drawer(small_report):
 def test_small_open_drawer_direct_baseline_and_ratio(small_report):
     (t,) = small_report["summary"].tasks
     direct = t.trials["direct/direct"]
-    assert direct["control"] == "direct" and direct["n"] == 2
+    assert direct["control"] == "direct"
+    assert direct["n"] == small_report["summary"].settings["trials"]
     lib = t.trials["library/spacemouse"]["median_time_s"]
     if lib is not None and direct["median_time_s"]:
         assert t.shared_direct_ratio["library"] == pytest.approx(
@@ -91,15 +92,30 @@ _SEGMENTER = (
 )
 
 
+#: The command's defaults a full report must have been made with (no reduced settings).
+DEFAULTS = {"trials": 10, "restarts": 20, "rank_displacements": 200, "max_trial_s": 120.0}
+
+
 @pytest.fixture(scope="module")
 def full_report(tmp_path_factory):
-    from sctlearn.demo import run_demo
+    """``run_demo("all")`` at the command's defaults — or, to check a run that was already
+    made (it takes minutes of CPU), the report folder ``sctlearn demo all`` wrote, named by
+    the environment variable ``SCTLEARN_DEMO_REPORT``; its settings must be the defaults."""
+    import os
 
-    out = tmp_path_factory.mktemp("demo_full") / "sctlearn-demo"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        summary = run_demo("all", out=out, trials=10, jobs=2)
-    return {"out": out, "rows": {t.task: t for t in summary.tasks}}
+    given = os.environ.get("SCTLEARN_DEMO_REPORT")
+    if given:
+        out = Path(given)
+    else:
+        from sctlearn.demo import run_demo
+
+        out = tmp_path_factory.mktemp("demo_full") / "sctlearn-demo"
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            run_demo("all", out=out)
+    doc = json.loads((out / "summary.json").read_text())
+    assert {k: doc["settings"][k] for k in DEFAULTS} == DEFAULTS
+    return {"out": out, "doc": doc, "rows": {t["task"]: t for t in doc["tasks"]}}
 
 
 @pytest.mark.slow
@@ -114,7 +130,7 @@ def full_report(tmp_path_factory):
 )
 def test_full_segment_counts_are_the_true_phases(full_report, task):
     row = full_report["rows"][task]
-    assert row.segments == len(truth(FOLDERS[task])["demos"][0]["phases"])
+    assert row["segments"] == len(truth(FOLDERS[task])["demos"][0]["phases"])
 
 
 @pytest.mark.slow
@@ -128,7 +144,7 @@ def test_full_library_skills_succeed(full_report, task):
     """The hand-written skills with the simulated spacemouse person: docs/sim.md documents
     70-100 % per task over 10 seeded trials (the persons vary by seed); with 10 trials here
     at least half must succeed. The EMG person's 10-50 % is recorded, not asserted."""
-    tr = full_report["rows"][task].trials
+    tr = full_report["rows"][task]["trials"]
     assert tr["library/spacemouse"]["success_rate"] >= 0.5
     assert tr["library/spacemouse"]["n"] == tr["library/emg"]["n"] == 10
 
@@ -148,17 +164,15 @@ def test_full_library_skills_succeed(full_report, task):
     ],
 )
 def test_full_learned_skill_succeeds(full_report, task):
-    tr = full_report["rows"][task].trials
+    tr = full_report["rows"][task]["trials"]
     assert tr["learned/spacemouse"]["success_rate"] >= 0.9
     assert tr["learned/emg"]["success_rate"] >= 0.8
 
 
 @pytest.mark.slow
 def test_full_report_has_every_task(full_report):
-    out = full_report["out"]
-    doc = json.loads((out / "summary.json").read_text())
+    out, doc = full_report["out"], full_report["doc"]
     assert [t["task"] for t in doc["tasks"]] == list(FOLDERS)
-    assert doc["settings"]["restarts"] == 20 and doc["settings"]["trials"] == 10
     for t in doc["tasks"]:
         for rel in t["files"].values():
             assert (out / rel).is_file(), rel

@@ -142,7 +142,8 @@ def test_summary_json_is_the_returned_summary(small_report):
     out, summary = small_report["out"], small_report["summary"]
     doc = json.loads((out / "summary.json").read_text())
     assert doc["settings"]["tasks"] == ["open-drawer"]
-    assert doc["settings"]["trials"] == 2 and doc["settings"]["restarts"] == 3
+    assert doc["settings"]["trials"] == 1 and doc["settings"]["restarts"] == 2
+    assert doc["settings"]["max_trial_s"] == 40.0
     (t,) = doc["tasks"]
     assert t["segments"] == summary.tasks[0].segments
     assert set(t["trials"]) == {
@@ -154,12 +155,25 @@ def test_summary_json_is_the_returned_summary(small_report):
     }
     assert t["learned"]["available"] and t["validation"]["learned"]["errors"] == []
     for run in t["trials"].values():
-        assert run["n"] == 2 and 0.0 <= run["success_rate"] <= 1.0
+        assert run["n"] == 1 and 0.0 <= run["success_rate"] <= 1.0
     for rel in t["files"].values():
         assert (out / rel).is_file(), rel
-    stages = [e.stage for e in small_report["events"] if e.seconds is not None]
-    assert stages == ["ingest", "segment", "fit", "rank", "build", "validate", "trials", "report"]
-    assert set(t["stage_seconds"]) == set(stages) - {"report"}
+    ended = [e.stage for e in small_report["events"] if e.seconds is not None]
+    assert sorted(ended) == sorted(
+        ["ingest", "segment", "fit", "rank", "build", "validate", "trials", "report"]
+    )
+    # a stage ends after what it needs; the rank may end before or after the fit and trials
+    order = [s for s in ended if s != "rank"]
+    assert order == ["ingest", "segment", "fit", "build", "validate", "trials", "report"]
+    assert ended.index("segment") < ended.index("rank") < ended.index("report")
+    started = [e.stage for e in small_report["events"] if e.seconds is None]
+    assert sorted(started) == sorted(ended)  # every stage announced once, before it ends
+    evs = small_report["events"]
+    for i, e in enumerate(evs):
+        if e.seconds is not None and e.stage != "report":
+            assert any(f.stage == e.stage and f.seconds is None for f in evs[:i])
+            assert e.cpu_seconds is not None and e.cpu_seconds >= 0
+    assert set(t["stage_seconds"]) == set(ended) - {"report"} == set(t["stage_cpu_seconds"])
 
 
 def test_machine_readable_pieces_load(small_report):
