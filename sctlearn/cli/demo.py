@@ -85,6 +85,13 @@ def _print_summary(summary: Any) -> None:
             "—" if med is None else f"{med:.1f} s",
             "—" if ratio is None else f"{ratio:.2f}",
         )
+    if not con.is_terminal:
+        # piped or redirected: as wide as the table needs, one line per task (no cell cut)
+        from rich.console import Console
+        from rich.measure import Measurement
+
+        need = Measurement.get(con, con.options.update_width(10_000), table).maximum
+        con = Console(file=con.file, soft_wrap=True, width=max(con.width, need))
     con.print(table)
     con.print(
         "models: suggested per segment; transferred: best library state per segment (L_IM+AC); "

@@ -74,3 +74,24 @@ def test_help_names_the_report():
     res = runner.invoke(app, ["demo", "--help"])
     assert res.exit_code == 0
     assert "index.html" in res.stdout and "--trials" in res.stdout
+
+
+def test_summary_table_is_not_cut_when_piped(small_report, monkeypatch):
+    """Not a terminal (a pipe, a file): the table is as wide as it needs, every cell whole."""
+    import copy
+
+    summary = copy.deepcopy(small_report["summary"])
+    t = summary.tasks[0]
+    t.models = [
+        {"segment": k, "surface": "AxialRotation", "volume": "CurvedFunnel"} for k in range(5)
+    ]
+    t.top_transferred = [{"segment": k + 1, "state": "open_drawer.push_forward"} for k in range(5)]
+    monkeypatch.setattr(sctlearn.demo, "run_demo", _fake_run(summary))
+    res = runner.invoke(app, ["demo", "open-drawer", "--trials", "3", "--jobs", "1", "--seed", "5"])
+    assert res.exit_code == 0, res.stderr
+    models = ", ".join(["AxialRotation/CurvedFunnel"] * 5)
+    states = ", ".join(["open_drawer.push_forward"] * 5)
+    rows = [ln for ln in res.stdout.splitlines() if ln.startswith("open-drawer")]
+    assert len(rows) == 1 and models in rows[0] and states in rows[0]
+    assert "…" not in res.stdout
+    assert len(rows[0]) > 120  # wider than the 120 columns of a terminal-less console
