@@ -40,8 +40,9 @@ def adapt_skill(folder: Path, name: str, **adaptation) -> Path:
 
 @pytest.fixture()
 def folder(model_dir, tmp_path) -> Path:  # noqa: F811
-    """A private copy of the model so written adapted files do not leak between tests."""
-    (tmp_path / "approach.kmp.npz").write_bytes((model_dir / "approach.kmp.npz").read_bytes())
+    """A private folder so written adapted files do not leak between tests; the model is a
+    symbolic link to the fitted one (one cached cylinder for all tests)."""
+    (tmp_path / "approach.kmp.npz").symlink_to(model_dir / "approach.kmp.npz")
     return tmp_path
 
 
