@@ -158,9 +158,14 @@ def test_json_commands_are_listed_in_the_top_level_help():
 def test_shell_completion_script_and_completions(repo_dir):
     import os
 
-    exe = [sys.executable, "-m", "sctlearn"]
+    # The script as `--show-completion` prints it, asked for by name: `--show-completion`
+    # itself detects the shell from the parent process, which fails under `sh` (CI jobs).
     proc = subprocess.run(
-        [*exe, "--show-completion", "bash"], capture_output=True, text=True, check=False
+        [sys.executable, "-c", "from sctlearn.cli import main; main()"],
+        capture_output=True,
+        text=True,
+        check=False,
+        env={**os.environ, "_SCTLEARN_COMPLETE": "source_bash"},
     )
     assert proc.returncode == 0 and "complete -o default -F" in proc.stdout
     env = {**os.environ, "_SCTLEARN_COMPLETE": "complete_bash", "COMP_CWORD": "1"}
