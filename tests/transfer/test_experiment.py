@@ -1,8 +1,9 @@
-"""The §6.4 experiment on the bundled recordings (thesis §6.4.1-6.4.2, Table 6.2).
+"""The §6.4 experiment on the bundled recordings (thesis §6.4.1-6.4.3, Table 6.2).
 
 Learn ``open_drawer`` from 3 bundled ``demos/open_drawer`` recordings (segment → fit → build
-with the suggested models), rank 1 bundled ``open_cabinet`` recording against it, and build
-``open_cabinet`` from the transferred approach / push states plus a fitted door swing.
+with the suggested models), rank 1 bundled ``open_cabinet`` recording against it, build
+``open_cabinet`` from the transferred approach / push states plus a fitted door swing, and run
+both learned skills on the simulated EDAN (20 spacemouse + 20 EMG trials each).
 
 Segments are found by time (the segmenter is allowed to change its count): the cabinet's
 approach holds t = 3 s, the push onto the handle t = 7 s and the door swing t = 12 s of the
@@ -27,9 +28,11 @@ from sctlearn.segment.document import read_segments
 from sctlearn.transfer.rank import rank_segments, segments_from_document
 
 REPO = Path(__file__).resolve().parents[2]
-MODELS = "Plane,Line,Prismatic,ArcCircle,AxialRotation,Cone,Cylinder"
 runner = CliRunner()
 pytestmark = pytest.mark.slow
+#: where the learned skills stay below the goal (≥ 80 % EMG): the success rate of 20 seeded
+#: trials they reach, less 5 points, so that a regression shows
+RATE_FLOORS = {("drawer", "emg"): 0.05, ("cabinet", "emg"): 0.20}
 
 
 def _segment_at(doc: dict, t: float) -> int:
@@ -44,7 +47,7 @@ def _segment_at(doc: dict, t: float) -> int:
 def _fit(segs: Path, out: Path) -> None:
     from sctlearn.fit.pipeline import fit_segments, load_segments
 
-    report = fit_segments(load_segments(segs), models=MODELS, restarts=2, seed=0)
+    report = fit_segments(load_segments(segs), restarts=2, seed=0)  # every model
     out.write_text(json.dumps(report.document))
 
 
@@ -95,24 +98,7 @@ def _argmin(res, row: int, mat) -> str:
 
 @pytest.mark.parametrize(
     ("t_cab", "t_drawer"),
-    [
-        pytest.param(
-            3.0,
-            2.0,
-            marks=pytest.mark.xfail(
-                strict=False,
-                reason=(
-                    "the bundled cabinet approach starts 0.5 m to the side of and 0.15 m below "
-                    "the handle, the drawer approaches come from 0.25 m above it: every learned "
-                    "state is 0.20-0.31 m from the cabinet approach poses, and whether the "
-                    "approach state or the push state is nearest depends on the fits "
-                    "(measured: 0.270 vs 0.289 with restarts 3, 0.265 vs 0.199 with restarts 2)"
-                ),
-            ),
-            id="approach",
-        ),
-        pytest.param(7.0, 5.5, id="push_forward"),
-    ],
+    [pytest.param(3.0, 2.0, id="approach"), pytest.param(7.0, 5.5, id="push")],
 )
 def test_cabinet_segments_match_the_learned_drawer_states(experiment, t_cab, t_drawer):
     res, cab, dr = experiment["rank"], experiment["cabinet_doc"], experiment["drawer_doc"]
@@ -124,13 +110,17 @@ def test_cabinet_segments_match_the_learned_drawer_states(experiment, t_cab, t_d
 
 def test_door_swing_matches_no_state(experiment):
     res, cab, dr = experiment["rank"], experiment["cabinet_doc"], experiment["drawer_doc"]
-    push_row = _segment_at(cab, 7.0) - 1
-    push_col = res.states.index(f"learned_drawer.segment_{_segment_at(dr, 5.5)}")
-    matched = max(res.l_ac[push_row, push_col], res.l_im_ac[push_row, push_col])
+    matched = []
+    for t_cab, t_dr in ((3.0, 2.0), (7.0, 5.5)):
+        row = _segment_at(cab, t_cab) - 1
+        col = res.states.index(f"learned_drawer.segment_{_segment_at(dr, t_dr)}")
+        matched.append(max(res.l_ac[row, col], res.l_im_ac[row, col]))
     swing = _segment_at(cab, 12.0) - 1
     cols = [j for j, c in enumerate(res.constrained) if c]
     best_swing = min(min(res.l_ac[swing, j], res.l_im_ac[swing, j]) for j in cols)
-    assert best_swing >= 3.0 * matched, (best_swing, matched)
+    assert best_swing >= 3.0 * max(matched), (best_swing, matched)
+    # and the ranking says so: even its best state costs half of free motion or more
+    assert _segment_at(cab, 12.0) in res.unmatched()
 
 
 def test_build_open_cabinet_from_transferred_states_and_a_fitted_swing(experiment):
@@ -165,3 +155,36 @@ def test_build_open_cabinet_from_transferred_states_and_a_fitted_swing(experimen
     axis = np.asarray(swing["kwargs"]["axis_direction"])
     assert abs(axis[2]) / np.linalg.norm(axis) > 0.98
     assert load_skill(out).task == "open_cabinet"
+
+
+def _rate(skill: Path, user: str) -> float:
+    from sctlearn.sim.runner import run_trials
+
+    return run_trials(skill, user=user, trials=20, seed=0).success_rate
+
+
+@pytest.fixture(scope="module")
+def learned_cabinet(experiment) -> Path:
+    out = experiment["dir"] / "cabinet.yaml"
+    if not out.exists():
+        test_build_open_cabinet_from_transferred_states_and_a_fitted_swing(experiment)
+    return out
+
+
+# with the spacemouse both learned skills meet the ≥ 95 % goal (measured 100 % and 95 % with
+# these fits); with EMG they do not (80 % goal) and are asserted at what they reach (RATE_FLOORS;
+# measured 10 % and 25 %; docs/transfer.md "Learned skills in simulation")
+@pytest.mark.parametrize(
+    ("which", "user", "floor"),
+    [
+        ("drawer", "spacemouse", 0.95),
+        ("drawer", "emg", RATE_FLOORS["drawer", "emg"]),
+        ("cabinet", "spacemouse", 0.95),
+        ("cabinet", "emg", RATE_FLOORS["cabinet", "emg"]),
+    ],
+)
+def test_learned_skills_in_simulation(experiment, learned_cabinet, which, user, floor):
+    skill = experiment["learned"] if which == "drawer" else learned_cabinet
+    rate = _rate(skill, user)
+    print(f"learned {which}, {user}: {rate:.0%} of 20 trials")
+    assert rate >= floor
