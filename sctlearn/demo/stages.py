@@ -42,6 +42,9 @@ __all__ = [
 class DemoTask:
     """One task of the main job.
 
+    The bundled tasks are in :data:`DEMO_TASKS`; one of one's own recordings is a
+    ``DemoTask`` given to :func:`sctlearn.demo.run_demo` (see docs/demo.md).
+
     Attributes
     ----------
     name : str

@@ -124,36 +124,36 @@ def test_full_segment_counts_are_the_true_phases(full_report, task):
     assert row["segments"] == len(truth(FOLDERS[task])["demos"][0]["phases"])
 
 
-#: Suggested (surface, cost, volume, cost) per segment of the full run at the defaults
+#: Suggested surface, cost, volume, cost per segment of the full run at the defaults
 #: (recorded 2026-12-16; costs in eq. 6.3 units, m + 0.2 m/rad). Regression values: the
 #: models must stay, the costs within :data:`COST_RTOL` (or :data:`COST_ATOL`).
-SUGGESTED = {
-    "open-drawer": [
-        ("Prismatic", 0.01012, "CurvedFunnel", 0.00027),
-        ("Prismatic", 0.00629, "CurvedFunnel", 0.00018),
-        ("Prismatic", 0.00286, "CurvedFunnel", 0.00022),
-        ("Prismatic", 0.00286, "CurvedFunnel", 0.00018),
-        ("Planar", 0.00216, "CurvedFunnel", 0.00011),
-    ],
-    "open-cabinet": [
-        ("Prismatic", 0.00542, "CurvedFunnel", 0.00034),
-        ("Prismatic", 0.00526, "CurvedFunnel", 0.00034),
-        ("AxialRotation", 0.00296, "CurvedFunnel", 0.00111),
-        ("Planar", 0.00205, "CurvedFunnel", 0.00008),
-    ],
-    "pick-cup": [
-        ("Planar", 0.00338, "CurvedFunnel", 0.00027),
-        ("Prismatic", 0.00516, "Cone", 0.00031),
-        ("Prismatic", 0.00288, "Cylinder", 0.00022),
-        ("Prismatic", 0.00283, "Cylinder", 0.00021),
-    ],
-    "pour": [
-        ("Prismatic", 0.00366, "CurvedFunnel", 0.00047),
-        ("Planar", 0.00431, "Cylinder", 0.00012),
-        ("Planar", 0.00405, "CurvedFunnel", 0.00022),
-        ("Planar", 0.00432, "CurvedFunnel", 0.00020),
-    ],
-}
+SUGGESTED_TABLE = """
+open-drawer  Prismatic 0.01012 CurvedFunnel 0.00027 | Prismatic 0.00629 CurvedFunnel 0.00018
+             Prismatic 0.00286 CurvedFunnel 0.00022 | Prismatic 0.00286 CurvedFunnel 0.00018
+             Planar 0.00216 CurvedFunnel 0.00011
+open-cabinet Prismatic 0.00542 CurvedFunnel 0.00034 | Prismatic 0.00526 CurvedFunnel 0.00034
+             AxialRotation 0.00296 CurvedFunnel 0.00111 | Planar 0.00205 CurvedFunnel 0.00008
+pick-cup     Planar 0.00338 CurvedFunnel 0.00027 | Prismatic 0.00516 Cone 0.00031
+             Prismatic 0.00288 Cylinder 0.00022 | Prismatic 0.00283 Cylinder 0.00021
+pour         Prismatic 0.00366 CurvedFunnel 0.00047 | Planar 0.00431 Cylinder 0.00012
+             Planar 0.00405 CurvedFunnel 0.00022 | Planar 0.00432 CurvedFunnel 0.00020
+"""
+
+
+def _suggested() -> dict[str, list[tuple[str, float, str, float]]]:
+    """:data:`SUGGESTED_TABLE` per task: (surface, cost, volume, cost) per segment."""
+    out: dict[str, list[tuple[str, float, str, float]]] = {}
+    task = ""
+    for line in SUGGESTED_TABLE.strip().splitlines():
+        if not line.startswith(" "):
+            task, line = line.split(maxsplit=1)
+        for cell in line.split("|"):
+            sm, sc, vm, vc = cell.split()
+            out.setdefault(task, []).append((sm, float(sc), vm, float(vc)))
+    return out
+
+
+SUGGESTED = _suggested()
 COST_RTOL, COST_ATOL = 0.3, 0.0005
 
 
