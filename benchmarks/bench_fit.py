@@ -245,8 +245,9 @@ def study(per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
         hits.setdefault(m, []).append(s["suggested"][truth.kind] == m)
         e = parameter_errors(truth, rep.fits[(s["index"], m)].model)
         ok.setdefault(m, []).append(not out_of_limits(m, e))
+        w = worst.setdefault(m, {})  # (the right side of an assignment runs first)
         for k, v in e.items():
-            worst.setdefault(m, {})[k] = max(worst[m].get(k, 0.0), v)
+            w[k] = max(w.get(k, 0.0), v)
     n_ok = sum(sum(v) for v in hits.values())
     out = {
         "cases": len(plan),
