@@ -275,7 +275,8 @@ def _summary_table(summary: Any) -> str:
         )
     return (
         "<table class='summary'><thead><tr><th>task</th><th>segments</th>"
-        "<th>chosen models (surface / volume)</th><th>top transferable library state (L_IM+AC)</th>"
+        "<th>chosen models (surface / volume)</th>"
+        "<th>top transferable library state (L_IM+AC relative to free motion)</th>"
         "<th>success learned (spacemouse / EMG)</th><th>success library (spacemouse / EMG)</th>"
         "<th>median time learned · library</th><th>shared/direct time ratio</th></tr></thead>"
         f"<tbody>{''.join(rows)}</tbody></table>"

@@ -17,6 +17,16 @@ def _params(st: State) -> list[str]:
     return [f"{k}: {v}" for k, v in st.parameters.items()]
 
 
+def _adaptation(st: State) -> list[str]:
+    """The state's adaptation mode (§7.3.2) in one line, or nothing."""
+    a = st.adaptation
+    if a is None:
+        return []
+    how = f"trigger held {a.hold:g} s" if a.trigger == "long_press" else "entered by the API"
+    kind = "decorrelated" if a.decorrelate else "NS-KMP"
+    return [f"adaptation of its kmp model ({how}, pattern {a.pattern}, {kind})"]
+
+
 def _preds(t: Transition) -> str:
     return " AND ".join(p.label() for p in t.predicates)
 
@@ -45,6 +55,8 @@ def render_text(skill: Skill) -> str:
             lines.append("  mapping     (none: commands do not move the end-effector)")
         for c in st.active_constraints:
             lines.append(f"  constraint  {c.label()}")
+        for a in _adaptation(st):
+            lines.append(f"  adapt       {a}")
         for t in st.transitions:
             lines.append(f"  -> {t.to:<14} if {_preds(t)}")
     return "\n".join(lines) + "\n"
@@ -64,6 +76,7 @@ def render_mermaid(skill: Skill) -> str:
     for name, st in skill.states.items():
         out.append(f'    state "{name}" as {_mid(name)}')
         notes = [m.label() for m in st.mappings] + [c.label() for c in st.active_constraints]
+        notes += _adaptation(st)
         for n in notes:
             out.append(f"    {_mid(name)} : {_esc(n)}")
     for name, st in skill.states.items():
@@ -90,7 +103,7 @@ def render_dot(skill: Skill) -> str:
     for name, st in skill.states.items():
         body = [name] + [f"IM {m.label()}" for m in st.mappings]
         body += [f"AC {c.label()}" for c in st.active_constraints]
-        body += _params(st)
+        body += _adaptation(st) + _params(st)
         label = "\\l".join(_dq(b) for b in body) + "\\l"
         out.append(f'  "{_dq(name)}" [label="{label}"];')
     for name, st in skill.states.items():

@@ -277,3 +277,16 @@ def test_adapted_model_path_counts_on() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert adapted_model_path("x.npz", 2).name == "x.adapted-2.kmp.npz"
+
+
+def test_show_names_the_adaptation_mode(folder) -> None:
+    """``sctlearn show`` (text, mermaid, dot) says which state can be adapted and how."""
+    from sctlearn.sct.render import render
+
+    skill = load_skill(adapt_skill(folder, "show.yaml", trigger="long_press", hold=0.5))
+    text = render(skill, "text")
+    assert "adapt       adaptation of its kmp model (trigger held 0.5 s, pattern single" in text
+    for fmt in ("mermaid", "dot"):
+        assert "adaptation of its kmp model" in render(skill, fmt)
+    res = CliRunner().invoke(app, ["show", str(folder / "show.yaml")])
+    assert res.exit_code == 0 and "adaptation of its kmp model" in res.output
