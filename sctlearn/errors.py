@@ -42,16 +42,31 @@ class SctlearnError(Exception):
     ----------
     message
         One line naming what is wrong and where (file, topic, state, field).
+    param
+        The Python parameter at fault (``"jobs"``), if one is. The message then starts with it
+        (``jobs: must be >= 1, got 0``) and the CLI shows the command-line option in its place
+        (``--jobs: must be >= 1, got 0``): library messages never name command-line flags.
     """
 
     exit_code: int = 2
 
-    def __init__(self, message: str) -> None:
-        super().__init__(message)
-        self.message = message
+    def __init__(self, message: str, *, param: str | None = None) -> None:
+        full = f"{param}: {message}" if param else message
+        super().__init__(full)
+        self.message = full
+        self.detail = message
+        self.param = param
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        # the keyword-only ``param`` survives pickling (errors raised in joblib workers)
+        return (_rebuild, (type(self), self.detail, self.param))
 
     def __str__(self) -> str:  # one line, always
         return " ".join(str(self.message).split())
+
+
+def _rebuild(cls: type[SctlearnError], detail: str, param: str | None) -> SctlearnError:
+    return cls(detail, param=param)
 
 
 class InputFileError(SctlearnError):

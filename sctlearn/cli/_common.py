@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import functools
+import inspect
 import json
 import logging
 import sys
 import time
+import typing
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -63,6 +65,32 @@ def fail(message: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code=code)
 
 
+def _option_of(func: Callable[..., Any], param: str) -> str | None:
+    """The ``--option`` a typer command declares for its parameter ``param``, or None."""
+    if param not in inspect.signature(func).parameters:
+        return None
+    try:
+        hint = typing.get_type_hints(func, include_extras=True).get(param)
+    except (NameError, TypeError):
+        return None
+    for meta in getattr(hint, "__metadata__", ()):
+        if isinstance(meta, typer.models.OptionInfo):
+            decls = [d for d in (meta.param_decls or ()) if d.startswith("--")]
+            return decls[0] if decls else "--" + param.replace("_", "-")
+    return None
+
+
+def error_text(exc: SctlearnError, func: Callable[..., Any] | None = None) -> str:
+    """The error's line, with the command's option in place of the parameter it names.
+
+    A library error names the Python parameter at fault (``jobs: must be >= 1``); on the
+    command line the user gave an option, so that is what the line names (``--jobs: …``).
+    """
+    param = getattr(exc, "param", None)
+    flag = _option_of(func, param) if param and func is not None else None
+    return f"{flag}: {exc.detail}" if flag else str(exc)
+
+
 def handle_errors(func: F) -> F:
     """Decorate a command: typed errors become one ``error:`` line and a non-zero exit.
 
@@ -77,7 +105,7 @@ def handle_errors(func: F) -> F:
                 result = func(*args, **kwargs)
             except SctlearnError as exc:
                 _print_warnings(caught)
-                raise fail(str(exc), exc.exit_code) from None
+                raise fail(error_text(exc, func), exc.exit_code) from None
             except FileNotFoundError as exc:
                 _print_warnings(caught)
                 raise fail(f"{exc.filename}: no such file or directory") from None

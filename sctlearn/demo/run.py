@@ -167,13 +167,16 @@ def check_out_dir(out: Path) -> None:
     if not out.exists():
         return
     if not out.is_dir():
-        raise ArgumentError(f"--out {out}: exists and is not a folder; refusing to replace it")
+        raise ArgumentError(
+            f"{out}: exists and is not a folder; refusing to replace it", param="out"
+        )
     if (out / MARKER).is_file():
         return
     if any(out.iterdir()):
         raise ArgumentError(
-            f"--out {out}: folder is not empty and is not a previous 'sctlearn demo' report "
-            f"(no {MARKER} marker); refusing to touch it — choose another --out"
+            f"{out}: folder is not empty and is not a previous 'sctlearn demo' report "
+            f"(no {MARKER} marker); refusing to touch it — choose another folder",
+            param="out",
         )
 
 
@@ -690,10 +693,10 @@ def run_demo(
     t_start = time.perf_counter()
     selected = stages.parse_tasks(tasks)
     if int(trials) < 1:
-        raise ArgumentError(f"--trials: need at least 1 trial, got {trials}")
+        raise ArgumentError(f"need at least 1 trial, got {trials}", param="trials")
     jobs = int(jobs) if jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
-        raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
+        raise ArgumentError(f"must be >= 1, got {jobs}", param="jobs")
     if restarts is not None and int(restarts) < 1:
         raise ArgumentError(f"restarts must be >= 1, got {restarts}")
     if not float(max_trial_s) > 0:

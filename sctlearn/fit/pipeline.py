@@ -214,7 +214,7 @@ def parse_models(models: str | Sequence[str] | None) -> tuple[str, ...]:
         if cls.name not in names:
             names.append(cls.name)
     if not names:
-        raise ArgumentError("--models: no model named")
+        raise ArgumentError("no model named", param="models")
     return tuple(names)
 
 
@@ -259,13 +259,13 @@ def check_backend(backend: str, jobs: int, scheduler: str | None) -> None:
     from sctlearn.transfer.rank import BACKENDS
 
     if backend not in BACKENDS:
-        raise ArgumentError(f"--backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+        raise ArgumentError(f"{backend!r}: expected one of {', '.join(BACKENDS)}", param="backend")
     if int(jobs) < 1:
-        raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
+        raise ArgumentError(f"must be >= 1, got {jobs}", param="jobs")
     if backend == "dask" and not scheduler:
-        raise ArgumentError("--backend dask needs --scheduler ADDRESS (tcp://host:8786)")
+        raise ArgumentError("dask needs a scheduler address (tcp://host:8786)", param="backend")
     if backend != "dask" and scheduler:
-        raise ArgumentError("--scheduler is only used with --backend dask")
+        raise ArgumentError("only used with the dask backend", param="scheduler")
 
 
 def run_tasks(

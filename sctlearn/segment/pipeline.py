@@ -90,26 +90,29 @@ def _check_inputs(demos: Sequence[Demonstration], method: str, min_length: float
         missing = [_name(d, i) for i, d in enumerate(demos) if d.wrench is None]
         if missing:
             raise SegmentationError(
-                f"--method {method} needs a wrench (force/torque) in every demonstration; "
-                f"none in: {', '.join(missing)}"
+                f"{method} needs a wrench (force/torque) in every demonstration; "
+                f"none in: {', '.join(missing)}",
+                param="method",
             )
         if not any(wrench_informative(d)[0] for d in demos):
             raise SegmentationError(
-                f"--method {method}: the wrench is zero or constant in every demonstration "
-                "(no contact information); use --method auto, curvature or orientation"
+                f"{method} finds nothing: the wrench is zero or constant in every demonstration "
+                "(no contact information); use auto, curvature or orientation",
+                param="method",
             )
     if method == "orientation" and not any(d.has_orientation for d in demos):
         raise SegmentationError(
-            "--method orientation needs orientations; every demonstration is position-only "
-            "(use --method curvature)"
+            "orientation needs orientations; every demonstration is position-only (use curvature)",
+            param="method",
         )
     if method == "events":
         if not any(_has_events(d) for d in demos):
             raise SegmentationError(
-                "--method events needs a gripper that opens or closes, or trigger presses; "
+                "events needs a gripper that opens or closes, or trigger presses; "
                 "none in any "
                 f"demonstration ({', '.join(_name(d, i) for i, d in enumerate(demos))}); "
-                "use --method auto"
+                "use auto",
+                param="method",
             )
 
 

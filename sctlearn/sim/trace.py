@@ -55,7 +55,7 @@ class Recorder:
 
         t = np.asarray(self.t)
         if t.size == 0:
-            raise ArgumentError("--record: nothing to record")
+            raise ArgumentError("nothing to record", param="record")
         with Ros2McapWriter(path) as w:
             # the measured pose is the one PoseStamped topic (what `sctlearn info` picks); the
             # desired (E_SCT) and interpolated (E_FRAME) poses go on /tf as frames

@@ -190,7 +190,9 @@ def parse_transfer(
         elif "." in ref:
             name, state = ref.split(".", 1)
         else:
-            raise ArgumentError(f"--transfer {k}={ref}: expected SKILL.STATE or FILE.yaml:STATE")
+            raise ArgumentError(
+                f"{k}={ref}: expected SKILL.STATE or FILE.yaml:STATE", param="transfer"
+            )
         if name not in cache:
             cache[name] = load_skill(name, odb)
         sk = cache[name]

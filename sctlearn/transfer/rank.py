@@ -232,10 +232,10 @@ def load_library(directory: str | Path) -> tuple[list[Skill], list[dict[str, str
     """Every skill file of a folder; the invalid ones are returned as ``{"skill", "reason"}``."""
     d = Path(directory)
     if not d.is_dir():
-        raise ArgumentError(f"--library {d}: not a directory")
+        raise ArgumentError(f"{d}: not a directory", param="library")
     files = sorted([*d.glob("*.yaml"), *d.glob("*.yml")])
     if not files:
-        raise ArgumentError(f"--library {d}: no skill files (*.yaml)")
+        raise ArgumentError(f"{d}: no skill files (*.yaml)", param="library")
     skills, skipped = [], []
     for f in files:
         try:
@@ -266,7 +266,7 @@ def _dask_client(scheduler: str):
     try:
         from dask.distributed import Client
     except ImportError:  # pragma: no cover - dask is a dependency
-        raise ArgumentError("--backend dask needs dask[distributed] installed") from None
+        raise ArgumentError("dask needs dask[distributed] installed", param="backend") from None
     try:
         return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
@@ -292,12 +292,12 @@ def run_parallel(
     import joblib
 
     if backend not in BACKENDS:
-        raise ArgumentError(f"--backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+        raise ArgumentError(f"{backend!r}: expected one of {', '.join(BACKENDS)}", param="backend")
     if int(jobs) < 1:
-        raise ArgumentError(f"--jobs must be >= 1, got {jobs}")
+        raise ArgumentError(f"must be >= 1, got {jobs}", param="jobs")
     if backend == "dask":
         if not scheduler:
-            raise ArgumentError("--backend dask needs --scheduler ADDRESS (tcp://host:8786)")
+            raise ArgumentError("dask needs a scheduler address (tcp://host:8786)", param="backend")
         client = _dask_client(scheduler)
         try:
             with joblib.parallel_config(backend="dask", client=client):
@@ -305,7 +305,7 @@ def run_parallel(
         finally:
             client.close()
     if scheduler:
-        raise ArgumentError("--scheduler is only used with --backend dask")
+        raise ArgumentError("only used with the dask backend", param="scheduler")
     if jobs == 1 or len(tasks) <= 1:
         return [fn(*t) for t in tasks]
     return joblib.Parallel(n_jobs=int(jobs), backend="loky")(joblib.delayed(fn)(*t) for t in tasks)
@@ -358,7 +358,7 @@ def rank_segments(
         On bad options, an unreachable scheduler, or a library with no rankable skill.
     """
     if int(top) < 1:
-        raise ArgumentError(f"--top must be >= 1, got {top}")
+        raise ArgumentError(f"must be >= 1, got {top}", param="top")
     if not segments:
         raise ArgumentError("no segments to rank")
     world = world if world is not None else default_world()

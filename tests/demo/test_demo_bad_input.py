@@ -65,7 +65,7 @@ def test_out_is_a_file_is_refused(tmp_path):
 
 @pytest.mark.parametrize(
     ("args", "fragment"),
-    [(["--trials", "0"], "--trials: need at least 1 trial"), (["--jobs", "0"], "--jobs must be")],
+    [(["--trials", "0"], "--trials: need at least 1 trial"), (["--jobs", "0"], "--jobs: must be")],
 )
 def test_bad_counts(tmp_path, args, fragment):
     res = runner.invoke(app, ["demo", "pour", "--out", str(tmp_path / "r"), *args])

@@ -141,11 +141,11 @@ def test_fit_cli_nan_and_missing_input(tmp_path):
     ("args", "message"),
     [
         (["--restarts", "0"], "restarts must be >= 1"),
-        (["--jobs", "0"], "jobs must be >= 1"),
+        (["--jobs", "0"], "--jobs: must be >= 1"),
         (["--volume-projection", "around"], "projection must be one of"),
-        (["--backend", "spark"], "--backend 'spark': expected one of loky, dask"),
-        (["--backend", "dask"], "--backend dask needs --scheduler"),
-        (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler is only used with --backend dask"),
+        (["--backend", "spark"], "--backend: 'spark': expected one of loky, dask"),
+        (["--backend", "dask"], "--backend: dask needs a scheduler address"),
+        (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler: only used with the dask backend"),
     ],
 )
 def test_fit_cli_bad_options(tmp_path, args, message):

@@ -65,9 +65,9 @@ def test_dask_cluster_gives_the_local_document():
 @pytest.mark.parametrize(
     ("kw", "fragment"),
     [
-        ({"backend": "spark"}, "--backend 'spark'"),
-        ({"backend": "dask"}, "needs --scheduler"),
-        ({"scheduler": "tcp://127.0.0.1:9"}, "only used with --backend dask"),
+        ({"backend": "spark"}, "backend: 'spark'"),
+        ({"backend": "dask"}, "dask needs a scheduler address"),
+        ({"scheduler": "tcp://127.0.0.1:9"}, "only used with the dask backend"),
     ],
 )
 def test_backend_options_are_checked_before_fitting(kw, fragment):

@@ -69,7 +69,7 @@ def test_contact_method_on_constant_wrench_everywhere_is_named(drawer):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DataWarning)
             segment_demonstrations(demos, method="contact")
-    with pytest.raises(SegmentationError, match="--method contact_change: the wrench is zero"):
+    with pytest.raises(SegmentationError, match="contact_change finds nothing: the wrench is zero"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DataWarning)
             segment_demonstrations(demos, method="contact_change")
@@ -77,7 +77,7 @@ def test_contact_method_on_constant_wrench_everywhere_is_named(drawer):
 
 def test_orientation_method_without_orientations_is_named(drawer):
     demos = [replace(d, has_orientation=False) for d in _named(drawer.demos)]
-    with pytest.raises(SegmentationError, match="--method orientation needs orientations"):
+    with pytest.raises(SegmentationError, match="method: orientation needs orientations"):
         segment_demonstrations(demos, method="orientation")
 
 
@@ -101,7 +101,7 @@ def files(tmp_path_factory):
 def test_cli_events_method_without_gripper_is_named(files):
     line = one_error(
         runner.invoke(app, ["segment", *map(str, files["good"]), "--method", "events"]),
-        "--method events needs a gripper that opens or closes, or trigger presses",
+        "method: events needs a gripper that opens or closes, or trigger presses",
     )
     assert "drawer_0.mcap" in line
 

@@ -111,7 +111,7 @@ def test_contact_without_wrench(drawer_files, tmp_path):
     )
     res = runner.invoke(app, ["segment", str(paths[1]), str(bare), "--method", "contact"])
     assert res.exit_code == 2
-    assert "error: --method contact needs a wrench" in res.stderr
+    assert "error: --method: contact needs a wrench" in res.stderr
     assert "bare.mcap" in res.stderr and "drawer_1" not in res.stderr
 
 

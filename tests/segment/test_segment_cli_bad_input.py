@@ -52,7 +52,7 @@ def test_segment_cli_bad_contact_without_wrench(files):
             app,
             ["segment", *map(str, files["good"][:2]), str(files["bare"]), "--method", "contact"],
         ),
-        "--method contact needs a wrench (force/torque) in every demonstration; none in: demo 2",
+        "--method: contact needs a wrench (force/torque) in every demonstration; none in: demo 2",
     )
     assert "bare.mcap" in line and "drawer_0" not in line
 
