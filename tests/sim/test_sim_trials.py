@@ -79,10 +79,17 @@ def test_skill_frames_use_the_perceived_pose_physics_the_true_one():
 
 
 @pytest.mark.slow
-def test_five_cm_pour_target_error_spills_without_correction_and_not_with_it():
+@pytest.mark.parametrize("physics", ["kinematic", "mujoco"])
+def test_five_cm_pour_target_error_spills_without_correction_and_not_with_it(physics):
     bias = {"red_mug$0": [0.05, 0.0, 0.0]}
     exact = PerceptionError(0.0, 0.0, 0.0)
-    kw = {"seed": 1, "perception": exact, "perception_bias": bias, "max_time": 90.0}
+    kw = {
+        "seed": 1,
+        "perception": exact,
+        "perception_bias": bias,
+        "max_time": 90.0,
+        "physics": physics,
+    }
     off = run_trials(
         "pour", "kitchen", "spacemouse", 2, user_overrides={"uses_correction": False}, **kw
     )
