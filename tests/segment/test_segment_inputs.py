@@ -186,8 +186,8 @@ def test_window_controls_consensus(drawer):
     with pytest.warns(DataWarning, match="no boundary found"):
         narrow = segment_demonstrations(drawer.demos, method="curvature", window=0.005)
     assert len(narrow.boundaries) < len(wide.boundaries)
-    # the synthetic drawer has no gripper and no trigger: --method events is named an error
-    with pytest.raises(SegmentationError, match="--method events needs a gripper that opens"):
+    # the synthetic drawer has no gripper and no trigger: the events method is named an error
+    with pytest.raises(SegmentationError, match="method: events needs a gripper that opens"):
         segment_demonstrations(drawer.demos, method="events")
     with pytest.raises(SegmentationError, match="window must be positive"):
         segment_demonstrations(drawer.demos, window=-1.0)
