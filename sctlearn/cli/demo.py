@@ -94,7 +94,8 @@ def _print_summary(summary: Any) -> None:
         con = Console(file=con.file, soft_wrap=True, width=max(con.width, need))
     con.print(table)
     con.print(
-        "models: suggested per segment; transferred: best library state per segment (L_IM+AC); "
+        "models: suggested per segment; transferred: best library state per segment "
+        "(L_IM+AC relative to free motion); "
         "learned/library: success rate of the spacemouse / EMG trials; median: spacemouse time "
         "of the learned (else library) skill; shared/direct: that median over direct control; "
         "n/a: not available in this version."
