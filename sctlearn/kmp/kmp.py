@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -135,18 +135,16 @@ class KMP:
     # ------------------------------------------------------------------ params
     def get_params(self) -> dict[str, Any]:
         """The constructor parameters as a dict (JSON-ready)."""
-        return {
-            "kernel": self.kernel,
-            "length_scale": float(self.length_scale),
-            "h": float(self.h),
-            "lambda1": float(self.lambda1),
-            "lambda2": float(self.lambda2),
-            "alpha": float(self.alpha),
-        }
+        out: dict[str, Any] = {"kernel": self.kernel}
+        out.update({name: float(getattr(self, name)) for name in self._numeric_params()})
+        return out
+
+    def _numeric_params(self) -> list[str]:
+        return [f.name for f in fields(self) if f.name != "kernel"]
 
     def _check_params(self) -> None:
         check_kernel(self.kernel)
-        for name in ("length_scale", "h", "lambda1", "lambda2", "alpha"):
+        for name in self._numeric_params():
             _positive(name, getattr(self, name))
 
     def _k(self, a: npt.ArrayLike, b: npt.ArrayLike) -> NDArray[np.float64]:
