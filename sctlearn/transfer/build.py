@@ -29,6 +29,7 @@ The YAML carries comments on where each number came from; it is validated before
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import re
 import shutil
@@ -68,6 +69,17 @@ RANGE_MARGIN = 0.15
 PERCEPTION_MARGIN = 0.02
 #: Contact force (N, p95 of |f|) above which a state asks for the high torque level.
 HIGH_FORCE = 20.0
+#: The demos carry their object when every one starts with the hand within this (m,
+#: horizontally) and this angle (rad) of the object's grasp frame (see :func:`_held_object`).
+HELD_GRASP_OFFSET = 0.02
+HELD_GRASP_ANGLE = math.radians(15.0)
+#: The receiver of a carried object: the world object whose tip_frame the held tip comes
+#: closest to, at most this far (m).
+RECEIVER_RANGE = 0.1
+#: A pause in a held object's turn (a segment opened by ``hold`` / ``hold_end``) continues the
+#: turn's state when its tip poses lie within this mean Dist (m + α·rad) of its arc, or within
+#: twice the turn's own mean Dist from it.
+CONTINUE_TOLERANCE = 0.01
 
 #: Events whose boundary may be a force threshold (contact_off: the force falls; a distance).
 _EVENTS_FORCE = ("contact_on", "gripper_close", "contact_off")
@@ -76,6 +88,8 @@ _EVENTS_GEOMETRIC = ("curvature", "orientation")
 #: Events after which the hand touches the object: where the hand is when the state starts
 #: tells where the object really is, better than the perceived object pose.
 _EVENTS_CONTACT = ("contact_on", "gripper_close")
+#: Boundaries where the motion paused or resumed (nothing touched, nothing let go).
+_EVENTS_PAUSE = ("hold", "hold_end")
 
 
 @dataclass
@@ -710,6 +724,263 @@ def _entity_class(odb: ObjectDatabase, cname: str) -> str:
     return cname
 
 
+# --------------------------------------------------------------------------- held object
+
+
+@dataclass(frozen=True)
+class _Held:
+    """The demos carry their object from the first sample (a pour: the bottle in the hand).
+
+    The demo object's recorded frame is where it stood, not where it is; what the motion is
+    about is the object it is brought to (the *receiver*, the mug poured into). The built
+    skill then has a held entity ``grasped`` (attached) and the receiver as ``target``, and
+    every number is re-expressed in the receiver's frame.
+
+    Attributes
+    ----------
+    receiver : str
+        World instance the held object's tip comes closest to.
+    receiver_class, held_class : str
+        Entity classes (each the nearest ancestor the other object is not an instance of).
+    T : ndarray (4, 4)
+        The receiver's frame in the demo object's frame (from the world file).
+    ee2tip : ndarray (4, 4)
+        The held object's ``tip_frame`` in the end-effector frame (the hand holds the object
+        at its ``grasp_frame``).
+    gap : float
+        Closest distance of the held tip to the receiver's ``tip_frame`` in the demos, m.
+    frames : dict
+        The receiver class' frames (name → (4, 4), receiver frame).
+    """
+
+    receiver: str
+    receiver_class: str
+    held_class: str
+    T: NDArray[np.float64]
+    ee2tip: NDArray[np.float64]
+    gap: float
+    frames: dict[str, Any]
+
+
+def _distinct_class(odb: ObjectDatabase, cname: str, other: str) -> str:
+    """The entity class of ``cname`` that ``other`` is not an instance of: its nearest
+    abstract ancestor if possible (``_mug`` for ``red_mug`` beside a bottle), else the nearest
+    ancestor (``bottle`` beside a mug: both are ``_container``), so that the simulator and a
+    designer can tell the two entities apart."""
+    oc = odb.get(other)
+    anc = odb.get(cname).ancestors
+    for a in (*(x for x in anc if x.startswith("_")), *anc):
+        if not oc.is_a(a):
+            return a
+    return cname
+
+
+def _held_object(stats: list[_SegStats], object_id: str, cname: str, world: Any) -> _Held | None:
+    """:class:`_Held` when the demos carry their object from the first sample, else None.
+
+    Held: no segment is opened by closing or opening the hand, the gripper reading never
+    moves (range < 5 mm in every demo), and every demo starts with the hand on the object's
+    ``grasp_frame`` — within :data:`HELD_GRASP_OFFSET` horizontally (lifted by any height)
+    and :data:`HELD_GRASP_ANGLE` in orientation — in the object's recorded (standing) frame.
+
+    Raises
+    ------
+    FrameError
+        When the demos hold the object but no other object of the world comes within
+        :data:`RECEIVER_RANGE` of its tip (nothing to express the skill relative to).
+    """
+    from sctlearn.errors import FrameError
+
+    odb = world.odb
+    cls = odb.get(cname)
+    if "grasp_frame" not in cls.frames or "tip_frame" not in cls.frames:
+        return None
+    if any(st.event in ("gripper_close", "gripper_open") for st in stats):
+        return None
+    for st in stats:
+        for g in st.gripper:
+            if g is not None and len(g) and float(np.ptp(g)) > 0.005:
+                return None
+    G = np.asarray(cls.frames["grasp_frame"], dtype=np.float64)
+    for P in stats[0].poses:
+        if not len(P):
+            return None
+        off = float(np.linalg.norm(P[0, :2, 3] - G[:2, 3]))
+        ang = float(se3.relative_angle(P[0, :3, :3][None], G[None, :3, :3])[0])
+        if off > HELD_GRASP_OFFSET or ang > HELD_GRASP_ANGLE:
+            return None
+    if object_id not in world:
+        return None
+    ee2tip = se3.inv(G) @ np.asarray(cls.frames["tip_frame"], dtype=np.float64)
+    tips = np.concatenate([st.all_poses for st in stats]) @ ee2tip
+    world2obj = se3.inv(world.pose(object_id))
+    best: tuple[float, Any, NDArray[np.float64]] | None = None
+    for inst in world.instances.values():
+        if inst.id == object_id:
+            continue
+        T = world2obj @ inst.obj2world
+        tip = T @ np.asarray(inst.cls.frames.get("tip_frame", np.eye(4)), dtype=np.float64)
+        gap = float(np.min(np.linalg.norm(tips[:, :3, 3] - tip[:3, 3], axis=1)))
+        if best is None or gap < best[0]:
+            best = (gap, inst, T)
+    if best is None or best[0] > RECEIVER_RANGE:
+        near = "" if best is None else f" (nearest: {best[1].id}, {best[0]:.2f} m)"
+        raise FrameError(
+            f"the demos carry {object_id!r} from the start, but no other object of the world "
+            f"comes within {RECEIVER_RANGE} m of its tip_frame{near}: nothing to express the "
+            "skill relative to"
+        )
+    gap, inst, T = best
+    return _Held(
+        inst.id,
+        _distinct_class(odb, inst.cls.name, cname),
+        _distinct_class(odb, cname, inst.cls.name),
+        T,
+        ee2tip,
+        gap,
+        {k: np.asarray(v, dtype=np.float64) for k, v in inst.cls.frames.items()},
+    )
+
+
+def _turns(st: _SegStats) -> bool:
+    """The hand turns the object in this segment: its orientation spreads by more than
+    :data:`MAX_ORIENTATION_SPREAD` (no orientation DoF fix can hold it)."""
+    R = st.all_poses[:, :3, :3]
+    return float(np.max(se3.relative_angle(R, _mean_rotation(R)[None]))) > MAX_ORIENTATION_SPREAD
+
+
+def _reexpress_row(row: dict[str, Any], M: NDArray[np.float64]) -> dict[str, Any]:
+    """A fit table row with every model's parameters in another frame (``M``: old → new)."""
+    out = dict(row)
+    for key in ("surfaces", "volumes"):
+        out[key] = [
+            {**r, "params": _reexpress(r["model"], r["params"], M)} for r in row.get(key, [])
+        ]
+    return out
+
+
+def _tip_box(segs: list[_SegStats], held: _Held) -> tuple[dict[str, Any], str]:
+    """The range of a held object's turn: a Box (receiver frame) around the tip positions of
+    the demos in ``segs``, grown by :data:`CONTINUE_TOLERANCE`, applied before the arc (an
+    AxialRotation has no range of its own): the tip turns no further than demonstrated."""
+    p = np.concatenate([(st.all_poses @ held.ee2tip)[:, :3, 3] for st in segs])
+    lo, hi = p.min(axis=0) - CONTINUE_TOLERANCE, p.max(axis=0) + CONTINUE_TOLERANCE
+    kw = {
+        "center": (0.5 * (lo + hi)).tolist(),
+        "size": (hi - lo).tolist(),
+        "orientation": [0.0, 0.0, 0.0, 1.0],
+    }
+    ac = {
+        "explicit_model": {
+            "name": "Box",
+            "frame": "grasped.tip_frame",
+            "reference": "target",
+            "kwargs": kw,
+            "projection": "inside",
+        }
+    }
+    return ac, (
+        f"range: the tip kept in the box of its demonstrated positions + {CONTINUE_TOLERANCE} m "
+        f"({' x '.join(f'{x:.3f}' for x in kw['size'])} m), before the arc: it turns no "
+        "further than demonstrated"
+    )
+
+
+_POSITION_KEYS = ("point", "apex", "axis_point", "center")
+_DIRECTION_KEYS = ("direction", "normal", "axis_direction")
+
+
+def _reexpress(model: str, params: dict[str, Any], M: NDArray[np.float64]) -> dict[str, Any]:
+    """Fitted parameters moved into another frame (``M``: old frame → new frame, (4, 4)):
+    points and directions transformed, model orientations rotated (an AxialRotation's is in
+    its radial frame and stays); radii, lengths, angles and ranges are unchanged."""
+    out = dict(params)
+    R, t = M[:3, :3], M[:3, 3]
+    for key, val in params.items():
+        if not isinstance(val, (list, tuple)) or not all(isinstance(x, (int, float)) for x in val):
+            continue
+        if key in _POSITION_KEYS and len(val) == 3:
+            out[key] = (R @ np.asarray(val, dtype=np.float64) + t).tolist()
+        elif key in _DIRECTION_KEYS and len(val) == 3:
+            out[key] = (R @ np.asarray(val, dtype=np.float64)).tolist()
+        elif key == "orientation" and len(val) == 4 and model != "AxialRotation":
+            q = se3.quaternions_from_matrices(R @ se3.matrices_from_quaternions(val))
+            out[key] = q.tolist()
+    return out
+
+
+def _reexpress_stats(st: _SegStats, M: NDArray[np.float64]) -> _SegStats:
+    """The segment's poses (and forces, torques) in another frame (``M``: old → new)."""
+    R = M[:3, :3]
+    W = []
+    for w in st.wrench:
+        if w is None:
+            W.append(None)
+            continue
+        w2 = np.array(w, dtype=np.float64, copy=True)
+        w2[:, :3] = w[:, :3] @ R.T
+        w2[:, 3:6] = w[:, 3:6] @ R.T
+        W.append(w2)
+    P = [M[None] @ p for p in st.poses]
+    return dataclasses.replace(st, poses=P, wrench=W)
+
+
+def _tip_rotation(
+    st: _SegStats, k: int, row: dict[str, Any], held: _Held
+) -> tuple[list[dict[str, Any]], list[str], Any]:
+    """The turn of a held object as an AxialRotation of its tip (``grasped.tip_frame``): the
+    fitted axis (its direction and a point on it, receiver frame), the circle's centre and
+    radius and the orientation in its radial frame from the tip poses of the segment. A
+    translational command then moves the tip along the demonstrated arc and the object
+    turns with it (1 DoF), as the tilt of Fig. 4.1 does with distance. Returns
+    (constraints, notes, the model) — the model in the receiver frame, for the tip poses."""
+    from sctlearn.constraints import AxialRotation
+
+    fit = _fit_row(row, "AxialRotation")
+    a = _unit(fit["params"]["axis_direction"])
+    H = st.all_poses @ held.ee2tip
+    p = H[:, :3, 3]
+    # the circle of the tip about the fitted axis: least squares in the plane normal to it
+    # (Kasa), from the tip positions (the hand is near the axis, the tip far from it)
+    e1 = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    x, y = p @ e1, p @ e2
+    sol = np.linalg.lstsq(np.c_[2 * x, 2 * y, np.ones_like(x)], x * x + y * y, rcond=None)[0]
+    centre = sol[0] * e1 + sol[1] * e2 + float(np.mean(p @ a)) * a
+    radial = p - centre
+    radial -= (radial @ a)[:, None] * a
+    r = np.linalg.norm(radial, axis=1)
+    u = radial / np.maximum(r, 1e-9)[:, None]
+    ab = np.broadcast_to(a, u.shape)
+    F = np.stack([u, np.cross(ab, u), ab], -1)
+    R_local = _mean_rotation(np.swapaxes(F, -1, -2) @ H[:, :3, :3])
+    kw = {
+        "axis_point": centre.tolist(),
+        "axis_direction": a.tolist(),
+        "radius": float(np.sqrt(max(sol[2] + sol[0] ** 2 + sol[1] ** 2, 0.0))),
+        "orientation": se3.quaternions_from_matrices(R_local).tolist(),
+    }
+    model = AxialRotation(**kw)
+    cost = float(np.mean(model.distance(H)))
+    turn = float(np.max(se3.relative_angle(H[:, :3, :3], H[:1, :3, :3])))
+    em = {
+        "name": "AxialRotation",
+        "frame": "grasped.tip_frame",
+        "reference": "target",
+        "kwargs": kw,
+    }
+    notes = [
+        f"constraint: the held object turns by {math.degrees(turn):.0f} deg in segment {k}: "
+        f"AxialRotation of its tip_frame about the fitted axis (fit cost {fit['cost']:.4f} on "
+        f"the hand, eq. 6.2), circle (centre, radius {kw['radius']:.3f} m) and orientation "
+        "fitted to the tip poses "
+        f"(mean Dist {cost:.4f}); a command moves the tip along the arc and the object turns "
+        "with it"
+    ]
+    return [{"explicit_model": em}], notes, model
+
+
 # --------------------------------------------------------------------------- build
 
 
@@ -788,28 +1059,77 @@ def build_skill(
     stats = _stats(doc)
     ent_cls = _entity_class(odb, cname)
     cls = odb.get(cname)
+    frames = cls.frames
+    entities: dict[str, Any] = {"target": {"class": ent_cls}}
+    held = _held_object(stats, frame.object_id, cname, world)
+    if held is not None:
+        if any(v == KMP for v in sel.values()):
+            raise ArgumentError(
+                f"--select K=KMP: the demos carry {frame.object_id!r}; a KMP model is in its "
+                "recorded frame, not the receiver's (select a fitted model)"
+            )
+        M = se3.inv(held.T)
+        stats = [_reexpress_stats(st, M) for st in stats]
+        frows = [_reexpress_row(r, M) for r in frows]
+        frames = held.frames
+        entities = {
+            "grasped": {"class": held.held_class, "attached": True},
+            "target": {"class": held.receiver_class},
+        }
+
+    # a held object's turn: an AxialRotation of its tip; a pause in it (or the turn back)
+    # that lies on the same arc continues that state (groups of segments, one state each)
+    turns: dict[int, tuple[list[dict[str, Any]], list[str], Any]] = {}
+    groups: list[list[int]] = []
+    joined: dict[int, str] = {}
+    for k in range(1, n + 1):
+        st = stats[k - 1]
+        if held is not None and k not in trans and sel.get(k, "AxialRotation") == "AxialRotation":
+            if _turns(st) and any(r["model"] == "AxialRotation" for r in frows[k - 1]["surfaces"]):
+                turns[k] = _tip_rotation(st, k, frows[k - 1], held)
+        prev = groups[-1][0] if groups else None
+        if prev in turns and st.event in _EVENTS_PAUSE and k not in sel and k not in trans:
+            model = turns[prev][2]
+            own = float(np.mean(model.distance(stats[prev - 1].all_poses @ held.ee2tip)))
+            tol = max(CONTINUE_TOLERANCE, 2.0 * own)
+            dev = float(np.mean(model.distance(st.all_poses @ held.ee2tip)))
+            if dev <= tol:
+                groups[-1].append(k)
+                what = "the turn back, " if k in turns else ""
+                joined[k] = (
+                    f"segment {k} (opened by {st.event}, {what}{st.all_poses.shape[0]} poses) "
+                    f"lies on this arc (mean Dist {dev:.4f} <= {tol:.4f}, twice the turn's own or "
+                    f"{CONTINUE_TOLERANCE}): the same state"
+                )
+                continue
+        groups.append([k])
+    n_states = len(groups)
 
     # state names: transferred states keep their name, the others segment_K
     names: list[str] = []
-    for k in range(1, n + 1):
+    for grp in groups:
+        k = grp[0]
         base = trans[k][1].replace(".", "_") if k in trans else f"segment_{k}"
         nm, i = base, 2
         while nm in names or nm == "exit":
             nm, i = f"{base}_{i}", i + 1
         names.append(nm)
-    src_to_ours = {(trans[k][0].name, trans[k][1]): names[k - 1] for k in trans}
+    state_of = {k: gi for gi, grp in enumerate(groups) for k in grp}
+    src_to_ours = {(trans[k][0].name, trans[k][1]): names[state_of[k]] for k in trans}
 
     fits_dir = None if fits_dir is None else Path(fits_dir)
     files: dict[str, Path] = {}
-    entities: dict[str, Any] = {"target": {"class": ent_cls}}
     states: dict[str, Any] = {}
     comments: dict[str, list[str]] = {}
-    for k in range(1, n + 1):
-        st, row, nm = stats[k - 1], frows[k - 1], names[k - 1]
+    for gi, grp in enumerate(groups):
+        k, last = grp[0], grp[-1]
+        st, row, nm = stats[k - 1], frows[k - 1], names[gi]
+        nxt_name = names[gi + 1] if gi + 1 < n_states else "exit"
         notes = [
             f"segment {k}: opened by {st.event}, {st.all_poses.shape[0]} poses in "
             f"{len(st.poses)} demo(s)"
         ]
+        notes.extend(joined[j] for j in grp[1:])
         if k in trans:
             src, sname = trans[k]
             sd = dict(src.to_dict()["states"][sname])
@@ -817,7 +1137,7 @@ def build_skill(
                 if en not in entities:
                     entities[en] = spec
             kept, moved = _transferred_transitions(
-                src, sname, sd.get("transitions", []), src_to_ours, names[k] if k < n else "exit"
+                src, sname, sd.get("transitions", []), src_to_ours, nxt_name
             )
             sd.pop("transitions", None)
             sd.pop("description", None)
@@ -839,7 +1159,8 @@ def build_skill(
             closed = st.gripper_closed()
             cfg = "grasp" if closed else "pre_grasp"
             if closed is not None and cfg in cls.configs:
-                params["EE_config"] = {"entity": "target", "config_name": cfg}
+                ent = "target" if held is None else "grasped"
+                params["EE_config"] = {"entity": ent, "config_name": cfg}
                 notes.append(
                     f"EE_config {cfg}: gripper {'closed' if closed else 'open'} in the demos"
                 )
@@ -847,35 +1168,50 @@ def build_skill(
             if fp is not None and fp > HIGH_FORCE:
                 params["torque_safety_level"] = "high"
                 notes.append(f"torque_safety_level high: p95 contact force {fp:.1f} N")
+            if k in turns:  # the tip stays on its arc while the object turns (as Fig. 4.1)
+                params["velocity_limit_mode"] = "synchronized"
+                notes.append(
+                    "velocity_limit_mode synchronized: position and turn are limited together, "
+                    "so the tip stays on its arc"
+                )
             if params:
                 state["parameters"] = params
-            im, note = _mapping(st, k_trans)
+            moving = st
+            if k in turns:  # the command moves the tip: its speed sets the gain
+                moving = dataclasses.replace(st, poses=[P @ held.ee2tip for P in st.poses])
+            im, note = _mapping(moving, k_trans)
+            if k in turns:
+                note = note.replace("p95 demo speed", "p95 demo speed of the held tip")
             state["input_mapping"] = im
             notes.append(note)
             model = sel[k] if k in sel else _default_model(st, row)
-            if model == KMP:
+            if k in turns:
+                acs, cnotes, _ = turns[k]
+                box, bnote = _tip_box([stats[j - 1] for j in grp], held)
+                state["active_constraints"] = [box, *acs]
+                notes.extend([*cnotes, bnote])
+            elif model == KMP:
                 acs, cnotes, fname, fsrc = _kmp_constraint(st, k, row, fits_dir, name)
                 files[fname] = fsrc
                 state["active_constraints"] = acs
                 notes.extend(cnotes)
             elif model is not None:
-                nxt_st = stats[k] if k < n else None
+                nxt_st = stats[last] if last < n else None
                 entry = (
                     None
                     if nxt_st is None or nxt_st.touches()
                     else np.mean([P[0, :3, 3] for P in nxt_st.poses if len(P)], axis=0)
                 )
-                acs, cnotes = _constraint(st, k, row, model, entry, cls.frames)
+                acs, cnotes = _constraint(st, k, row, model, entry, frames)
                 state["active_constraints"] = acs
                 notes.extend(cnotes)
             else:
                 notes.append("no active constraint (--select none)")
             state["transitions"] = []
-        # the transition to the next segment's state (or the exit)
+        # the transition to the next state (or the exit)
         released = any(stats[j].event == "gripper_open" for j in range(1, k))
-        if k < n:
-            nxt = names[k]
-            trs, note = _transition(st, stats[k], nxt, released)
+        if gi + 1 < n_states:
+            trs, note = _transition(stats[last - 1], stats[last], nxt_name, released)
             new = [t for t in trs if t not in state["transitions"]]
             if k not in trans or new:
                 state["transitions"].extend(new)
@@ -896,12 +1232,20 @@ def build_skill(
     data: dict[str, Any] = {"schema_version": 1, "name": name}
     if task:
         data["task"] = task
-    moved = "; states transferred: " + ", ".join(names[k - 1] for k in trans) if trans else ""
+    moved = "; states transferred: " + ", ".join(names[state_of[k]] for k in trans) if trans else ""
+    carried = (
+        ""
+        if held is None
+        else f", carried to {held.receiver} (tip {100 * held.gap:.1f} cm from its tip_frame "
+        "at the closest; every number in its frame)"
+    )
     data["description"] = (
-        f"Learned from {doc.n_demos} demonstration(s) of {frame.object_id} ({cname}), "
-        f"{n} segments{moved}."
+        f"Learned from {doc.n_demos} demonstration(s) of {frame.object_id} ({cname}){carried}, "
+        f"{n} segments in {n_states} states{moved}."
     )
     data["entities"] = entities
+    if held is not None:  # the receiver's perceived pose may be off: target pose correction
+        data["correction"] = {"entity": "target", "mapping": ["tx", "ty", "tz", 0, 0, 0]}
     data["parameters"] = {
         "k_trans": k_trans,
         "k_rot": k_rot,
@@ -946,7 +1290,16 @@ def _render(
         "# Each state comes from one segment; the comments above it say where its numbers came",
         "# from (segment, fit cost, demo statistics). Edit freely: 'sctlearn validate' checks it.",
     ]
-    for key in ("schema_version", "name", "task", "description", "entities", "parameters", "start"):
+    for key in (
+        "schema_version",
+        "name",
+        "task",
+        "description",
+        "entities",
+        "correction",
+        "parameters",
+        "start",
+    ):
         if key in data:
             lines.extend(_dump({key: data[key]}, 0))
     lines.append("states:")
