@@ -27,6 +27,7 @@ _FLAGS = {
     "n_demos": "--demos",
     "controller_hz": "--controller-hz",
     "physics": "--physics",
+    "adaptation": "--adapt",
 }
 
 
@@ -83,6 +84,50 @@ _Record = opt.option(
     "--record",
     help="Write the trials as a ROS 2 MCAP (poses, wrench, state, joints, scene).",
 )
+_Adapt = opt.option(
+    list[str] | None,
+    "--adapt",
+    help="S:DX,DY,DZ, repeatable: the simulated person first adapts the start state's kmp "
+    "constraint in adaptation mode, moving the directrix at phase S by (DX, DY, DZ) m "
+    "(docs/kmp.md).",
+)
+_AdaptFrame = opt.option(
+    str, "--adapt-frame", help="Frame of the --adapt displacements: world or model."
+)
+_AdaptEvery = opt.option(
+    bool,
+    "--adapt-every",
+    help="Adapt in every trial (default: the first trial only; later trials use its file).",
+)
+
+
+def _parse_adapt(items: list[str] | None, frame: str, every: bool) -> object | None:
+    """``--adapt S:DX,DY,DZ`` items → a :class:`~sctlearn.sim.trials.ScriptedAdaptation`."""
+    from sctlearn.sim.trials import AdaptMove, ScriptedAdaptation
+
+    if not items:
+        return None
+    moves = []
+    for item in items:
+        at, sep, delta = item.partition(":")
+        try:
+            if not sep:
+                raise ValueError
+            d = tuple(float(x) for x in delta.split(","))
+            s_at = float(at)
+        except ValueError:
+            raise ArgumentError(
+                f"--adapt {item!r}: expected S:DX,DY,DZ, e.g. 0.3:0,0,0.05"
+            ) from None
+        if len(d) != 3:
+            raise ArgumentError(f"--adapt {item!r}: expected three displacements DX,DY,DZ (m)")
+        try:
+            moves.append(AdaptMove(s_at, d, frame))  # type: ignore[arg-type]
+        except ArgumentError as exc:
+            raise ArgumentError(f"--adapt {item!r}: {str(exc).partition(': ')[2]}") from None
+    return ScriptedAdaptation(tuple(moves), every_trial=every)
+
+
 _MaxTime = opt.option(float, "--max-time", help="Time limit per trial, simulated seconds.")
 _ControllerHz = opt.option(
     float, "--controller-hz", help="Whole-body controller rate, Hz (30-1000)."
@@ -104,6 +149,9 @@ def run(
     controller_hz: _ControllerHz = 30.0,
     physics: _Physics = "kinematic",
     record_path: _Record = None,
+    adapt: _Adapt = None,
+    adapt_frame: _AdaptFrame = "world",
+    adapt_every: _AdaptEvery = False,
     json_out: opt.json("Print JSON.") = False,
 ) -> None:
     """Run a skill on the simulated EDAN with a simulated user, and report each trial.
@@ -119,6 +167,7 @@ def run(
 
     if trials < 1:
         raise ArgumentError(f"--trials: need at least 1 trial, got {trials}")
+    adaptation = _parse_adapt(adapt, adapt_frame, adapt_every)
     with _as_options(), progress(enabled=not json_out and trials > 1) as bar:
         task = bar.add_task(f"{skill} ({user})", total=trials)
         report = run_trials(
@@ -134,6 +183,7 @@ def run(
             controller_hz=controller_hz,
             progress=lambda k: bar.update(task, completed=k),
             physics=physics,
+            adaptation=adaptation,  # type: ignore[arg-type]
         )
     doc = report.to_dict()
     if record_path is not None:
@@ -163,6 +213,14 @@ def run(
         f"{100 * report.success_rate:.0f} %, median time "
         f"{'—' if med is None else f'{med:.1f} s'}"
     )
+    for t in report.trials:
+        a = t.outcome.get("adaptation")
+        if a:
+            what = f"wrote {Path(a['model']).name}" if a["written"] else "model unchanged"
+            con.print(
+                f"trial {t.trial}: adapted {a['state']!r} ({a['updates']} updates, "
+                f"{a['time_s']:.1f} s, entered by {a['entered_by']}); {what}"
+            )
     if record_path is not None:
         con.print(f"recorded {record_path}")
 

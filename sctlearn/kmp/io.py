@@ -30,7 +30,7 @@ import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -39,7 +39,7 @@ from sctlearn.io.atomic import atomic_path
 from sctlearn.kmp.cylinder import DEFAULT_STD_THRESHOLD
 from sctlearn.kmp.kmp import KMP
 
-__all__ = ["SCHEMA_VERSION", "KMPModel", "save_model", "load_model"]
+__all__ = ["SCHEMA_VERSION", "KMPModel", "save_model", "write_model", "load_model"]
 
 #: Version of the ``*.kmp.npz`` layout written by this release.
 SCHEMA_VERSION = 1
@@ -106,6 +106,14 @@ class KMPModel:
 
 def save_model(path: str | os.PathLike[str], model: KMPModel) -> None:
     """Write ``model`` atomically to ``path`` (``*.kmp.npz``)."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        write_model(fh, model)
+
+
+def write_model(fh: BinaryIO, model: KMPModel) -> None:
+    """Write ``model`` as a ``*.kmp.npz`` archive to the open binary file ``fh``, at once
+    (:func:`save_model` goes through :func:`~sctlearn.io.atomic.atomic_path`, whose rename
+    an enclosing output group defers)."""
     k = model.kmp
     k._check_fitted()
     arrays: dict[str, np.ndarray] = {
@@ -123,8 +131,7 @@ def save_model(path: str | os.PathLike[str], model: KMPModel) -> None:
         "std_threshold": np.array(float(model.std_threshold)),
         "meta": np.array(json.dumps(model.meta, default=str)),
     }
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
+    np.savez(fh, **arrays)
 
 
 def load_model(path: str | os.PathLike[str]) -> KMPModel:

@@ -175,15 +175,19 @@ def write_new_model(
     InputFileError
         ``out`` exists already, or the folder cannot be written.
     """
-    from sctlearn.kmp.io import save_model
+    from sctlearn.kmp.io import write_model
 
     orig = Path(original)
     folder = orig.parent if out is None else Path(out).parent
     fd, tmp_name = tempfile.mkstemp(prefix=".adapted.", suffix=".kmp.npz.tmp", dir=folder or ".")
     os.close(fd)
     tmp = Path(tmp_name)
+    umask = os.umask(0)  # mkstemp creates 0600: the mode an ordinary open() would give
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
-        save_model(tmp, model)
+        with open(tmp, "wb") as fh:  # written here, not through a (deferrable) atomic rename
+            write_model(fh, model)
         n = 1
         while True:
             target = Path(out) if out is not None else adapted_model_path(orig, n)

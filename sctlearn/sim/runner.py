@@ -31,7 +31,13 @@ from sctlearn.sim.perception import PERCEPTION, PerceptionError
 from sctlearn.sim.results import RunReport, TrialResult
 from sctlearn.sim.tasks import DIRECT_TASKS, TASKS, task_for
 from sctlearn.sim.trace import Recorder
-from sctlearn.sim.trials import direct_trial, draw_trial, shared_trial
+from sctlearn.sim.trials import (
+    ScriptedAdaptation,
+    direct_trial,
+    draw_trial,
+    shared_trial,
+    with_adapted_models,
+)
 from sctlearn.sim.users import USER_MODELS, DirectUser, make_user
 from sctlearn.sim.world import SimWorld, resolve_world
 
@@ -114,6 +120,7 @@ def run_trials(
     user_overrides: dict[str, Any] | None = None,
     vary: bool = True,
     physics: str = "kinematic",
+    adaptation: ScriptedAdaptation | None = None,
 ) -> RunReport:
     """Run ``trials`` seeded trials of ``skill`` in ``world`` with a simulated user.
 
@@ -155,6 +162,11 @@ def run_trials(
         Backend: the quasi-static kinematic simulator (:class:`~sctlearn.sim.engine.EdanSim`,
         fast) or MuJoCo rigid-body dynamics under the 1 kHz impedance controller
         (:class:`~sctlearn.sim.mujoco_backend.MujocoSim`); see docs/sim.md.
+    adaptation : ScriptedAdaptation, optional
+        The simulated person first adapts the start state's ``kmp`` constraint inside the
+        trial (:func:`~sctlearn.sim.trials.adaptation_phase`, §7.3.2): in the first trial only
+        — later trials run with the model file it wrote — or in every trial
+        (``every_trial``). Shared control only.
 
     Raises
     ------
@@ -178,6 +190,16 @@ def run_trials(
     # validate bindings and frames once, before any trial (raises WorldError naming both)
     SkillInstance(sk, wm, b, np.eye(4))
     task = task_for(sk)
+    if adaptation is not None:
+        if control != "shared":
+            raise ArgumentError("adaptation: needs shared control (a skill with a kmp constraint)")
+        if not any(c.kind == "kmp" for c in sk.states[sk.start].active_constraints):
+            raise ArgumentError(
+                f"adaptation: start state {sk.start!r} of skill {sk.name!r} has no kmp "
+                "active constraint to adapt"
+            )
+        if not adaptation.moves:
+            raise ArgumentError("adaptation: no moves given")
     if control == "direct" and not task.direct:
         raise ArgumentError(
             f"control: no direct-control baseline for skill {sk.name!r} "
@@ -210,7 +232,11 @@ def run_trials(
             person = DirectUser(tseed, inner=iface, notice_force=notice_force)
             res = direct_trial(sk, sim, b, task, person, tseed, max_time, rec, setup)
         else:
-            res = shared_trial(sk, wm, sim, b, task, iface, tseed, max_time, rec, setup)
+            adapt = adaptation if adaptation and (k == 0 or adaptation.every_trial) else None
+            res = shared_trial(sk, wm, sim, b, task, iface, tseed, max_time, rec, setup, adapt)
+            info = res.outcome.get("adaptation")
+            if adapt is not None and not adapt.every_trial and info and info["written"]:
+                sk = with_adapted_models(sk, {str(Path(info["original"]).resolve()): info["model"]})
         res.trial = k
         results.append(res)
         if rec is not None:

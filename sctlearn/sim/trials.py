@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sctlearn.errors import DataError
+from sctlearn.errors import ArgumentError, DataError
 from sctlearn.sim.engine import EdanSim
 from sctlearn.sim.perception import (
     PERCEPTION,
@@ -24,7 +26,17 @@ from sctlearn.sim.tasks import DT, USER_UPDATE, Task, TaskContext
 from sctlearn.sim.users import DirectUser, UserModel, UserParams, sample_params
 from sctlearn.sim.world import SimWorld
 
-__all__ = ["shared_trial", "direct_trial", "draw_trial", "TrialSetup", "failure_reason"]
+__all__ = [
+    "shared_trial",
+    "direct_trial",
+    "draw_trial",
+    "TrialSetup",
+    "failure_reason",
+    "AdaptMove",
+    "ScriptedAdaptation",
+    "adaptation_phase",
+    "with_adapted_models",
+]
 
 
 def _hold_start(sim: EdanSim, oid: str, lift: float = 0.08) -> NDArray[np.float64]:
@@ -186,6 +198,241 @@ GIVE_UP_RANGE_S = (30.0, 40.0)
 HAND_CONTACT_FAIL_N = 15.0
 
 
+@dataclass(frozen=True)
+class AdaptMove:
+    """One deformation of a scripted adaptation: move the directrix at phase ``at`` by ``delta``.
+
+    Attributes
+    ----------
+    at : float
+        Phase ŝ ∈ [0, 1] to select (with commands along the directrix, u∥).
+    delta : (3,) tuple of float
+        Wanted displacement of the directrix point at ``at``, m. Only its part across the
+        original directrix can be pushed (the part along it would move ŝ, §7.4.2) — the
+        person pushes that part until the point is within ``tolerance`` of it.
+    frame : {"world", "model"}
+        Frame of ``delta``: the world, or the frame the model is expressed in (the kmp
+        constraint's ``reference``, e.g. the target object).
+    """
+
+    at: float
+    delta: tuple[float, float, float]
+    frame: str = "world"
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.delta, dtype=float)
+        if not (isinstance(self.at, (int, float)) and 0.0 <= self.at <= 1.0):
+            raise ArgumentError(f"adaptation: phase 'at' must be in [0, 1], got {self.at!r}")
+        if d.shape != (3,) or not np.all(np.isfinite(d)):
+            raise ArgumentError(f"adaptation: delta must be 3 finite numbers, got {self.delta!r}")
+        if self.frame not in ("world", "model"):
+            raise ArgumentError(f"adaptation: frame must be world or model, got {self.frame!r}")
+
+
+@dataclass(frozen=True)
+class ScriptedAdaptation:
+    """A simulated person's adaptation of a ``kmp`` constraint inside a trial (§7.3.2, §7.4.2).
+
+    At the start of the trial (before any task motion) the person enters adaptation mode with
+    the trigger (a long press, in a state whose ``adaptation`` key says
+    ``trigger: long_press``; otherwise through
+    :meth:`~sctlearn.sct.SkillInstance.start_adaptation`), selects ŝ and pushes the directrix
+    for each :class:`AdaptMove` (commands through the person's interface, so its delay and
+    noise apply; the person watches the cylinder — the session's adapted mean — as in the
+    thesis' RViz view), leaves the mode the same way (the adapted model is written as a new
+    file) and goes on with the task with the adapted model.
+
+    Attributes
+    ----------
+    moves : tuple of AdaptMove
+        Applied in order to the first ``kmp`` constraint of the skill's start state.
+    every_trial : bool
+        False (default, the thesis protocol): only the first trial adapts, and every later trial
+        runs the skill with the model file it wrote. True: each trial adapts the original
+        model afresh (each writes its own ``.adapted-<n>`` file).
+    tolerance : float
+        How close (m) the pushed point must come to the wanted displacement.
+    max_time : float
+        Time limit of the adaptation phase, s (it then ends where it is).
+    """
+
+    moves: tuple[AdaptMove, ...]
+    every_trial: bool = False
+    tolerance: float = 0.005
+    max_time: float = 60.0
+
+
+def _kmp_reference(sk: Any, state: str) -> tuple[str | None, str]:
+    """``reference`` (None: world) and model file of the first ``kmp`` constraint of ``state``."""
+    for c in sk.states[state].active_constraints:
+        if c.kind == "kmp":
+            return c.reference, c.model_file
+    raise DataError(f"adaptation: state {state!r} of skill {sk.name!r} has no kmp constraint")
+
+
+def adaptation_phase(
+    inst: Any,
+    sim: EdanSim,
+    iface: UserModel,
+    script: ScriptedAdaptation,
+    rec: Any = None,
+) -> dict[str, Any]:
+    """Run a :class:`ScriptedAdaptation` on a running ``inst`` (its trial's first steps).
+
+    The person, at ~10 Hz: holds the trigger until the mode is on (a long press), then per
+    move commands along the original directrix towards ``at`` (u∥ only: the model is not
+    changed) and across it towards the wanted point (u⊥, slowing down over the last
+    ``k_trans · 0.5 s``), then holds the trigger until the mode is off. Each 30 Hz cycle the
+    interface's output goes to ``inst.step`` and the hand follows the E_SCT the runtime gives
+    (the adapted directrix point at ŝ).
+
+    Returns
+    -------
+    dict
+        ``{"model": file the skill now uses, "written": bool, "updates": int,
+        "original": the model file adapted, "state": str, "time_s": float,
+        "entered_by": "trigger"|"api", "moves": [{"at", "s_hat", "error_mm", "along_mm"}, ...],
+        "hand_contacts": {...}}`` — the hand contacts of the phase itself (they do not fail
+        the trial, see :func:`shared_trial`).
+    """
+    from sctlearn.sct import RobotStatus
+    from sctlearn.sct.adaptation import AdaptationEnd
+
+    state = inst.state
+    ref, original = _kmp_reference(inst.skill, state)
+    spec = inst.skill.states[state].adaptation
+    by_trigger = spec is not None and spec.trigger == "long_press"
+    t0, tick = sim.t, 0
+    u_star, want = np.zeros(3), False
+    stage, k = "enter", 0
+    moves: list[dict[str, Any]] = []
+    goal: NDArray[np.float64] | None = None
+    end = {"model": "", "written": False, "updates": 0}
+    contacts_before = dict(sim.world.hand_contacts)
+    k_trans = float(inst.skill.parameters.get("k_trans", 0.08))
+    if not by_trigger:
+        inst.start_adaptation()
+        stage = "select"
+    while sim.t - t0 < script.max_time and stage != "done":
+        if tick % USER_UPDATE == 0:
+            a = inst.adaptation
+            R_u = sim.user2world()[:3, :3]
+            Ref = None if ref is None else inst.ctx.pose(ref, inst.H)
+            to_world = np.eye(3) if Ref is None else Ref[:3, :3]
+            u_star, want = np.zeros(3), False
+            if stage == "enter":
+                want = not inst.adapting
+                if inst.adapting:
+                    stage = "release"
+            elif stage == "release":
+                if not want:
+                    stage = "select"
+            if stage == "select" and a is not None:
+                mv = script.moves[k]
+                t_loc = a.tangent(a.s_hat)
+                speed = float(np.linalg.norm(t_loc))
+                ds = mv.at - a.s_hat
+                if abs(ds) < 0.005 or speed == 0:
+                    p0 = a.model.predict_mean([a.s_hat])[0]
+                    d = np.asarray(mv.delta, float)
+                    d_loc = d if mv.frame == "model" else to_world.T @ d
+                    goal = p0 + d_loc
+                    stage = "push"
+                else:
+                    gain = min(1.0, abs(ds) * speed / max(k_trans * 0.5, 1e-9))
+                    u_star = R_u.T @ (to_world @ (np.sign(ds) * t_loc / speed)) * gain
+            if stage == "push" and a is not None and goal is not None:
+                t_loc = a.tangent(a.s_hat)
+                t_hat = t_loc / max(float(np.linalg.norm(t_loc)), 1e-12)
+                rem = goal - a.model.predict_mean([a.s_hat])[0]
+                across = rem - (rem @ t_hat) * t_hat
+                n = float(np.linalg.norm(across))
+                if n < script.tolerance:
+                    moves.append(
+                        {
+                            "at": script.moves[k].at,
+                            "s_hat": round(a.s_hat, 4),
+                            "error_mm": round(1000.0 * n, 1),
+                            "along_mm": round(1000.0 * float(rem @ t_hat), 1),
+                        }
+                    )
+                    k += 1
+                    goal = None
+                    stage = "select" if k < len(script.moves) else "leave"
+                else:
+                    gain = min(1.0, n / max(k_trans * 0.5, 1e-9))
+                    u_star = R_u.T @ (to_world @ (across / n)) * gain
+            if stage == "leave":
+                if by_trigger:
+                    want = inst.adapting
+                    if not inst.adapting:
+                        stage = "done"
+                else:
+                    stage = "done"
+        tick += 1
+        if stage == "done":
+            break
+        u, trig = iface.command(u_star, want)
+        st = sim.status
+        status = RobotStatus(ee_frame=st.ee_frame, ee_measured=st.ee_measured, wrench=st.wrench)
+        res = inst.step(u, trig, status, DT)
+        for e in res.events:
+            if isinstance(e, AdaptationEnd):
+                end = {"model": e.model, "written": e.written, "updates": e.n_updates}
+        v, w = res.velocity_limits
+        k_trans = float(v)
+        sim.step_shared(res.ee_target, v_max=v, w_max=w)
+        if rec is not None:
+            rec.add(sim.t, sim, res.ee_target, res.state)
+    if inst.adapting:  # the time limit, or the mode entered through the API: leave it
+        a = inst.adaptation
+        n_up = a.n_steps
+        path = inst.stop_adaptation()
+        end = {"model": path, "written": n_up > 0, "updates": n_up}
+    phase_contacts = {
+        oid: round(f, 2)
+        for oid, f in sim.world.hand_contacts.items()
+        if f > contacts_before.get(oid, 0.0)
+    }
+    return {
+        **end,
+        "original": original,
+        "state": state,
+        "time_s": round(sim.t - t0, 3),
+        "entered_by": "trigger" if by_trigger else "api",
+        "moves": moves,
+        "hand_contacts": phase_contacts,
+    }
+
+
+def with_adapted_models(sk: Any, models: dict[str, str]) -> Any:
+    """A copy of skill ``sk`` whose ``kmp`` constraints and KMP input mappings name the adapted
+    files of ``models`` (resolved original path → new file,
+    :attr:`~sctlearn.sct.SkillInstance.adapted_models`) instead of the originals."""
+    if not models:
+        return sk
+
+    def new(path: str) -> str:
+        return models.get(str(Path(path).resolve()), path)
+
+    states = {}
+    for name, st in sk.states.items():
+        cons = tuple(
+            replace(c, model_file=new(c.model_file)) if c.kind == "kmp" else c
+            for c in st.active_constraints
+        )
+        maps = st.input_mapping
+        if maps is not None:
+            maps = tuple(
+                replace(m, kmp=replace(m.kmp, model_file=new(m.kmp.model_file))) if m.kmp else m
+                for m in maps
+            )
+        states[name] = replace(st, active_constraints=cons, input_mapping=maps)
+    out = copy.copy(sk)
+    out.states = states
+    return out
+
+
 def failure_reason(
     ok: bool, outcome: dict[str, Any], sim: EdanSim, done: bool, memory: dict[str, Any]
 ) -> str | None:
@@ -221,6 +468,7 @@ def shared_trial(
     max_time: float,
     rec: Any = None,
     setup: TrialSetup | None = None,
+    adapt: ScriptedAdaptation | None = None,
 ) -> TrialResult:
     """One trial of skill ``sk`` in shared control with a simulated person.
 
@@ -229,6 +477,12 @@ def shared_trial(
     person (:class:`~sctlearn.sim.shared_user.SharedUser`) sees the hand and the real scene
     with their own error, never the skill's internals. Without ``setup`` the trial is the
     nominal one (reference user, no start offsets, no perception error).
+
+    With ``adapt`` the trial begins with that adaptation phase (:func:`adaptation_phase`) and
+    goes on with the task with the adapted model; ``outcome["adaptation"]`` reports the phase
+    (file written, updates, time, per-move error, its own hand contacts). Contacts during the
+    phase are reported there and do not fail the trial: the task is judged from the end of the
+    phase on (in the thesis the adapted skill was reloaded and then executed, §7.4.2).
     """
     from sctlearn.sct import RobotStatus, SkillInstance
 
@@ -253,7 +507,11 @@ def shared_trial(
     k_trans = float(sk.parameters.get("k_trans", 0.08))
     person = SharedUser(task, ctx, setup.user, tseed, k_trans=k_trans, dt=USER_UPDATE * DT)
     visited = [inst.state]
-    t = 0.0
+    adapt_info: dict[str, Any] | None = None
+    if adapt is not None:
+        adapt_info = adaptation_phase(inst, sim, iface, adapt, rec)
+        sim.world.hand_contacts = {}
+    t = sim.t
     done = False
     chair_prev = sim.ctrl.chair.copy()
     tick = 0
@@ -308,6 +566,8 @@ def shared_trial(
     outcome["arm_contacts"] = {k: round(f, 2) for k, f in sim.world.arm_contacts.items()}
     outcome["target_corrections"] = corrections
     outcome["explorations"] = person.explorations
+    if adapt_info is not None:
+        outcome["adaptation"] = adapt_info
     outcome["failure"] = failure_reason(ok, outcome, sim, done, ctx.memory)
     return _trial_result(sim, tseed, ok, t, visited, outcome)
 

@@ -19,7 +19,12 @@ simulated world from it, with every object attribute taken from the object datab
 
 Contacts are quasi-static: the end-effector (or the held object) is pushed out of the
 obstacles (:meth:`SimWorld.constrain`); the engine turns the difference between the desired
-and the feasible pose into the impedance wrench (:mod:`sctlearn.sim.engine`).
+and the feasible pose into the impedance wrench (:mod:`sctlearn.sim.engine`). A free hand is
+the palm and the two open fingers (:data:`HAND_POINTS`, the MuJoCo backend's hand boxes);
+a table is its top slab (:data:`TABLE_SLAB_M` thick): a hand point that enters the slab is
+pushed back out through the face it came in by — onto the top from above, back beside the
+edge from the side, under it from below — and the push is recorded as a hand contact
+(:attr:`SimWorld.hand_contacts`, ``K ×`` the penetration, N).
 """
 
 from __future__ import annotations
@@ -50,6 +55,26 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+
+#: The free hand in the EE frame (m, z = approach): the palm behind the EE point and the two
+#: open fingers around it, as boxes ``(centre, half size)`` — the hand of the MuJoCo backend
+#: (``mujoco_backend.build_mjcf``; fingers at their open stop, 1 cm out).
+HAND_BOXES = (
+    ((0.0, 0.0, -0.06), (0.035, 0.02, 0.025)),
+    ((0.04, -0.012, -0.01), (0.006, 0.006, 0.018)),
+    ((-0.04, -0.012, -0.01), (0.006, 0.006, 0.018)),
+)
+#: The corners of :data:`HAND_BOXES` and the EE point, ``(25, 3)``: what touches a table.
+HAND_POINTS = np.array(
+    [[0.0, 0.0, 0.0]]
+    + [
+        [c[i] + sx * h[i] for i, sx in enumerate(signs)]
+        for c, h in HAND_BOXES
+        for signs in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    ]
+)
+#: Thickness of a table's top slab (m), as in the MuJoCo backend.
+TABLE_SLAB_M = 0.03
 
 
 def library_worlds() -> Path:
@@ -253,6 +278,8 @@ class SimWorld:
         self.hand_contacts: dict[str, float] = {}
         self.arm_contacts: dict[str, float] = {}
         self.supported = False
+        #: The free hand's last feasible pose (the entry face of a table contact).
+        self._hand_prev: NDArray[np.float64] | None = None
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -397,6 +424,7 @@ class SimWorld:
         self.poured_ml = 0.0
         self.hand_contacts = {}
         self.arm_contacts = {}
+        self._hand_prev = None
 
     def get(self, oid: str) -> SimObject:
         if oid not in self.objects:
@@ -481,6 +509,7 @@ class SimWorld:
         """
         K = self.stiffness[0]
         if self.attached is not None:
+            self._hand_prev = None
             o = self.objects[self.attached]
             ee_in_obj = self.ee_in_obj
             if o.kind == "prismatic":
@@ -514,11 +543,63 @@ class SimWorld:
             return M
         M = desired.copy()
         M[:3, 3] = self._push_out_obstacles(desired[:3, 3])
-        h, sid = self.support_below(M[:3, 3])
-        if h > 0 and M[2, 3] < h + 0.005:  # fingertips on a table top
-            self.record_contact(str(sid), K * (h + 0.005 - M[2, 3]))
-            M[2, 3] = h + 0.005
+        M = self._hand_out_of_tables(M, K)
+        self._hand_prev = M
         return M
+
+    def _hand_out_of_tables(self, M: NDArray[np.float64], K: float) -> NDArray[np.float64]:
+        """``M`` moved so no :data:`HAND_POINTS` lies in a table's top slab; contacts recorded.
+
+        Each point inside a slab leaves it through the face it entered by (judged from the
+        previous feasible pose; the top when it was inside already): up onto the top, back
+        across the edge, or down under it. Per table the largest push along each axis moves
+        the whole hand (translation only); the force is ``K`` times its length.
+        """
+        prev = self._hand_prev
+        for oid, H, half, top in self._supports():
+            R, o = H[:3, :3], H[:3, 3]
+            lo = np.array([-half[0], -half[1], top - TABLE_SLAB_M])
+            hi = np.array([half[0], half[1], top])
+            before = None
+            if prev is not None:
+                before = (HAND_POINTS @ prev[:3, :3].T + (prev[:3, 3] - o)) @ R
+            total = np.zeros(3)
+            for _ in range(4):  # a push can bring a point on the slab's face into it
+                pts = (HAND_POINTS @ M[:3, :3].T + (M[:3, 3] - o)) @ R
+                inside = np.all((pts > lo) & (pts < hi), axis=1)
+                if not inside.any():
+                    break
+                d = self._slab_push(pts[inside], None if before is None else before[inside], lo, hi)
+                M = M.copy()
+                M[:3, 3] += R @ d
+                total += d
+            if total.any():
+                self.record_contact(oid, K * float(np.linalg.norm(total)))
+        return M
+
+    @staticmethod
+    def _slab_push(
+        p: NDArray[np.float64], before: NDArray[np.float64] | None, lo: NDArray, hi: NDArray
+    ) -> NDArray[np.float64]:
+        """Translation (3,) that takes the points ``p`` (slab frame) out through their entry
+        faces (from ``before``, their previous positions; the top when None or inside)."""
+        if before is None:
+            before = np.full_like(p, np.inf)
+        push = np.zeros_like(p)
+        above = before[:, 2] >= hi[2]
+        push[above, 2] = hi[2] - p[above, 2]
+        below = ~above & (before[:, 2] <= lo[2])
+        push[below, 2] = lo[2] - p[below, 2]
+        side = ~above & ~below
+        for ax in (0, 1):
+            out_lo = side & (before[:, ax] <= lo[ax])
+            out_hi = side & (before[:, ax] >= hi[ax])
+            push[out_lo, ax] = lo[ax] - p[out_lo, ax]
+            push[out_hi, ax] = hi[ax] - p[out_hi, ax]
+            side &= ~(out_lo | out_hi)
+        push[side, 2] = hi[2] - p[side, 2]  # came from inside: onto the top
+        big, small = push.max(axis=0), push.min(axis=0)
+        return np.where(big > -small, big, small)
 
     @staticmethod
     def _lowest_point(obj2world: NDArray[np.float64], o: SimObject) -> NDArray[np.float64]:

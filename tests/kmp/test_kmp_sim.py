@@ -42,7 +42,11 @@ EMG_MIN = 3
 runner = CliRunner()
 
 
-def _fit(folder: Path, obj: str | None) -> None:
+def _fit(folder: Path, obj: str | None) -> Path:
+    """``segment`` (in ``obj``'s frame, else the world's) + ``kmp fit`` of segment 0 into
+    ``folder/approach.kmp.npz``; skips without the bundled demos."""
+    if not PICK:
+        pytest.skip("demos/pick_cup is not present")
     folder.mkdir()
     seg = folder / "segments.json"
     args = ["segment", *PICK, "--out", str(seg)] + (["--object", obj] if obj else [])
@@ -52,6 +56,7 @@ def _fit(folder: Path, obj: str | None) -> None:
         app, ["kmp", "fit", str(seg), "--segment", "0", "--out", str(folder / "approach.kmp.npz")]
     )
     assert res.exit_code == 0, res.stderr
+    return folder
 
 
 def pick_kmp(reference: str | None, model: str = "approach.kmp.npz") -> dict:
