@@ -155,6 +155,9 @@ def test_cli_run_adapt(folder):
     import json
 
     doc = json.loads(res.stdout)
+    from test_docs_cli import undocumented
+
+    assert undocumented(doc, "run") == []
     a = doc["trials"][0]["outcome"]["adaptation"]
     assert a["written"] and Path(a["model"]).name == "approach.adapted-1.kmp.npz"
     assert doc["trials"][0]["success"]
