@@ -60,7 +60,8 @@ _User = opt.option(
     str,
     "--user",
     "-u",
-    help="Simulated user: spacemouse (precise), emg (noisy, slow, dropouts) or direct "
+    help="Simulated user: spacemouse (precise), emg (a trained EMG user: proportional, "
+    "noisy, thresholded), emg_novice (an EMG user without practice) or direct "
     "(spacemouse in direct control, no skill: the baseline).",
 )
 _Control = opt.option(

@@ -106,6 +106,8 @@ class SharedUser:
         self._prev: NDArray[np.float64] | None = None
         self._explore = 0.0
         self._explore_u = np.zeros(3)
+        self._harder = 0.0
+        self._try_harder = True
         self._best = np.inf
         self._since = 0.0
         self.explorations = 0
@@ -166,7 +168,12 @@ class SharedUser:
         return u, reach
 
     def update(self, obs: Observation) -> tuple[NDArray[np.float64], bool, str | None]:
-        """This update's ideal command ``u*`` (3,), trigger wish and correction request."""
+        """This update's ideal command ``u*`` (3,), trigger wish and correction request.
+
+        ``u*`` is the person's effort: its max-norm may exceed 1 while a person without
+        practice pushes harder than the EMG decoder's range (``EmgParams.overdrive``); the
+        interface model clips or nulls it.
+        """
         goal = self.task.goal(obs, self.ctx, self.p)
         self._task_progress(obs, goal)
         self._learn(obs, goal.contact)
@@ -178,9 +185,26 @@ class SharedUser:
         else:
             self._since += self.dt
         u = np.zeros(3)
+        overdrive = float(getattr(self.p, "overdrive", 1.0))
         if wants_motion:
             u, reach = self._solve(goal.twist)
+            n = float(np.linalg.norm(u))
+            if 0.0 < n < self.p.min_command:  # stay above the activity threshold they know
+                u *= self.p.min_command / n
             stuck = self._since > self.p.patience_s
+            if stuck and overdrive > 1.0 and self._harder <= 0 and self._explore <= 0:
+                if self._try_harder:
+                    # the robot does not move as wished: a person without practice gives a
+                    # stronger signal (which the EMG decoder reads as null, §5.4) ...
+                    self._harder = self.p.patience_s
+                    self._since = 0.0
+                    stuck = False
+                self._try_harder = not self._try_harder  # ... and next time wiggles
+            if self._harder > 0:
+                self._harder -= self.dt
+                m = float(np.abs(u).max())
+                if m > 1e-9:
+                    u *= overdrive / m
             if self._explore <= 0 and not goal.contact and (stuck or reach < 0.3):
                 # a person wiggles: small moves near the goal, bolder ones far from it
                 self._explore = 0.4
@@ -197,4 +221,4 @@ class SharedUser:
         # a button is pressed and released: a wish that lasts becomes a press every 0.3 s
         self._held = self._held + 1 if goal.trigger else 0
         press = goal.trigger and (self._held - 1) % 3 == 0
-        return np.clip(u, -1.0, 1.0), press, goal.correction
+        return np.clip(u, -max(1.0, overdrive), max(1.0, overdrive)), press, goal.correction

@@ -158,6 +158,16 @@ def _hand_speed(obs: Observation, mem: dict) -> float:
     return float(np.linalg.norm(obs.hand[:3, 3] - prev[1])) / (obs.t - prev[0])
 
 
+def _settled(mem: dict, d: float, t: float, near: float, settle_s: float) -> bool:
+    """Whether the hand has been within ``near`` (m) of the person's sub-goal and come no
+    closer (by 2 mm) for ``settle_s`` (s): where a person stops fine-positioning because the
+    assistance (or their own unsteady command) keeps the hand there. ``mem["near_best"]``
+    holds the best distance of the current sub-goal (pop it when the sub-goal changes)."""
+    if d < mem.get("near_best", np.inf) - 0.002:
+        mem["near_best"], mem["t_near"] = d, t
+    return d < near and t - mem.get("t_near", t) > settle_s
+
+
 def _toward_plan(goal: NDArray, tol: float, slow: float = 0.03) -> Callable:
     def fn(ee: NDArray, ctx: TaskContext) -> tuple[NDArray, bool]:
         d = goal - ee[:3, 3]
@@ -194,12 +204,29 @@ class OpenDrawer(Task):
         Opening at which the trial succeeds, m.
     intent_opening_m : float
         Opening the user pulls on to before releasing, m.
+    front_tol_m : float
+        How far in front of the grasp frame (along the drawer axis, as the person sees it)
+        the person still judges the palm to touch the drawer front, m (the front stops the
+        palm 1 cm behind the grasp frame; 2 cm allow for the person's vision error). They
+        press down only once the hand rests there.
+    press_s : float
+        Time the person presses down without the fingers closing on the handle before pushing
+        onto it again, and pulls without the drawer opening before pressing again, s.
+    near_m, settle_s : float
+        The person pushes onto the handle once the hand is in front of it (1.5 cm from their
+        pre-grasp, or 1.2 cm off its axis) — or within ``near_m`` of the pre-grasp and no
+        closer for ``settle_s``: the assistance holds the hand on its own line, which the
+        robot's perception error puts beside the one the person sees (m, s).
     """
 
     name: ClassVar[str] = "open_drawer"
     direct: ClassVar[bool] = True
     success_opening_m: float = 0.25
     intent_opening_m: float = 0.30
+    front_tol_m: float = 0.01
+    press_s: float = 3.0
+    near_m: float = 0.03
+    settle_s: float = 1.5
 
     def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
         oid = ctx.target
@@ -210,10 +237,26 @@ class OpenDrawer(Task):
         axis = H[:3, 0]  # out of the drawer front, towards the person
         G = obs.frame(oid, "grasp_frame")[:3, 3]
         hand = obs.hand[:3, 3]
-        if obs.held == oid:  # the hand holds the handle: pull it open
-            if obs.opening[oid] >= self.intent_opening_m:
+        press = Goal(_twist(-0.04 * np.array([0.0, 0.0, 1.0]) - 0.01 * axis), contact=True)
+        if obs.held == oid:  # the fingers hold the handle: press it down, then pull it open
+            opening = obs.opening[oid]
+            speed = _hand_speed(obs, m)
+            if opening >= self.intent_opening_m:
                 return Goal(trigger=True)
-            return Goal(0.08 * axis, err=-obs.opening[oid])
+            if m.get("phase") != "pull":  # press until the hand stops going down (hooked)
+                if m.get("phase") != "press":
+                    m["phase"], m["t_press"], m["still"] = "press", obs.t, 0.0
+                m["still"] = m["still"] + 0.1 if speed < 0.004 else 0.0
+                if m["still"] < 0.6 or obs.t - m["t_press"] < 0.6:
+                    return press
+                m["phase"], m["t_open"], m["best_open"] = "pull", obs.t, opening
+            if opening > m["best_open"] + 0.005:
+                m["best_open"], m["t_open"] = opening, obs.t
+            elif opening < 0.02 and obs.t - m["t_open"] > self.press_s:
+                # pulling does not open it: the hook did not sit, press again
+                m["phase"], m["t_press"], m["still"] = "press", obs.t, 0.0
+                return press
+            return Goal(0.08 * axis, err=-opening)
         if obs.fingers_closed:  # closed on nothing: the grasp missed, give up
             m["missed"] = True
             return Goal(trigger=True)
@@ -223,20 +266,34 @@ class OpenDrawer(Task):
         phase = m.setdefault("phase", "reach")
         if phase == "reach":
             pre = G + 0.10 * axis
-            if float(np.linalg.norm(hand - pre)) < 0.015 or (
-                0.0 < along < 0.12 and float(np.linalg.norm(lateral)) < 0.012
+            d = float(np.linalg.norm(hand - pre))
+            if (
+                d < 0.015
+                or (0.0 < along < 0.12 and float(np.linalg.norm(lateral)) < 0.012)
+                or _settled(m, d, obs.t, self.near_m, self.settle_s)
             ):
                 m["phase"], m["still"] = "push", 0.0
             else:
-                return Goal(_toward(obs, pre), err=float(np.linalg.norm(hand - pre)))
+                return Goal(_toward(obs, pre), err=d)
         speed = _hand_speed(obs, m)
-        if m["phase"] == "push":  # onto the handle, centred on it, until the hand stops
-            m["still"] = m["still"] + 0.1 if speed < 0.004 else 0.0
-            if m["still"] >= 0.6 and along < 0.05:
-                m["phase"] = "press"
-            v = -0.05 * axis - 1.5 * lateral
-            return Goal(_twist(v), contact=along < 0.05)
-        return Goal(_twist(-0.04 * np.array([0.0, 0.0, 1.0]) - 0.01 * axis), contact=True)
+        # the palm at the drawer front as the person sees it (the front stops the palm 1 cm
+        # behind the grasp frame; ``front_tol_m`` covers their own vision error)
+        touching = along < self.front_tol_m
+        if m["phase"] == "press" and (
+            not touching or obs.t - m["t_press"] > self.press_s
+        ):  # pushed away from the front, or pressing does not hook the hand: push on
+            m["phase"], m["still"] = "push", 0.0
+            m["t_push"] = obs.t
+        if m["phase"] == "push":  # onto the handle, centred on it, until the hand stops there
+            still = speed < 0.004 and touching and obs.t - m.get("t_push", -np.inf) > 1.0
+            m["still"] = m["still"] + 0.1 if still else 0.0
+            if m["still"] >= 0.6:
+                m["phase"], m["t_press"] = "press", obs.t
+            else:
+                v = -0.05 * axis - 1.5 * lateral
+                err = max(along, 0.0) + float(np.linalg.norm(lateral))
+                return Goal(_twist(v), contact=touching, err=err)
+        return press
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)
@@ -282,11 +339,17 @@ class OpenCabinet(Task):
         Door angle at which the trial succeeds, degrees.
     intent_angle_deg : float
         Door angle the user opens to before releasing, degrees.
+    near_m, settle_s : float
+        The person goes on from the pre-grasp to the handle once within 1.2 cm of it, or
+        within ``near_m`` and no closer for ``settle_s`` (the assistance's cone and line hold
+        the hand where the robot perceives the handle; m, s).
     """
 
     name: ClassVar[str] = "open_cabinet"
     success_angle_deg: float = 60.0
     intent_angle_deg: float = 65.0
+    near_m: float = 0.03
+    settle_s: float = 1.5
 
     def goal(self, obs: Observation, ctx: TaskContext, p: Any) -> Goal:
         oid = ctx.target
@@ -315,7 +378,10 @@ class OpenCabinet(Task):
         m["sign"] = 1.0 if float(np.cross([0.0, 0.0, 1.0], r0) @ x_obj) > 0 else -1.0
         pre = G + 0.10 * x_obj
         phase = m.setdefault("phase", "reach")
-        if phase == "reach" and float(np.linalg.norm(hand - pre)) < 0.012:
+        d_pre = float(np.linalg.norm(hand - pre))
+        if phase == "reach" and (
+            d_pre < 0.012 or _settled(m, d_pre, obs.t, self.near_m, self.settle_s)
+        ):
             m["phase"] = phase = "closer"
         goal = pre if phase == "reach" else G
         return Goal(_toward(obs, goal), err=float(np.linalg.norm(hand - goal)))
@@ -339,11 +405,21 @@ class Pick(Task):
         Lift at which the trial succeeds, m.
     intent_lift_m : float
         Lift the user aims for, m.
+    grasp_m : float
+        Distance to the grasp frame (as the person sees it) at which they close the hand, m.
+    near_m, settle_s : float
+        Or: the hand within ``near_m`` and no closer for ``settle_s`` — the assistance (or
+        their own unsteady command) keeps it there, and it is around the object (m, s). The
+        person goes on from the pre-grasp (10 cm before the grasp frame) to the object once
+        within 1.5 cm of it, or within ``2 · near_m`` and no closer for ``settle_s``.
     """
 
     name: ClassVar[str] = "pick"
     success_lift_m: float = 0.05
     intent_lift_m: float = 0.08
+    grasp_m: float = 0.008
+    near_m: float = 0.015
+    settle_s: float = 1.5
 
     def _lifted(self, ctx: TaskContext) -> float:
         o = ctx.sim.world.get(ctx.target)
@@ -362,16 +438,24 @@ class Pick(Task):
             return Goal(_twist(np.array([0.0, 0.0, up])), err=-lifted)
         if obs.fingers_closed:  # closed beside it: press the trigger to reopen, approach again
             m["phase"] = "reach"
+            m.pop("near_best", None)
             return Goal(trigger=True)
         Gf = obs.frame(oid, "grasp_frame")
         G, approach = Gf[:3, 3], Gf[:3, 2]
         pre = G - 0.10 * approach
         phase = m.setdefault("phase", "reach")
-        if phase == "reach" and float(np.linalg.norm(hand - pre)) < 0.015:
+        d_pre = float(np.linalg.norm(hand - pre))
+        if phase == "reach" and (
+            d_pre < 0.015 or _settled(m, d_pre, obs.t, 2 * self.near_m, self.settle_s)
+        ):
             m["phase"] = phase = "closer"
+            m.pop("near_best", None)
         goal = pre if phase == "reach" else G
         d = float(np.linalg.norm(hand - goal))
-        return Goal(_toward(obs, goal), trigger=phase == "closer" and d < 0.008, err=d)
+        grasp = phase == "closer" and (
+            d < self.grasp_m or _settled(m, d, obs.t, self.near_m, self.settle_s)
+        )
+        return Goal(_toward(obs, goal), trigger=grasp, err=d)
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
         ok, out = super().success(ctx, done)

@@ -6,9 +6,13 @@ degrades it the way a real interface does (the reference parameters of docs/sim.
 
 * ``spacemouse`` — precise: ≈ 0.2 s reaction delay, 3 % noise, a slowly varying direction
   error of at most ±10°, reliable trigger after the same delay;
-* ``emg`` — the same intention through a 1.5 Hz low-pass, 25 % noise, an activity threshold of
-  0.15 (below it: zero), dropouts of 0.5 s starting at 5 %/s, and a trigger decoded with 95 %
-  reliability after 0.5 s latency (a missed trigger is retried);
+* ``emg`` — a trained user of the EMG interface (§3.3.1): a continuous, proportional command
+  (12 % noise, 2.5 Hz bandwidth, 0.25 s delay, an activity threshold of 0.1 on its norm,
+  efforts beyond the GP's training range decoding as null, rare dropouts) and an LDA trigger
+  decoded with 95 % reliability after 0.4 s; ``emg_novice`` — the same decoder driven by a
+  person without practice (§5.1 P-C: noisier, more cross-talk, slower, an unreliable trigger
+  with false positives, pushing harder than the decoder's range when the robot does not move,
+  §5.4). Every figure is an assumption with its reasoning in docs/sim.md;
 * ``direct`` — the spacemouse user operating the arm without a skill: one of translation /
   rotation / gripper at a time, each mode switch costs 1–2 s of no command
   (:class:`DirectUser`).
@@ -19,6 +23,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +36,9 @@ __all__ = [
     "UserParams",
     "SpaceMouseParams",
     "EmgParams",
+    "EMG_PROFILES",
+    "EMG_RANGES",
+    "NOVICE",
     "DirectParams",
     "UserModel",
     "SpaceMouseUser",
@@ -40,7 +48,9 @@ __all__ = [
     "sample_params",
 ]
 
-USER_MODELS = ("spacemouse", "emg", "direct")
+#: User model names: ``emg`` is the trained EMG user, ``emg_novice`` one without practice
+#: (:data:`EMG_PROFILES`).
+USER_MODELS = ("spacemouse", "emg", "emg_novice", "direct")
 
 
 def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -92,6 +102,9 @@ class UserParams:
         trial from 30–40 s (:func:`~sctlearn.sim.trials.draw_trial`); an assumption — the
         thesis's participants were not timed out, but nobody keeps at a stuck task for the
         two minutes of the trial limit.
+    min_command : float
+        Smallest command (Euclidean norm) the person gives when they want the hand to move:
+        a person who knows the interface's activity threshold stays above it (0: none).
     """
 
     delay_s: float = 0.2
@@ -102,6 +115,7 @@ class UserParams:
     patience_s: float = 2.5
     uses_correction: bool = True
     give_up_s: float = 35.0
+    min_command: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -115,60 +129,131 @@ class SpaceMouseParams(UserParams):
         return cls(**_person(rng, (0.15, 0.35), (0.02, 0.05), (5.0, 12.0)))
 
 
+#: The experience profiles of the EMG person (:attr:`EmgParams.experience`, thesis §5.1, §5.4).
+EMG_PROFILES = ("trained", "novice")
+
+
 @dataclass(frozen=True)
 class EmgParams(UserParams):
-    """An EMG decoder user ("EMG" in docs/sim.md, thesis §3.3.1); defaults are the reference values.
+    """An EMG-interface user ("EMG" in docs/sim.md, thesis §3.3.1); defaults: a trained user.
+
+    The interface (§3.3.1) decodes surface-EMG activity into a *continuous* (proportional) 3D
+    command by Gaussian-process regression and a binary trigger by an LDA classifier. The
+    thesis gives no figures for its noise, bandwidth or delay, so every number below is an
+    assumption (docs/sim.md "The EMG person" gives the reasoning); what the thesis does say is
+    modelled: an activity threshold gating the command (Fig. 3.4 C), noisy commands (§4.2.2,
+    §5.1.3), signals stronger than the GP's training range decoding as null (§5.4), and
+    experience deciding success (§5.1: P-A, an expert, completed every shared-control task
+    with EMG, P-C, without experience, none; §5.4: meaningful evaluation needs users familiar
+    with the interface). :attr:`experience` names the profile the ranges were drawn from.
 
     Attributes
     ----------
+    experience : {"trained", "novice"}
+        Profile (:data:`EMG_PROFILES`): ``trained`` — hours of practice with the interface
+        (P-A; the user the issues' EMG goals describe); ``novice`` — no practice (P-C).
+    rest_noise : float
+        σ per axis of the decoded command with the muscles at rest (baseline activity),
+        in command units.
     lowpass_hz : float
-        Bandwidth of the decoded command, Hz (reference 1.5 Hz).
+        Bandwidth of the decoded command (first-order low-pass), Hz.
     threshold : float
-        Activity threshold; below it an axis reads zero (reference 0.15).
+        Activity threshold: a decoded command whose norm is below it reads zero (the GUI's
+        "activity threshold exceeded" circle, Fig. 3.4 C).
+    gp_range : float
+        Largest effort (max-norm of the intended command) inside the GP's training
+        distribution; stronger signals decode as null (§5.4).
+    overdrive : float
+        Effort (max-norm) the person gives when the robot does not move as they wish, as a
+        multiple of the full command; ``1`` — they know stronger signals decode as null
+        (trained); above ``gp_range`` it nulls the command (novice, §5.4).
     dropout_rate : float
-        Rate at which 0.5 s dropouts start, 1/s (reference 5 %/s).
+        Rate at which dropouts (the decoder loses the muscle pattern) start, 1/s.
     dropout_s : float
         Length of a dropout, s.
     trigger_reliability : float
-        Probability that a trigger attempt is decoded (reference 95 %).
+        Probability that a trigger attempt is decoded.
     trigger_latency_s : float
-        Latency of the decoded trigger, s (reference 0.5 s).
-    levels : int
-        Distinct command magnitudes per axis direction the decoder gives (the output is
-        quantised to ``k / levels``): the interface's limited discrete commands. Assumption:
-        2 (half and full), as a proportional EMG user tells "a little" from "a lot".
-    max_axes : int
-        Axes the user can drive at once (assumption: 2 muscle pairs at a time).
-    axis_switch_s : float
-        Cost of changing which axes are driven, s of no output (a mode switch of the muscles).
+        Latency of the decoded trigger, s.
+    false_trigger_rate : float
+        Rate of spurious triggers while the person drives a command (the LDA confusing a
+        movement pattern with the trigger class), 1/s.
     """
 
-    delay_s: float = 0.2
-    noise: float = 0.25
-    lowpass_hz: float = 1.5
-    threshold: float = 0.15
-    dropout_rate: float = 0.05
-    dropout_s: float = 0.5
+    # the person driving the decoder
+    delay_s: float = 0.25
+    noise: float = 0.12
+    direction_error_deg: float = 10.0
+    min_command: float = 0.13
+    overdrive: float = 1.0
+    # the decoder: rest noise, bandwidth, activity threshold, training range
+    rest_noise: float = 0.03
+    lowpass_hz: float = 2.5
+    threshold: float = 0.10
+    gp_range: float = 1.0
+    # losing the pattern
+    dropout_rate: float = 0.01
+    dropout_s: float = 0.3
+    # the LDA trigger
     trigger_reliability: float = 0.95
-    trigger_latency_s: float = 0.5
-    levels: int = 2
-    max_axes: int = 2
-    axis_switch_s: float = 0.3
+    trigger_latency_s: float = 0.4
+    false_trigger_rate: float = 0.0
+    # the profile the ranges were drawn from
+    experience: str = "trained"
 
     @classmethod
-    def sample(cls, rng: np.random.Generator) -> EmgParams:
-        """One trial's EMG user: delay 0.2–0.4 s, noise 20–32 %, low-pass 1–2 Hz, threshold
-        0.1–0.2, dropouts 3–8 %/s, trigger 85–97 % after 0.4–0.7 s, axis switch 0.2–0.6 s,
-        vision σ 2–6 mm, speed 0.6–1, patience 1.5–3.5 s."""
+    def sample(cls, rng: np.random.Generator, experience: str = "trained") -> EmgParams:
+        """One trial's EMG user of profile ``experience``: the ranges of :data:`EMG_RANGES`.
+
+        Both profiles also draw vision σ 2–6 mm, speed 0.6–1, patience 1.5–3.5 s; a trained
+        person gives at least 1.3× the activity threshold they know (``min_command``), a
+        novice does not know it.
+        """
+        if experience not in EMG_PROFILES:
+            names = ", ".join(EMG_PROFILES)
+            raise ArgumentError(
+                f"experience: unknown EMG profile {experience!r} (choose from {names})"
+            )
+        k = EMG_PROFILES.index(experience)
+        r = {name: ranges[k] for name, ranges in EMG_RANGES.items()}
+        person = _person(rng, r.pop("delay_s"), r.pop("noise"), r.pop("direction_error_deg"))
+        drawn = {n: v if isinstance(v, float) else _u(rng, *v) for n, v in r.items()}
+        margin = drawn.pop("threshold_margin")
         return cls(
-            **_person(rng, (0.2, 0.4), (0.20, 0.32), (6.0, 14.0)),
-            lowpass_hz=_u(rng, 1.0, 2.0),
-            threshold=_u(rng, 0.10, 0.20),
-            dropout_rate=_u(rng, 0.03, 0.08),
-            trigger_reliability=_u(rng, 0.85, 0.97),
-            trigger_latency_s=_u(rng, 0.4, 0.7),
-            axis_switch_s=_u(rng, 0.2, 0.6),
+            **person,
+            **drawn,
+            experience=experience,
+            min_command=margin * drawn["threshold"],
         )
+
+
+#: What each EMG profile draws per trial, ``field: (trained, novice)``, each a ``(lo, hi)``
+#: range or a fixed value (docs/sim.md "The EMG person" gives each one's source; all are
+#: assumptions except where a thesis section is named there). ``threshold_margin`` sets
+#: ``min_command = margin · threshold``.
+EMG_RANGES: dict[str, tuple[Any, Any]] = {
+    "delay_s": ((0.2, 0.35), (0.3, 0.5)),
+    "noise": ((0.08, 0.15), (0.25, 0.40)),
+    "direction_error_deg": ((6.0, 12.0), (15.0, 30.0)),
+    "rest_noise": ((0.02, 0.04), (0.04, 0.08)),
+    "lowpass_hz": ((2.0, 3.0), (2.0, 3.0)),
+    "threshold": ((0.08, 0.12), (0.08, 0.12)),
+    "threshold_margin": (1.3, 0.0),
+    "overdrive": (1.0, (1.3, 1.8)),
+    "dropout_rate": ((0.005, 0.02), (0.03, 0.08)),
+    "dropout_s": (0.3, 0.5),
+    "trigger_reliability": ((0.92, 0.98), (0.65, 0.85)),
+    "trigger_latency_s": ((0.3, 0.5), (0.5, 0.8)),
+    "false_trigger_rate": (0.0, (0.01, 0.03)),
+}
+
+
+def _nominal(experience: str) -> EmgParams:
+    """The middle of a profile's ranges (its reference person)."""
+    k = EMG_PROFILES.index(experience)
+    mid = {n: v[k] if isinstance(v[k], float) else 0.5 * sum(v[k]) for n, v in EMG_RANGES.items()}
+    margin = mid.pop("threshold_margin")
+    return EmgParams(experience=experience, min_command=margin * mid["threshold"], **mid)
 
 
 @dataclass(frozen=True)
@@ -188,12 +273,14 @@ class DirectParams:
 
 
 def sample_params(name: str, rng: np.random.Generator) -> UserParams:
-    """One trial's parameters of user model ``name`` (``spacemouse``, ``emg``; ``direct`` is
-    the spacemouse person)."""
+    """One trial's parameters of user model ``name`` (``spacemouse``, ``emg`` — trained,
+    ``emg_novice``; ``direct`` is the spacemouse person)."""
     if name in ("spacemouse", "direct"):
         return SpaceMouseParams.sample(rng)
     if name == "emg":
-        return EmgParams.sample(rng)
+        return EmgParams.sample(rng, "trained")
+    if name == "emg_novice":
+        return EmgParams.sample(rng, "novice")
     raise ArgumentError(f"user: unknown user model {name!r} (choose from {', '.join(USER_MODELS)})")
 
 
@@ -270,9 +357,24 @@ class SpaceMouseUser(UserModel):
         super().__init__(seed, dt, params=params or SpaceMouseParams())
 
 
+#: The nominal novice EMG user (the middle of the ``novice`` ranges of :data:`EMG_RANGES`).
+NOVICE = _nominal("novice")
+
+
 class EmgUser(UserModel):
-    """EMG decoder user: low-pass, noisy, thresholded, quantised, at most ``max_axes`` axes at a
-    time (changing them costs ``axis_switch_s``), dropouts and a laggy, unreliable trigger."""
+    """EMG interface user (§3.3.1): a continuous, proportional 3D command decoded from muscle
+    activity, and an LDA-decoded trigger.
+
+    Per SCT cycle the person's effort (the intention, after the reaction delay) goes through
+    the decoder: an effort beyond ``gp_range`` (max-norm) lies outside the GP's training
+    distribution and decodes as null (§5.4); otherwise the decoded command is the effort with
+    cross-talk (the slowly varying direction error), noise proportional to it plus the rest
+    noise, low-passed at ``lowpass_hz``; a command whose norm is below the activity threshold
+    reads zero (Fig. 3.4 C); during a dropout the output is zero. The trigger: an attempt is
+    decoded with ``trigger_reliability`` after ``trigger_latency_s`` (a missed attempt is
+    retried after 1 s), and while the person drives a command, spurious triggers occur at
+    ``false_trigger_rate``.
+    """
 
     name = "emg"
 
@@ -286,32 +388,25 @@ class EmgUser(UserModel):
         n = max(1, int(round(p.trigger_latency_s / dt))) + 1
         self._tq = deque([False] * n, maxlen=n)
         self._retry = 0.0
-        self._axes: frozenset[int] = frozenset()
-        self._switching = 0.0
-        self.axis_switches = 0
-
-    def _limit_axes(self, out: NDArray[np.float64]) -> NDArray[np.float64]:
-        active = [i for i in np.argsort(-np.abs(out)) if out[i] != 0.0][: self.p.max_axes]
-        want = frozenset(int(i) for i in active)
-        if want and not want <= self._axes and self._switching <= 0:
-            self._switching = self.p.axis_switch_s  # re-focus on other muscles
-            self._axes = want
-            self.axis_switches += 1
-        if self._switching > 0:
-            self._switching -= self.dt
-            return np.zeros(3)
-        keep = np.zeros(3)
-        for i in self._axes:
-            keep[i] = out[i]
-        return keep
+        #: Cycles whose effort was outside the GP's training range (decoded as null).
+        self.saturated = 0
+        #: Spurious triggers decoded so far.
+        self.false_triggers = 0
 
     def command(self, intention: NDArray[np.float64], trigger: bool) -> tuple[NDArray, bool]:
         p = self.p
-        u, _ = super().command(intention, False)
-        self._lp += self._a * (u - self._lp)
-        out = np.where(np.abs(self._lp) < p.threshold, 0.0, self._lp)
-        out = np.sign(out) * np.ceil(np.abs(out) * p.levels - 1e-9) / p.levels
-        out = self._limit_axes(out)
+        self._u.append(np.asarray(intention, float).copy())  # effort: not clipped
+        effort = self._u[0]
+        mag = float(np.abs(effort).max())
+        R = self._direction_error()
+        if mag > p.gp_range + 1e-9:
+            decoded = np.zeros(3)  # outside the training distribution: null (§5.4)
+            self.saturated += 1
+        else:
+            decoded = R @ effort + self.noise * mag * self.rng.normal(size=3)
+        decoded = decoded + p.rest_noise * self.rng.normal(size=3)
+        self._lp += self._a * (decoded - self._lp)
+        out = self._lp.copy() if float(np.linalg.norm(self._lp)) >= p.threshold else np.zeros(3)
         if self._dropout > 0:
             self._dropout -= self.dt
             out = np.zeros(3)
@@ -322,6 +417,14 @@ class EmgUser(UserModel):
         if trigger and self._retry <= 0:
             fire = self.rng.random() < p.trigger_reliability
             self._retry = 1.0 if not fire else 0.6
+        elif (
+            not trigger
+            and p.false_trigger_rate > 0
+            and float(np.linalg.norm(out)) > 0
+            and self.rng.random() < p.false_trigger_rate * self.dt
+        ):
+            fire = True
+            self.false_triggers += 1
         self._retry -= self.dt
         self._tq.append(fire)
         return np.clip(out, -1, 1), self._tq[0]
@@ -416,12 +519,16 @@ class DirectUser:
 def make_user(
     name: str, seed: int, dt: float = 1.0 / 30.0, params: UserParams | None = None
 ) -> UserModel:
-    """Interface model by name (``spacemouse``, ``emg``; ``direct`` gives a spacemouse).
+    """Interface model by name (``spacemouse``, ``emg``, ``emg_novice``; ``direct`` gives a
+    spacemouse).
 
-    ``params`` is one trial's person (:func:`sample_params`); default: the reference values.
+    ``params`` is one trial's person (:func:`sample_params`); default: the reference values
+    (for ``emg_novice`` the middle of the novice ranges).
     """
     if name in ("spacemouse", "direct"):
         return SpaceMouseUser(seed, dt, params)  # type: ignore[arg-type]
     if name == "emg":
         return EmgUser(seed, dt, params)  # type: ignore[arg-type]
+    if name == "emg_novice":
+        return EmgUser(seed, dt, params or NOVICE)  # type: ignore[arg-type]
     raise ArgumentError(f"user: unknown user model {name!r} (choose from {', '.join(USER_MODELS)})")

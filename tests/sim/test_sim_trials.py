@@ -29,8 +29,8 @@ def test_each_seed_draws_its_own_person_start_and_perception():
     rng = np.random.default_rng(0)
     for _ in range(50):
         p = sample_params("emg", rng)
-        assert 0.2 <= p.delay_s <= 0.4 and 0.85 <= p.trigger_reliability <= 0.97
-        assert 1.0 <= p.lowpass_hz <= 2.0
+        assert 0.2 <= p.delay_s <= 0.35 and 0.92 <= p.trigger_reliability <= 0.98
+        assert 2.0 <= p.lowpass_hz <= 3.0
 
 
 def test_perception_error_statistics_match_the_documented_sigma():

@@ -278,10 +278,10 @@ def test_users_are_deterministic_and_shaped():
     late = np.array(seq1[10:])
     ang = np.degrees(np.arccos(np.clip(late[:, 0] / np.linalg.norm(late, axis=1), -1, 1)))
     assert ang.max() < 15.0
-    # EMG: small intentions are below the activity threshold
+    # EMG: intentions well below the activity threshold (0.1) read zero
     e = EmgUser(3)
-    outs = [e.command(np.array([0.1, 0.0, 0.0]), False)[0] for _ in range(120)]
-    assert np.mean([np.any(o) for o in outs]) < 0.35
+    outs = [e.command(np.array([0.05, 0.0, 0.0]), False)[0] for _ in range(120)]
+    assert np.mean([np.any(o) for o in outs]) < 0.1
     # direct: a mode switch costs 1-2 s of no command
     d = DirectUser(2)
     assert not d.select("rotation")
@@ -303,6 +303,6 @@ def test_emg_trigger_latency_and_reliability():
                 hits += 1
                 delays.append((k - 5) / 30.0)
                 break
-    assert hits >= 38
-    assert min(delays) >= 0.5 - 1e-9
+    assert hits >= 36  # 95 % per attempt, a missed one retried after 1 s
+    assert min(delays) >= 0.4 - 1e-9  # the trained user's 0.4 s latency
     assert math.isfinite(max(delays))
