@@ -29,7 +29,14 @@ from sctlearn.se3 import ALPHA
 __all__ = ["register", "fit"]
 
 
-def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume: bool) -> Table:
+def _nested(row: dict[str, Any], sigma: float) -> str:
+    """A funnel row's departures from its nested models, in noise σ (the nested step)."""
+    return ", ".join(f"{k} {v / sigma:.1f}σ" for k, v in row.get("nested", {}).items())
+
+
+def _table(
+    title: str, rows: list[dict[str, Any]], suggested: str | None, volume: bool, sigma: float
+) -> Table:
     t = Table(title=title, title_justify="left", show_edge=False, pad_edge=False)
     t.add_column("model")
     t.add_column("cost", justify="right")
@@ -37,6 +44,7 @@ def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume
     t.add_column("BIC", justify="right")
     if volume:
         t.add_column("volume (l)", justify="right")
+        t.add_column("departs from", justify="left")
     t.add_column("")
     for r in rows:
         cells = [
@@ -46,7 +54,7 @@ def _table(title: str, rows: list[dict[str, Any]], suggested: str | None, volume
             "—" if r.get("bic") is None else f"{r['bic']:.0f}",
         ]
         if volume:
-            cells.append(f"{1000 * r['volume']:.2f}")
+            cells += [f"{1000 * r['volume']:.2f}", _nested(r, sigma)]
         cells.append("← suggested" if r["model"] == suggested else "")
         style = "bold" if r["model"] == suggested else None
         t.add_row(*cells, style=style)
@@ -67,7 +75,8 @@ def _print(doc: dict[str, Any], written: list[Path]) -> None:
             rows = seg[f"{kind}s"]
             if rows:
                 title = f"parameterised {kind}s (eq. {eq})"
-                con.print(_table(title, rows, seg["suggested"][kind], kind == "volume"))
+                sigma = seg["noise"]["position_m"]
+                con.print(_table(title, rows, seg["suggested"][kind], kind == "volume", sigma))
         for s in seg["skipped"]:
             con.print(f"  skipped {s['reason']}")
         con.print("")
@@ -140,10 +149,11 @@ def fit(
 
     For every segment, the nine models of §6.2 are fitted with CMA-ES (best of --restarts
     runs; surfaces start from a closed-form estimate) and ranked by cost within each class:
-    surfaces by eq. 6.2, volumes by eq. 6.3. The suggested model of a class is the most
+    surfaces by eq. 6.2, volumes by eq. 6.3. The suggested model of a class is the
     model with the lowest BIC, from a likelihood that uses the data's noise estimate (see
     docs/fit.md), so a drawer pull is suggested as Prismatic even though a Plane fits it
-    slightly better.
+    slightly better; a CurvedFunnel whose profile departs from a Cone or Cylinder by less
+    than 2 noise σ is suggested as that nested model (column 'departs from').
 
     Position-only recordings skip the orientation models (Planar, Prismatic,
     AxialRotation), said in the output. --models ...,KMP adds the KMP generalized cylinder

@@ -29,6 +29,15 @@ def dot(a: Array, b: Array) -> Array:
     return np.sum(a * b, axis=-1)
 
 
+def cross(a: Array, b: Array) -> Array:
+    """Cross product over the last axis (broadcast), component by component: the same
+    products and differences as :func:`numpy.cross` without its axis shuffling, which
+    dominates for the small ``(P, 1, 3)`` arrays of a CMA-ES population."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def normalize(v: Array) -> Array:
     """Unit vectors along ``v`` ``(..., 3)``; zero vectors map to ``(1, 0, 0)`` (no NaN)."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
@@ -45,8 +54,8 @@ def perp_basis(d: Array) -> tuple[Array, Array]:
     d = np.asarray(d, dtype=np.float64)
     use_y = np.abs(d[..., :1]) > 0.9
     helper = np.where(use_y, np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]))
-    e1 = normalize(np.cross(d, helper))
-    e2 = np.cross(d, e1)
+    e1 = normalize(cross(d, helper))
+    e2 = cross(d, e1)
     return e1, e2
 
 
@@ -97,7 +106,7 @@ def project_circle(p: Array, center: Array, n: Array, radius: Array) -> tuple[Ar
 def radial_frame(u: Array, n: Array) -> Array:
     """Rotation ``(..., 3, 3)`` with columns (radial ``u``, tangential ``n × u``, axis ``n``)."""
     n_b = np.broadcast_to(n, u.shape)
-    return np.stack([u, np.cross(n_b, u), n_b], axis=-1)
+    return np.stack([u, cross(n_b, u), n_b], axis=-1)
 
 
 # --------------------------------------------------------------------------- rotations

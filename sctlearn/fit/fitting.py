@@ -126,10 +126,13 @@ def population_cost(
     cls = get_model_class(spec.name)
     arrays = spec.decode(X, data)
     p, R = data.p_fit, data.R_fit
-    fast = spec.distances(arrays, p, R, alpha)
-    if fast is not None:  # Plane, Line, Planar, Prismatic: from matrix products
-        return fast.mean(axis=-1)
     mode = {"mode": projection} if cls.kind == "volume" else {}
+    fast = spec.distances(arrays, p, R, alpha, **mode)
+    if fast is not None:  # from matrix products (every model but ArcCircle / AxialRotation)
+        cost = fast.mean(axis=-1)
+        if cls.kind == "volume":
+            cost = cost + beta * spec.volume(arrays)  # type: ignore[attr-defined]
+        return cost
     p2, R2 = cls._kernel(p, R, **arrays, **mode)  # type: ignore[attr-defined]
     d = np.linalg.norm(p2 - p, axis=-1)
     if R2 is not None and alpha:

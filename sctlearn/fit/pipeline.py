@@ -36,7 +36,7 @@ from sctlearn.fit.fitting import (
     restart_seed,
 )
 from sctlearn.fit.kmp_volume import KMP, fit_kmp_row, kmp_file_name
-from sctlearn.fit.ranking import information, sort_rows, suggest
+from sctlearn.fit.ranking import information, nested_deviation, sort_rows, suggest
 from sctlearn.fit.specs import FitData
 from sctlearn.io.demonstration import Demonstration
 
@@ -497,6 +497,9 @@ def fit_segments(
             if cls.kind == "volume":
                 row["projection"] = projection
                 row["volume"] = fit.model.volume()
+                nested = nested_deviation(fit.model, H)
+                if nested:
+                    row["nested"] = nested
                 volumes.append(row)
             else:
                 surfaces.append(row)
@@ -516,7 +519,10 @@ def fit_segments(
                     "position_m": float(data.noise_pos),
                     "rotation_rad": float(data.noise_rot),
                 },
-                "suggested": {"surface": suggest(surfaces), "volume": suggest(volumes)},
+                "suggested": {
+                    "surface": suggest(surfaces),
+                    "volume": suggest(volumes, data.noise_pos),
+                },
                 "skipped": skipped[seg.index],
                 "fit_seconds": round(sum(v for (s, _), v in seconds.items() if s == seg.index), 4),
             }
@@ -533,7 +539,7 @@ def fit_segments(
             "volume_projection": projection,
             "max_poses": max_poses,
             "search_poses": search_poses,
-            "suggestion": "bic",
+            "suggestion": "bic+nested",
             "wall_seconds": round(wall, 3),
         },
         "segments": seg_docs,

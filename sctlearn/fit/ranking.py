@@ -25,6 +25,20 @@ constraining a dimension the data really holds still (range ≈ noise) wins by ~
 and dimension, constraining one the data moves along loses by ``r²/2σ²``. Volumes (all (3, 3)
 DoFs) have positions uniform inside the solid (``ln V`` per pose) and a Gaussian fall-off of
 poses outside it.
+
+**Nested models.** A ``CurvedFunnel`` with exponent 1 and neck 0 *is* a ``Cone``, and with
+neck = mouth a ``Cylinder``. Between such nested fits the likelihood above is not a usable
+test: the poses of a recording are strokes, not independent draws from the solid, and the
+two fits come from separate searches, so their ``ln L`` differ by tens of nats on a true cone
+(the flexible funnel follows the strokes' scatter). The rule is therefore a test on the
+*shape* the extra parameters add: over the heights the poses cover (2nd–98th percentile along
+the funnel's axis), the funnel's radius profile is compared with the best straight profile
+``r = b (h − h₀)`` (a cone, apex at h₀) and the best constant one (a cylinder), least squares;
+when the largest departure is below ``NESTED_SIGMAS = 2`` position-noise σ — a wall no pose
+can tell from the nested one's, since a single pose scatters by ±2σ — the funnel's extra
+parameters describe noise and the suggestion goes to the nested model (the lower BIC of the
+nested models within the band). The departures are in each funnel row (``nested``, metres),
+so the step can be checked.
 """
 
 from __future__ import annotations
@@ -39,7 +53,14 @@ from sctlearn import se3
 from sctlearn.constraints import ConstraintModel
 from sctlearn.constraints._kernels import perp_basis
 
-__all__ = ["information", "suggest", "sort_rows", "LIKELIHOOD_DOFS"]
+__all__ = [
+    "information",
+    "suggest",
+    "sort_rows",
+    "nested_deviation",
+    "LIKELIHOOD_DOFS",
+    "NESTED_SIGMAS",
+]
 
 #: (translational, rotational) free dimensions of each surface model as the likelihood sees
 #: them (AxialRotation moves along its circle with the orientation tied to the angle).
@@ -53,6 +74,9 @@ LIKELIHOOD_DOFS: dict[str, tuple[int, int]] = {
 }
 _GAUSS_WIDTH = float(np.sqrt(2 * np.pi * np.e))
 MODEL_SIGMA = True
+#: a funnel whose profile departs from a nested model's by less than this many position-noise
+#: σ over the data's heights is suggested as that nested model (module docstring)
+NESTED_SIGMAS = 2.0
 
 
 def sort_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -140,12 +164,66 @@ def information(
     return {"loglik": float(ll), "bic": float(-2 * ll + k * np.log(max(n, 1))), "k": k}
 
 
-def suggest(rows: Sequence[dict[str, Any]]) -> str | None:
-    """Name of the suggested model among ``rows`` (each with ``model`` and ``bic``): the
-    lowest BIC (ties: the lower cost), or None when no row has a BIC (a KMP row has none and
-    is never suggested)."""
+def nested_deviation(model: ConstraintModel, poses: npt.ArrayLike) -> dict[str, float]:
+    """How far a fitted ``CurvedFunnel`` is from the models nested in it (module docstring).
+
+    Parameters
+    ----------
+    model : ConstraintModel
+        A fitted model; only a ``CurvedFunnel`` has nested models.
+    poses : (N, 4, 4)
+        The segment's poses (they fix the heights compared).
+
+    Returns
+    -------
+    dict
+        ``{"Cone": d, "Cylinder": d}``: the largest departure (m) of the funnel's radius
+        profile, over the 2nd–98th percentile of the poses' heights along its axis, from the
+        least-squares straight profile ``r = b (h − h₀)`` with ``b > 0`` (a cone with its apex
+        at ``h₀``; ``inf`` when the best line does not open along the axis) and from the
+        least-squares constant profile (a cylinder). Empty for other models.
+    """
+    if model.name != "CurvedFunnel":
+        return {}
+    H = se3.check_poses(poses, "poses", batch=True)
+    prm = model.get_params()
+    length = float(prm["length"])
+    h = (H[:, :3, 3] - np.asarray(prm["apex"])) @ np.asarray(prm["direction"])
+    h = h[(h >= 0.0) & (h <= length)]
+    lo, hi = np.percentile(h, [2.0, 98.0]) if len(h) >= 2 else (0.0, length)
+    hs = np.linspace(lo, hi, 200)
+    r = type(model)._profile(  # type: ignore[attr-defined]
+        hs,
+        length,
+        mouth_radius=prm["mouth_radius"],
+        neck_radius=prm["neck_radius"],
+        exponent=prm["exponent"],
+    )
+    A = np.stack([hs, np.ones_like(hs)], axis=1)
+    (b, c), *_ = np.linalg.lstsq(A, r, rcond=None)
+    cone = float(np.max(np.abs(r - np.maximum(A @ (b, c), 0.0)))) if b > 0 else float("inf")
+    return {"Cone": cone, "Cylinder": float(np.max(np.abs(r - r.mean())))}
+
+
+def suggest(rows: Sequence[dict[str, Any]], sigma_pos: float | None = None) -> str | None:
+    """Name of the suggested model among ``rows`` (each with ``model`` and ``bic``).
+
+    The lowest BIC (ties: the lower cost); if that row carries ``nested`` departures
+    (:func:`nested_deviation`) and ``sigma_pos`` is given, a nested model among ``rows``
+    whose departure is below ``NESTED_SIGMAS · sigma_pos`` is suggested instead (the one of
+    lowest BIC). None when no row has a BIC (a KMP row has none and is never suggested).
+    """
     rows = [r for r in rows if r.get("bic") is not None]
     if not rows:
         return None
-    choice = min(rows, key=lambda r: (r["bic"], r["cost"], r["model"]))
+
+    def key(r: dict[str, Any]) -> tuple[float, float, str]:
+        return (r["bic"], r["cost"], r["model"])
+
+    choice = min(rows, key=key)
+    nested = choice.get("nested") or {}
+    if sigma_pos is not None and nested:
+        within = [r for r in rows if nested.get(r["model"], np.inf) < NESTED_SIGMAS * sigma_pos]
+        if within:
+            choice = min(within, key=key)
     return str(choice["model"])

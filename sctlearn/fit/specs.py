@@ -280,6 +280,18 @@ class ModelSpec:
         return None
 
 
+def _axial_coordinates(p: Array, origin: Array, u: Array) -> tuple[Array, Array]:
+    """Heights ``h`` and radii ``r`` ``(P, N)`` of points ``p`` ``(N, 3)`` about the axes
+    ``origin + t·u`` (``(P, 3)`` each), from ``(P, 3) @ (3, N)`` products on positions
+    centred first so nothing cancels (as :func:`sctlearn.constraints._kernels.axial_decompose`
+    without the radial directions)."""
+    c0 = p.mean(axis=0)
+    q, a = p - c0, origin - c0
+    h = u @ q.T - np.sum(a * u, axis=1)[:, None]
+    vv = np.sum(q * q, axis=1)[None, :] - 2.0 * (a @ q.T) + np.sum(a * a, axis=1)[:, None]
+    return h, np.sqrt(np.maximum(vv - h * h, 0.0))
+
+
 def _rot_dec(W: Array, R0: Array) -> Array:
     return (se3.so3_exp(W) @ R0)[:, None]
 
@@ -542,6 +554,12 @@ class ArcCircleSpec(ModelSpec):
         kw["radius"] = float(kw["radius"])
         return kw
 
+    def distances(self, arrays: dict[str, Any], p: Array, R: Array, alpha: float) -> Array | None:
+        """``√(h² + (r − radius)²)``: the closest circle point lies in the point's axial
+        half-plane (orientation is free: no α term)."""
+        h, r = _axial_coordinates(p, arrays["center"][:, 0], arrays["normal"][:, 0])
+        return np.sqrt(h * h + (r - arrays["radius"][:, 0][:, None]) ** 2)
+
 
 class AxialRotationSpec(ArcCircleSpec):
     """``[centre (3), a, b, radius, w (3) | n0]``; the orientation in the radial frame is the
@@ -550,6 +568,9 @@ class AxialRotationSpec(ArcCircleSpec):
     name = "AxialRotation"
     dim = 12
     free = 9
+
+    def distances(self, arrays: dict[str, Any], p: Array, R: Array, alpha: float) -> Array | None:
+        return None  # the orientation is tied to the angle: the model's kernel
 
     def _local(self, d: FitData, c: Array, a: Array) -> Array:
         _, _, u = K.axial_decompose(d.p, c, a)
@@ -600,6 +621,28 @@ class _RevolutionSpec(ModelSpec):
         for key in self.scalars:
             kw[key] = float(kw[key])
         return kw
+
+    def distances(
+        self, arrays: dict[str, Any], p: Array, R: Array, alpha: float, mode: str = "inside"
+    ) -> Array | None:
+        """Radial-projection distances ``(P, N)`` in the ``(h, r)`` half-plane.
+
+        The projection moves a point within its axial half-plane (§4.3.2), so its distance is
+        ``√((h − h')² + (r − r')²)`` with ``(h', r')`` from
+        :func:`sctlearn.constraints._kernels.project_revolution`; the heights ``h = u·(p − o)``
+        and ``|p − o|²`` (hence ``r``) come from ``(P, 3) @ (3, N)`` products on centred
+        positions, so no ``(P, N, 3)`` array is formed. Orientation is free in a volume (no
+        α term)."""
+        from sctlearn.constraints import get_model_class
+
+        cls = get_model_class(self.name)
+        origin = cls.origin  # type: ignore[attr-defined]
+        shape = {k: v for k, v in arrays.items() if k not in ("direction", origin)}
+        h, r = _axial_coordinates(p, arrays[origin][:, 0], arrays["direction"][:, 0])
+        length = shape.pop("length")
+        prof = cls._profile(h, length, **shape)  # type: ignore[attr-defined]
+        h2, r2 = K.project_revolution(h, r, length, prof, mode)
+        return np.sqrt((h - h2) ** 2 + (r - r2) ** 2)
 
     def _axis_start(self, d: FitData, rng: np.random.Generator, k: int) -> tuple[Array, Array]:
         if k == 0:

@@ -59,7 +59,7 @@ def test_fit_cli_json_without_out_prints_the_document(tmp_path):
     assert res.exit_code == 0, res.stderr
     doc = json.loads(res.stdout)
     assert doc["segments"][0]["suggested"]["surface"] == "Line"
-    assert doc["settings"]["suggestion"] == "bic"
+    assert doc["settings"]["suggestion"] == "bic+nested"
     one_error(runner.invoke(app, ["fit", str(f), "--restarts", "1"]), "give --out FILE")
 
 

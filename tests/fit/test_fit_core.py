@@ -289,24 +289,35 @@ def test_models_describe_geometry_and_fit_model_fits_them():
     assert isinstance(fit.model, Line) and fit.cost > 0
 
 
-@pytest.mark.parametrize("name", ["Plane", "Line", "Planar", "Prismatic"])
+MATRIX_CASES = [(m, "inside") for m in ("Plane", "Line", "Planar", "Prismatic", "ArcCircle")]
+MATRIX_CASES += [(m, p) for m in FIT_VOLUMES for p in ("inside", "surface", "outside")]
+
+
+@pytest.mark.parametrize(("name", "projection"), MATRIX_CASES)
 @pytest.mark.parametrize("spread", [0.5, 3.0])
-def test_matrix_distances_equal_the_kernel_cost(name, spread):
-    """Plane, Line, Planar and Prismatic score populations from matrix products; the cost is
-    the kernel's eq. 6.2 (projection, then eq. 6.1 with α) to rounding, also far from the
-    start (spread 3: orientations and directions far off)."""
+def test_matrix_distances_equal_the_kernel_cost(name, projection, spread):
+    """Every model but AxialRotation scores populations from matrix products (volumes and
+    circles in their axial half-planes); the cost is the kernel's eq. 6.2 / 6.3 (projection,
+    then eq. 6.1 with α, plus β·V) to rounding, also far from the start (spread 3:
+    orientations, directions and axes far off)."""
     from sctlearn.constraints import get_model_class
 
+    cls = get_model_class(name)
     seg = make_segment(name, random_state=11)
     data = FitData.from_poses(seg.poses)
     spec = get_spec(name)
     rng = np.random.default_rng(0)
     x0, st = spec.start(data, rng, 0)
     X = x0 + spread * rng.standard_normal((25, len(x0))) * np.maximum(st, 0.3 * (st > 0))
-    p2, R2 = get_model_class(name)._kernel(data.p_fit, data.R_fit, **spec.decode(X, data))
+    arrays = spec.decode(X, data)
+    mode = {"mode": projection} if cls.kind == "volume" else {}
+    p2, R2 = cls._kernel(data.p_fit, data.R_fit, **arrays, **mode)
     ref = np.linalg.norm(p2 - data.p_fit, axis=-1)
     if R2 is not None:
         ref = ref + 0.2 * se3.relative_angle(R2, data.R_fit)
-    cost = population_cost(spec, X, data, alpha=0.2)
-    np.testing.assert_allclose(cost, ref.mean(axis=-1), rtol=0, atol=1e-10)
+    ref = ref.mean(axis=-1)
+    if cls.kind == "volume":
+        ref = ref + 0.4 * spec.volume(arrays)
+    cost = population_cost(spec, X, data, alpha=0.2, beta=0.4, projection=projection)
+    np.testing.assert_allclose(cost, ref, rtol=0, atol=1e-10)
     assert get_spec("AxialRotation").distances({}, data.p, data.R, 0.2) is None

@@ -1,0 +1,73 @@
+"""The suggestion rule: BIC within a class, and the nested-model step among the volumes (a
+CurvedFunnel whose profile stays within the noise band of a Cone / Cylinder is that model)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sctlearn import se3
+from sctlearn.constraints import CurvedFunnel, Line
+from sctlearn.fit.pipeline import SegmentInput, fit_segments
+from sctlearn.fit.ranking import NESTED_SIGMAS, nested_deviation, suggest
+from sctlearn.fit.synthetic import make_approach
+
+
+def _axis_poses(length: float = 0.3, n: int = 300) -> np.ndarray:
+    """Poses spread along the x axis over [0, length] (heights of a funnel along x)."""
+    p = np.zeros((n, 3))
+    p[:, 0] = np.linspace(0.0, length, n)
+    p[:, 1] = 0.01
+    return se3.make_pose(np.eye(3), p)
+
+
+def test_nested_deviation_of_funnels_that_are_a_cone_or_a_cylinder():
+    H = _axis_poses()
+    cone = CurvedFunnel([0, 0, 0], [1, 0, 0], 0.3, mouth_radius=0.1, neck_radius=0.0, exponent=1)
+    d = nested_deviation(cone, H)
+    assert d["Cone"] < 1e-9 and d["Cylinder"] > 0.04  # a straight profile, 0 → 10 cm
+    cyl = CurvedFunnel([0, 0, 0], [1, 0, 0], 0.3, mouth_radius=0.05, neck_radius=0.05)
+    d = nested_deviation(cyl, H)
+    assert d["Cylinder"] < 1e-12 and d["Cone"] > 0.02  # the cone must reach r = 0
+    curved = CurvedFunnel([0, 0, 0], [1, 0, 0], 0.3, mouth_radius=0.1, neck_radius=0.01)
+    d = nested_deviation(curved, H)
+    # x² vs its least-squares line over [a, b]: largest departure (b − a)²/6 at the ends;
+    # the heights compared are the 2nd–98th percentile, x ∈ [0.02, 0.98]
+    assert d["Cone"] == pytest.approx(0.09 * 0.96**2 / 6, rel=0.02) and d["Cylinder"] > 0.03
+    assert nested_deviation(Line([0, 0, 0], [1, 0, 0]), H) == {}
+
+
+def test_nested_step_of_the_suggestion():
+    rows = [
+        {"model": "CurvedFunnel", "cost": 0.001, "bic": -1000.0, "nested": {"Cone": 0.003}},
+        {"model": "Cone", "cost": 0.002, "bic": -990.0},
+        {"model": "Cylinder", "cost": 0.003, "bic": -500.0},
+    ]
+    sigma = 0.002
+    assert suggest(rows) == "CurvedFunnel"  # no noise given: BIC only
+    assert suggest(rows, sigma) == "Cone"  # 3 mm < 2σ = 4 mm: the funnel is a cone
+    rows[0]["nested"] = {"Cone": NESTED_SIGMAS * sigma * 1.01}
+    assert suggest(rows, sigma) == "CurvedFunnel"
+    # only fitted models can take the suggestion; a KMP row (bic None) never does
+    rows[0]["nested"] = {"Cylinder": 0.0}
+    rows = [rows[0], rows[1], {"model": "KMP", "cost": 0.0, "bic": None}]
+    assert suggest(rows, sigma) == "CurvedFunnel"
+
+
+@pytest.mark.parametrize(("truth", "seed"), [("Cone", 31), ("Cylinder", 32), ("CurvedFunnel", 33)])
+def test_suggested_volume_of_approach_recordings(truth, seed):
+    """Approach strokes filling each solid (a seed outside the accuracy study): the true solid
+    is suggested, and the funnel row shows the departures behind the step."""
+    seg = make_approach(truth, random_state=seed)
+    rep = fit_segments(
+        [SegmentInput(0, seg.poses)], models="Cone,Cylinder,CurvedFunnel", restarts=3, seed=0
+    )
+    s = rep.segments[0]
+    assert s["suggested"]["volume"] == truth
+    funnel = next(r for r in s["volumes"] if r["model"] == "CurvedFunnel")
+    band = NESTED_SIGMAS * s["noise"]["position_m"]
+    within = {k for k, v in funnel["nested"].items() if v < band}
+    if truth == "CurvedFunnel":
+        assert within == set()
+    else:  # (over a cylinder's heights a far-apex cone is within the band too; BIC decides)
+        assert truth in within
