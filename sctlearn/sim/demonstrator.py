@@ -5,7 +5,23 @@ segments (per-demo speed factor within ±30 %, random pauses), through the same 
 contact physics the simulator uses, so contacts produce the impedance wrench estimate
 (the wrench the environment exerts on the hand, ``K·(x_measured − x_desired)`` minus the
 carried weight, :data:`~sctlearn.sim.engine.WRENCH_SIGN`) plus uniform ±3 N noise.
-Recorded poses carry 1 mm / 0.5° Gaussian sensor noise. Each demonstration is written as a
+Recorded poses carry 1 mm / 0.5° Gaussian sensor noise.
+
+Start poses: a real demonstrator starts from wherever the arm is, so ``open_drawer``,
+``open_cabinet`` and ``pick_cup`` start from a seeded random pose around the home pose
+(:data:`START_SPREAD`, orientation tilted up to :data:`START_TILT_DEG`), rejection-sampled
+until it is reachable by the arm without moving the wheelchair and the straight path to the
+first target keeps clear of the user's boundaries, the objects' obstacle boxes and table tops
+(:func:`start_pose`). The spread has its own random stream, so the rest of a demonstration's
+randomness is what it was with the fixed home start. ``pour`` starts with the bottle in the
+hand, lifted off its place.
+
+``pick_cup`` reproduces the low approach of thesis §7.4.1–7.4.2 (Fig. 7.8, 7.9): the hand
+comes in below the table-top level outside the table edge the approach crosses and climbs a
+straight incline (slope :data:`PICK_INCLINE`) that reaches the grasp height just inside the
+edge, so the same approach moved with the cup towards the table centre runs into the table.
+
+Each demonstration is written as a
 ROS 2 MCAP (``/ee_pose``, ``/ee_wrench``, ``/gripper/joint_states``, ``/trigger``, and the
 target object's static pose on ``/tf``); ``truth.json`` holds the true phase boundaries and
 constraint parameters.
@@ -26,14 +42,30 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sctlearn import se3
-from sctlearn.errors import ArgumentError
+from sctlearn.errors import ArgumentError, WorldError
 from sctlearn.io.atomic import write_json
 from sctlearn.io.demonstration import Demonstration, Provenance
 from sctlearn.sim.config import impedance_wrench
-from sctlearn.sim.robot import HOME_Q, chair_pose, forward_kinematics
+from sctlearn.sim.robot import (
+    HOME_Q,
+    JOINT_LIMITS,
+    WholeBodyController,
+    chair_pose,
+    forward_kinematics,
+)
 from sctlearn.sim.world import SimWorld
 
-__all__ = ["TASKS", "record_demonstrations", "demonstrate", "DemoResult", "min_jerk"]
+__all__ = [
+    "TASKS",
+    "START_SPREAD",
+    "START_TILT_DEG",
+    "PICK_INCLINE",
+    "record_demonstrations",
+    "demonstrate",
+    "start_pose",
+    "DemoResult",
+    "min_jerk",
+]
 
 log = logging.getLogger(__name__)
 
@@ -46,6 +78,45 @@ TASK_TARGET = {
 }
 GRIPPER_OPEN = 0.08  # m
 PHYSICS_HZ = 100.0
+
+#: Start-pose spread of ``open_drawer`` / ``open_cabinet``: the arm's joints at
+#: :data:`~sctlearn.sim.robot.HOME_Q` plus ``joints`` (degrees, uniform per joint, clipped to
+#: the limits), so every start is reachable; drawn until the hand lies ``half_angle``
+#: (degrees) off the start axis — the direction from the pre-grasp to the home end-effector
+#: position turned by ``axis`` (degrees of azimuth, elevation: towards the middle of the
+#: directions a clear straight path can come from) — at ``distance`` (m) along it, in the
+#: polar sector ``seed mod sectors`` about it (so any ``sectors`` consecutive seeds start
+#: all around it, as a designer varies the start on purpose), tilted at most ``tilt``
+#: (degrees) from the home orientation. ``pick_cup``
+#: draws its start on the incline instead (:func:`_pick_plan`): 28-40 cm from the
+#: pre-grasp, at a bearing 32-45° from the approach axis towards the home side, 1.5 cm
+#: height jitter, the home orientation tilted by up to :data:`START_TILT_DEG`.
+START_SPREAD: dict[str, dict[str, Any]] = {
+    "open_drawer": {
+        "joints": 20.0,
+        "axis": (-10.0, 7.0),
+        "half_angle": (10.0, 22.0),
+        "distance": (0.32, 0.38),
+        "sectors": 6,
+        "tilt": 30.0,
+    },
+    "open_cabinet": {  # clear paths come from a narrow band of azimuths: no sectors
+        "joints": 20.0,
+        "axis": (0.0, 0.0),
+        "half_angle": (0.0, 20.0),
+        "distance": (0.35, 0.70),
+        "sectors": 1,
+        "tilt": 30.0,
+    },
+}
+#: Largest tilt (degrees) of pick_cup's start orientation from the home orientation, about
+#: a uniformly random axis.
+START_TILT_DEG = 20.0
+#: pick_cup incline (rise per metre along the approach axis) and the height of the hand at
+#: the table edge above the table top (m): below the top further out (thesis §7.4.2).
+PICK_INCLINE = (0.36, 0.44)
+#: Stream key of the start-pose generator (``default_rng([seed, START_STREAM, task index])``).
+START_STREAM = 0x57A27
 
 
 def min_jerk(s: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -75,6 +146,7 @@ class _Script:
     phases: list[tuple[str, int]] = field(default_factory=list)
     grip: float = GRIPPER_OPEN
     closed: bool = False
+    plan: Any = None  # task-specific plan drawn with the start pose (pick_cup: _PickPlan)
 
     @property
     def current(self) -> NDArray[np.float64]:
@@ -132,6 +204,113 @@ class _Script:
         self.world.set_fingers(closed, self.measured[-1])
 
 
+def _reachable(ee2world: NDArray[np.float64], chair: NDArray[np.float64]) -> bool:
+    """Whether the arm reaches ``ee2world`` from home with the wheelchair at ``chair``.
+
+    Damped least squares from :data:`HOME_Q` (joint limits enforced) until within 1 mm and
+    0.01 rad; the wheelchair may not move (the reach band is opened).
+    """
+    ctrl = WholeBodyController(chair=chair, reach_min=0.0, reach_max=np.inf)
+    for _ in range(60):
+        M = ctrl.track(ee2world, 0.01)
+        dp = float(np.linalg.norm(M[:3, 3] - ee2world[:3, 3]))
+        dr = float(se3.rotation_angle(M[:3, :3].T @ ee2world[:3, :3]))
+        if dp < 1e-3 and dr < 0.01:
+            return True
+    return False
+
+
+def _clear(world: SimWorld, points: NDArray[np.float64], margin: float = 0.03) -> bool:
+    """Whether hand points ``(N, 3)`` keep ``margin`` (m) from the user's boundaries and from
+    every table (taken as a solid block from the floor to its top), and stay out of every
+    object's obstacle boxes."""
+    if len(world.boundaries) and float(np.min(world.boundaries.signed_distance(points))) < margin:
+        return False
+    for _oid, H, half, top in world._supports():
+        local = (points - H[:3, 3]) @ H[:3, :3]
+        near = np.all(np.abs(local[:, :2]) < half + margin, axis=1)
+        if np.any(near & (points[:, 2] < H[2, 3] + top + margin)):
+            return False
+    return all(np.allclose(world._push_out_obstacles(p), p) for p in points)
+
+
+def _tilted(rng: np.random.Generator, R: NDArray[np.float64]) -> NDArray[np.float64]:
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angle = math.radians(START_TILT_DEG) * rng.uniform(0.0, 1.0)
+    return se3.so3_exp(axis * angle) @ R
+
+
+def start_pose(
+    task: str,
+    world: SimWorld,
+    seed: int,
+    first_target: NDArray[np.float64],
+    tries: int = 2000,
+) -> NDArray[np.float64]:
+    """Seeded start pose of a demonstration of ``task`` (``open_drawer`` / ``open_cabinet``).
+
+    Parameters
+    ----------
+    task : str
+        A key of :data:`START_SPREAD`.
+    world : SimWorld
+    seed : int
+        The demonstration's seed; the draws use their own stream
+        ``default_rng([seed, START_STREAM, TASKS.index(task)])``.
+    first_target : (4, 4) array
+        The first pose the demonstrator heads for (the pre-grasp): the straight path to it
+        must be clear (:func:`_clear`).
+    tries : int
+        Rejection-sampling attempts.
+
+    Returns
+    -------
+    (4, 4) array
+        ``ee2world`` of a joint configuration near home (:data:`START_SPREAD`), with the
+        wheelchair at its start.
+
+    Raises
+    ------
+    WorldError
+        No attempt met the spread's conditions.
+    """
+    rng = np.random.default_rng([int(seed), START_STREAM, TASKS.index(task)])
+    spread = START_SPREAD[task]
+    chair = chair_pose(*world.chair_start)
+    home = chair @ forward_kinematics(HOME_Q)
+    pre = first_target[:3, 3]
+    d = home[:3, 3] - pre
+    az = math.atan2(d[1], d[0]) + math.radians(spread["axis"][0])
+    el = math.asin(d[2] / np.linalg.norm(d)) + math.radians(spread["axis"][1])
+    axis = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    e1 = np.cross(axis, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    n_sec = int(spread["sectors"])
+    sector = int(seed) % n_sec
+    amp = math.radians(spread["joints"])
+    lo_a, hi_a = (math.radians(x) for x in spread["half_angle"])
+    path = np.linspace(0.0, 1.0, 31)[:, None]
+    for _ in range(tries):
+        q = np.clip(HOME_Q + rng.uniform(-amp, amp, HOME_Q.size), -JOINT_LIMITS, JOINT_LIMITS)
+        H = chair @ forward_kinematics(q)
+        r = H[:3, 3] - pre
+        along = float(r @ axis)
+        alpha = math.atan2(math.hypot(r @ e1, r @ e2), along)
+        phi = math.atan2(r @ e2, r @ e1) % (2.0 * math.pi)
+        tilt = float(se3.rotation_angle(H[:3, :3].T @ home[:3, :3]))
+        if (
+            int(phi / (2.0 * math.pi) * n_sec) == sector
+            and lo_a <= alpha <= hi_a
+            and spread["distance"][0] <= along <= spread["distance"][1]
+            and tilt <= math.radians(spread["tilt"])
+            and _clear(world, H[:3, 3] + path * (pre - H[:3, 3]))
+        ):
+            return H
+    raise WorldError(f"{task}: no start pose in sector {sector} in {tries} tries")
+
+
 @dataclass
 class DemoResult:
     """One generated demonstration and its ground truth."""
@@ -155,10 +334,10 @@ def _task_open_drawer(sc: _Script, obj_id: str) -> dict[str, Any]:
     g_obj = o.grasp2obj()[:3, 3]
     rng = sc.rng
     sc.phase("approach")
-    pre_obj = g_obj + np.array([0.10, 0, 0]) + _jitter(rng, 0.008)
+    pre_obj = g_obj + np.array([0.10, 0, 0]) + _jitter(rng, 0.008) / 2.0  # the cone apex
     pre = _at(H, pre_obj, R)
     mid = se3.interpolate(sc.current, pre, 0.5)
-    mid[:3, 3] += _jitter(rng, 0.03)
+    mid[:3, 3] += _jitter(rng, 0.03) / 3.0  # a gentle bow: the approaches stay straight rays
     sc.move(mid)
     sc.maybe_pause()
     sc.move(pre)
@@ -260,6 +439,12 @@ def _task_open_cabinet(sc: _Script, obj_id: str) -> dict[str, Any]:
     }
 
 
+def _pre_grasp(world: SimWorld, obj_id: str) -> NDArray[np.float64]:
+    """Nominal pre-grasp of a handle: 10 cm in front of its grasp frame (object +x)."""
+    o = world.get(obj_id)
+    return _at(o.base, o.grasp2obj()[:3, 3] + np.array([0.10, 0, 0]), _grasp_rotation(o))
+
+
 def _grasp_rotation(o: Any) -> NDArray[np.float64]:
     """Hand orientation (object frame) of the object's grasp frame (object database)."""
     if "grasp_frame" in o.frames and not np.allclose(o.frames["grasp_frame"][:3, :3], np.eye(3)):
@@ -267,6 +452,107 @@ def _grasp_rotation(o: Any) -> NDArray[np.float64]:
     if o.kind == "graspable":  # side grasp from the user, z = approach along +X
         return _rot(np.array([1.0, 0, 0]), np.array([0, 0, 1.0]))
     return _rot(np.array([-1.0, 0, 0]), np.array([0, 0, 1.0]))
+
+
+@dataclass(frozen=True)
+class _PickPlan:
+    """The low approach of one pick_cup demonstration (thesis §7.4.2), world frame.
+
+    ``u`` is the coordinate along the horizontal approach axis ``a`` from the grasp point
+    (negative behind it); the hand height is ``z(u) = g_z − k·w·(sp((u_B − u)/w) −
+    sp((u_B − u_pre)/w))`` with ``sp`` the softplus: an incline of slope ``k`` that bends
+    smoothly (over ``w`` = 2 cm) into the grasp height at ``u_B``, 3 cm inside the table edge.
+    """
+
+    start: NDArray[np.float64]  # (4, 4) ee2world
+    grasp: NDArray[np.float64]  # (3,) grasp point
+    axis: NDArray[np.float64]  # (3,) horizontal approach axis a
+    edge: float  # distance (m) from the grasp point back to the table edge along a
+    top: float  # table-top height, m
+    incline: float  # k
+    bend: float = 0.02  # w, m
+    u_pre: float = -0.12
+
+    @property
+    def u_bend(self) -> float:
+        return -self.edge + 0.03
+
+    def height(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Hand height (m) of the incline at approach coordinates ``u`` (m)."""
+        w = self.bend
+        sp = np.logaddexp(0.0, (self.u_bend - np.asarray(u, float)) / w)
+        sp_pre = np.logaddexp(0.0, (self.u_bend - self.u_pre) / w)
+        return self.grasp[2] - self.incline * w * (sp - sp_pre)
+
+
+def _table_edge(world: SimWorld, g: NDArray[np.float64], a: NDArray[np.float64]) -> float | None:
+    """Distance (m) from ``g`` back along ``−a`` to the edge of the support under ``g``."""
+    h0, sid = world.support_below(g)
+    if sid is None:
+        return None
+    for d in np.arange(0.005, 0.6, 0.005):
+        if world.support_below(g - d * a)[1] != sid:
+            return float(d)
+    return None
+
+
+def _pick_plan(world: SimWorld, seed: int, tries: int = 200) -> _PickPlan | None:
+    """Seeded start pose and incline of a pick_cup demonstration (None: no table edge).
+
+    The start lies 28-40 cm (horizontally) from the nominal pre-grasp at a bearing of
+    25-40° from ``−a`` towards the home side, on the incline (±1.5 cm), with the home
+    orientation tilted by up to :data:`START_TILT_DEG`; it and the path to the pre-grasp
+    must be reachable and clear (as in :func:`start_pose`).
+    """
+    o = world.get(TASK_TARGET["pick_cup"])
+    R = o.base[:3, :3] @ _grasp_rotation(o)
+    g = (o.base @ o.grasp2obj())[:3, 3]
+    a = np.array([R[0, 2], R[1, 2], 0.0])
+    a /= np.linalg.norm(a)
+    edge = _table_edge(world, g, a)
+    if edge is None:
+        return None
+    top = world.support_height(g)
+    chair = np.asarray(world.chair_start, float)
+    home = chair_pose(*chair) @ forward_kinematics(HOME_Q)
+    lat = np.cross([0.0, 0.0, 1.0], a)
+    if (home[:3, 3] - g) @ lat < 0:
+        lat = -lat
+    rng = np.random.default_rng([int(seed), START_STREAM, TASKS.index("pick_cup")])
+    pre = se3.make_pose(R, g - 0.12 * R[:, 2])
+    sigma = np.linspace(0.0, 1.0, 21)
+    for _ in range(tries):
+        plan = _PickPlan(home, g, a, edge, top, rng.uniform(*PICK_INCLINE))
+        rho = rng.uniform(0.28, 0.40)
+        beta = math.radians(rng.uniform(32.0, 45.0))
+        xy = pre[:3, 3] + rho * (-math.cos(beta) * a + math.sin(beta) * lat)
+        xy[2] = float(plan.height(np.array([(xy - g) @ a]))[0]) + rng.uniform(-0.015, 0.015)
+        start = se3.make_pose(_tilted(rng, home[:3, :3]), xy)
+        plan = _PickPlan(start, g, a, edge, top, plan.incline)
+        pts = _pick_path(plan, pre, sigma)
+        if _clear(world, pts[:, :3, 3]) and all(_reachable(H, chair) for H in pts[::4]):
+            return plan
+    raise WorldError(f"pick_cup: no reachable, clear start pose on the incline in {tries} tries")
+
+
+def _pick_path(
+    plan: _PickPlan, pre: NDArray[np.float64], sigma: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Poses ``(len(sigma), 4, 4)`` of the low approach from the start to the pose ``pre`` at
+    path fractions ``sigma``: straight in plan view, the incline's height (the start's height
+    offset fading out over the first half), the orientation turning from the start's to the
+    grasp's over the first 70 %."""
+    S = plan.start
+    p_pre, R_pre = pre[:3, 3], pre[:3, :3]
+    xy = S[:3, 3] + sigma[:, None] * (p_pre - S[:3, 3])
+    u = (xy - plan.grasp) @ plan.axis
+    z0 = float(plan.height(np.array([(S[:3, 3] - plan.grasp) @ plan.axis]))[0])
+    fade = np.clip(1.0 - sigma / 0.5, 0.0, 1.0) ** 2
+    z = plan.height(u) + (S[2, 3] - z0) * fade + (p_pre[2] - plan.grasp[2]) * sigma
+    P = xy.copy()
+    P[:, 2] = z
+    R = se3.slerp(S[:3, :3], R_pre, min_jerk(np.clip(sigma / 0.7, 0.0, 1.0)))
+    return se3.make_pose(R, P)
 
 
 def _task_pick_cup(sc: _Script, obj_id: str) -> dict[str, Any]:
@@ -277,7 +563,13 @@ def _task_pick_cup(sc: _Script, obj_id: str) -> dict[str, Any]:
     g = (H @ o.grasp2obj())[:3, 3]
     sc.phase("approach")
     pre = se3.make_pose(R, g - 0.12 * R[:, 2] + _jitter(rng, 0.008))
-    sc.move(pre)
+    plan: _PickPlan | None = sc.plan
+    if plan is None:
+        sc.move(pre)
+    else:  # the low approach of §7.4.2 along the incline
+        length = float(np.linalg.norm(pre[:3, 3] - sc.current[:3, 3]))
+        factor = rng.uniform(0.9, 1.1)  # per segment, as in _Script.move
+        sc.path(lambda s: _pick_path(plan, pre, s), length / (0.08 * factor))
     sc.maybe_pause()
     sc.phase("grasp")
     sc.move(se3.make_pose(R, g), v=0.04)
@@ -290,10 +582,21 @@ def _task_pick_cup(sc: _Script, obj_id: str) -> dict[str, Any]:
     sc.phase("hold")
     sc.hold(rng.uniform(0.8, 1.5))
     sc.phase("end")
+    approach: dict[str, Any] = {"pre_grasp_world": pre[:3, 3], "grasp_world": g}
+    if plan is not None:
+        at_edge = float(plan.height(np.array([-plan.edge]))[0])
+        approach.update(
+            {
+                "incline": plan.incline,
+                "table_edge_m": plan.edge,
+                "height_at_edge_m": at_edge - plan.top,
+                "lowest_below_top_m": plan.top - float(np.min(np.array(sc.desired)[:, 2, 3])),
+            }
+        )
     return {
         "object": obj_id,
         "obj2world": H,
-        "approach": {"pre_grasp_world": pre[:3, 3], "grasp_world": g},
+        "approach": approach,
         "lift": {"model": "Line", "direction_world": [0, 0, 1], "point_world": g, "height": height},
         "lifted_m": float(o.pose()[2, 3] - H[2, 3]),
     }
@@ -441,6 +744,12 @@ def demonstrate(task: str, world: SimWorld, seed: int, rate: float = 50.0) -> De
     if task == "pour":  # the pour demonstration starts with the bottle in the hand
         home = _pour_start(world, TASK_TARGET[task])
         sc.grip, sc.closed, grip = 0.0, True, 0.0
+    elif task == "pick_cup":
+        sc.plan = _pick_plan(world, seed)
+        if sc.plan is not None:
+            home = sc.plan.start
+    if task in START_SPREAD:
+        home = start_pose(task, world, seed, _pre_grasp(world, TASK_TARGET[task]))
     sc.desired.append(home)
     sc.measured.append(home)
     sc.wrench.append(np.zeros(6))
@@ -496,6 +805,8 @@ def demonstrate(task: str, world: SimWorld, seed: int, rate: float = 50.0) -> De
     truth = {k: v for k, v in truth.items() if k != "obj2world"}
     truth.update(
         {
+            "start_world": home[:3, 3],
+            "start_rpy_world": se3.euler_xyz_from_matrices(home[:3, :3]),
             "seed": int(seed),
             "speed_factor": float(speed),
             "rate_hz": float(PHYSICS_HZ / step),
