@@ -46,6 +46,10 @@ class ESConfig:
         command is 16 µm of displacement at 0.08 m/s and 50 Hz).
     tol : float
         Converged when the best cost (Dist, m + α·rad) is below this.
+    stall_tol : float
+        Converged when a generation after the first improves the best cost by less than this
+        (Dist; 1 µm, a thousandth of the demos' 1 mm sensor noise). Algorithm 3 leaves
+        ``not_converged`` open; 0 disables the rule.
     alpha : float
         α of Dist (eq. 6.1), m/rad.
     """
@@ -54,6 +58,7 @@ class ESConfig:
     max_generations: int = 12
     sigma_min: float = 1e-2
     tol: float = 1e-5
+    stall_tol: float = 1e-6
     alpha: float = se3.ALPHA
 
     def __post_init__(self) -> None:
@@ -137,9 +142,12 @@ def closest_command(
         gen += 1
         ratio = float(np.mean(costs < best_cost))
         i = int(np.argmin(costs))
+        gain = best_cost - float(costs[i])
         if costs[i] < best_cost:
             best_cost = float(costs[i])
             u, best_pose = cand[i].copy(), poses[i]
         sigma *= (1.0 - FACTOR) if ratio < SUCCESS_RATIO else (1.0 + FACTOR)
         sigma = min(sigma, 1.0)
+        if gain < config.stall_tol:
+            break
     return ESResult(u, np.array(best_pose), best_cost, gen, evals)

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cli_checks import one_error
+from truth_checks import phase_time
 from typer.testing import CliRunner
 
 from sctlearn.cli import app
@@ -81,7 +82,7 @@ def test_rank_json_has_the_documented_keys(cabinet_segs, tmp_path):
     assert "L_AC is 0 by definition" in doc["notes"][0]
     assert all(b["state"] != "open_drawer.push_down" for b in doc["best"])
     # the push onto the handle (t = 7 s, truth: 6.07-8.63 s) is the hand-written push_forward
-    k = segment_at(cabinet_segs, 7.0)
+    k = segment_at(cabinet_segs, phase_time("open_cabinet", "grasp"))
     first = next(b for b in doc["best"] if b["segment"] == k)
     assert first["state"] == "open_drawer.push_forward"
     assert first["L_AC"] < 0.02
@@ -95,7 +96,8 @@ def test_weakly_constraining_states_are_reported_not_ranked(cabinet_segs):
 
     doc = read_segments(cabinet_segs)
     segs, frame = segments_from_document(doc)
-    k = segment_at(cabinet_segs, 7.0) - 1  # the push onto the handle
+    # the push onto the handle
+    k = segment_at(cabinet_segs, phase_time("open_cabinet", "grasp")) - 1
     res = rank_segments([segs[k]], frame, [load_skill("pick")], max_displacements=8, top=4)
     # pick.approach / reposition fix only the grasp orientation: the push costs almost nothing
     # in them (L_AC ~ 2 mm), but they take away little of free motion either
