@@ -104,11 +104,12 @@ def bench_rank(seed: int) -> None:
     print(f"rank: {len(segs)} segments x {n_states} states of {len(skills)} skills")
     ref = None
     for jobs in (1, 2):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = rank_segments(
             segs, frame, skills, skipped=skipped, jobs=jobs, seed=seed, max_displacements=200
         )
-        print(f"  loky jobs={jobs}: {time.perf_counter() - t0:.1f} s wall")
+        cpu = f", {time.process_time() - c0:.1f} s CPU (in this process)" if jobs == 1 else ""
+        print(f"  loky jobs={jobs}: {time.perf_counter() - t0:.1f} s wall{cpu}")
         ref = r if ref is None else ref
     with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
         t0 = time.perf_counter()
