@@ -23,6 +23,7 @@ __all__ = [
     "FittedKMP",
     "fit_demonstrations",
     "inside_fractions",
+    "tightest_threshold",
     "fit_segment",
     "adapt_model",
 ]
@@ -107,6 +108,61 @@ def fit_demonstrations(
 def inside_fractions(gc: object, positions: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
     """Fraction of the samples of each demonstration inside a generalized cylinder, (H,)."""
     return np.array([float(np.mean(gc.contains(p))) for p in positions])  # type: ignore[attr-defined]
+
+
+def tightest_threshold(
+    kmp: KMP,
+    positions: Sequence[NDArray[np.float64]],
+    inside: float = 0.95,
+    step: float = 0.5,
+    max_threshold: float = 100.0,
+) -> float:
+    """The smallest std threshold ``c`` (a multiple of ``step``) at which every demonstration
+    keeps at least ``inside`` of its samples inside the generalized cylinder.
+
+    The std threshold is a skill parameter chosen empirically (§7.4.1): a smaller one
+    constrains more. This is the data rule of docs/kmp.md — as tight as the demonstrations
+    allow — for a skill whose constraint must also keep the hand off nearby obstacles.
+
+    Parameters
+    ----------
+    kmp : KMP
+        Fitted model.
+    positions : sequence of ndarray, shape (N_h, 3)
+        The demonstrations, in the model's frame (m).
+    inside : float
+        Required share of each demonstration's samples inside, in (0, 1].
+    step, max_threshold : float
+        Grid of thresholds tried (``step, 2·step, …``, at most ``max_threshold``).
+
+    Raises
+    ------
+    FitError
+        Bad ``inside`` / ``step``, or no threshold up to ``max_threshold`` holds them.
+    """
+    from sctlearn.kmp.cylinder import GeneralizedCylinder
+
+    if not (0.0 < inside <= 1.0) or not step > 0:
+        raise FitError(f"inside must be in (0, 1] and step > 0, got {inside!r}, {step!r}")
+    n = int(np.floor(max_threshold / step + 1e-9))
+    lo, hi = 1, n  # bisection on the grid: the share inside grows with c
+
+    def holds(k: int) -> bool:
+        gc = GeneralizedCylinder(kmp, std_threshold=k * step)
+        return bool(inside_fractions(gc, positions).min() >= inside)
+
+    if not holds(hi):
+        raise FitError(
+            f"no std threshold up to {max_threshold:g} keeps {100 * inside:.0f} % of every "
+            "demonstration inside"
+        )
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if holds(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo * step
 
 
 def fit_segment(

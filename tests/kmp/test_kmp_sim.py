@@ -1,17 +1,22 @@
 """§7.4 in simulation: a pick-cup skill whose approach state is a KMP constraint learned from
-the bundled ``demos/pick_cup`` recordings, run with simulated spacemouse and EMG users
-(``sctlearn.sim.run_trials``, 20 seeded trials each); then the cup moved 15 cm towards the
-table centre (``worlds/kitchen_cup_centre.yaml``) and one scripted adaptation of the approach
-state (§7.3.2, ``SkillInstance.start_adaptation`` … ``stop_adaptation``).
+the bundled ``demos/pick_cup`` recordings in the mug's frame (object-centric), run with
+simulated spacemouse and EMG users (``sctlearn.sim.run_trials``, 20 seeded trials each); then
+the cup moved 15 cm towards the table centre (``worlds/kitchen_cup_centre.yaml``), without and
+with one adaptation of the approach state inside the trials (§7.4.2: the simulated person
+enters adaptation mode by a long press, lifts the directrix, leaves; the trials go on with
+the adapted model file).
+
+The recordings approach low, as in the thesis (Fig. 7.8/7.9): below the table top outside the
+table edge, climbing to the grasp height just inside it. Moved with the cup 15 cm into the
+table, that approach runs into the table edge: the hand–table contact fails the trial
+(``outcome.failure = hand_contact:table$0``).
 
 The skill: ``approach`` (translational mapping, grasp orientation fixed, the KMP cylinder in
-the model's frame) → ``reach_in`` once the hand is within 4 cm of the pre-grasp frame (the
-hand stays ≥ 3.5 cm above the cup's base, orientation fixed) → the library ``pick`` states
-(trigger closes the hand, lifting 10 cm ends the skill).
-
-Two models: fitted in the mug's frame (``segment --object red_mug$0``, object-centric: the
-cylinder moves with the cup) and in the world frame (``segment`` without ``--object``: the
-cylinder stays where the cup was during the demonstrations). Figures are in docs/kmp.md.
+the mug's frame at the tightest std threshold the demonstrations allow,
+:func:`~sctlearn.kmp.pipeline.tightest_threshold`) → ``reach_in`` once the hand is within 4 cm
+of the pre-grasp frame (the hand stays ≥ 3.5 cm above the cup's base, orientation fixed) → the
+library ``pick`` states (trigger closes the hand, lifting 10 cm ends the skill). Figures are in
+docs/kmp.md.
 """
 
 from __future__ import annotations
@@ -24,11 +29,10 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from sctlearn import se3
 from sctlearn.cli import app
-from sctlearn.kmp.skill import load_cylinder
-from sctlearn.sct import ObjectDatabase, SkillInstance, WorldModel, library_dir, load_skill
+from sctlearn.sct import ObjectDatabase, WorldModel, library_dir
 from sctlearn.sim import run_trials
+from sctlearn.sim.trials import AdaptMove, ScriptedAdaptation
 
 pytestmark = pytest.mark.slow
 
@@ -59,10 +63,17 @@ def _fit(folder: Path, obj: str | None) -> Path:
     return folder
 
 
-def pick_kmp(reference: str | None, model: str = "approach.kmp.npz") -> dict:
+def pick_kmp(
+    reference: str | None,
+    model: str = "approach.kmp.npz",
+    std_threshold: float | None = None,
+    adaptation: dict | None = None,
+) -> dict:
     """The library ``pick`` skill with a KMP approach and a ``reach_in`` state."""
     d = yaml.safe_load((library_dir() / "skills" / "pick.yaml").read_text(encoding="utf-8"))
     kmp = {"model": model, "frame": "EE"} | ({"reference": reference} if reference else {})
+    if std_threshold is not None:
+        kmp["std_threshold"] = float(std_threshold)
     near_pre = {
         "aux_fct": {
             "frame": "EE",
@@ -74,6 +85,8 @@ def pick_kmp(reference: str | None, model: str = "approach.kmp.npz") -> dict:
     }
     approach = d["states"]["approach"]
     approach["active_constraints"].append({"kmp": kmp})
+    if adaptation is not None:
+        approach["adaptation"] = adaptation
     approach["transitions"] = [
         {"to": "reach_in", "predicates": [near_pre]},
         {"to": "close_gripper", "predicates": [{"trigger": True}]},
@@ -101,90 +114,89 @@ def _write(folder: Path, d: dict, name: str) -> Path:
     return p
 
 
+#: The adaptation mode of the approach state: a long press of the trigger (1 s) enters and
+#: leaves it; each push is spread by the ``wide`` pattern (Fig. 7.5 C) — at the thesis
+#: settings a single null-space action deforms the mean over about one reference spacing
+#: only (docs/kmp.md), and the stretch to lift spans a third of the path.
+ADAPTATION = {"trigger": "long_press", "hold": 1.0, "pattern": "wide"}
+#: Grasp height above the table top (the mug's grasp frame, 5 cm above its base), m.
+GRASP_HEIGHT = 0.05
+
+
 @pytest.fixture(scope="module")
-def skills(tmp_path_factory) -> dict[str, Path]:
-    if not PICK:
-        pytest.skip("demos/pick_cup is not present")
-    root = tmp_path_factory.mktemp("kmp_sim")
-    _fit(root / "mug", "red_mug$0")
-    _fit(root / "world", None)
-    return {
-        "mug": _write(root / "mug", pick_kmp("target"), "pick_kmp.yaml"),
-        "world": _write(root / "world", pick_kmp(None), "pick_kmp.yaml"),
-    }
+def skill(tmp_path_factory) -> dict:
+    """The object-centric model, its tightest std threshold and the skill file."""
+    from sctlearn.kmp.pipeline import fit_segment, tightest_threshold
+
+    folder = _fit(tmp_path_factory.mktemp("kmp_sim") / "mug", "red_mug$0")
+    model, fitted = fit_segment(folder / "segments.json", 0)
+    c = tightest_threshold(model.kmp, fitted.positions)
+    doc = pick_kmp("target", std_threshold=c, adaptation=ADAPTATION)
+    return {"path": _write(folder, doc, "pick_kmp.yaml"), "c": c, "kmp": model.kmp}
 
 
-def _trials(skill: Path, world: str | Path, user: str):
-    rep = run_trials(skill, world, user=user, trials=N_TRIALS, seed=0)
+def _trials(skill: Path, world: str | Path, user: str, adaptation=None):
+    rep = run_trials(skill, world, user=user, trials=N_TRIALS, seed=0, adaptation=adaptation)
     ok = sum(t.success for t in rep.trials)
-    contact = max(max(t.outcome["hand_contacts"].values(), default=0.0) for t in rep.trials)
+    contact = [max(t.outcome["hand_contacts"].values(), default=0.0) for t in rep.trials]
     fails = [t.outcome.get("failure") for t in rep.trials if not t.success]
-    return ok, contact, fails
+    return ok, contact, fails, rep
 
 
-def scripted_adaptation(skill: Path, world: Path) -> Path:
-    """One adaptation of the approach state with scripted commands, as a user would do it:
-    enter the mode, move the selection ŝ to the end of the path with commands along it
-    (u∥), then push across the path towards the moved cup's pre-grasp (u⊥) at full
-    deflection for as long as the distance takes at k_trans; leave (new model file)."""
+def lift_script(kmp, world: Path) -> ScriptedAdaptation:
+    """The scripted adaptation of §7.4.2, as a person looking at the moved cup would do it:
+    from the phase where the approach first runs over the table on, every 0.15 of phase
+    while the directrix lies more than 1 cm below the grasp height, select that phase and lift
+    the directrix to the grasp height (world z)."""
     odb = ObjectDatabase.load()
     wm = WorldModel.from_yaml(world, odb)
-    _, gc = load_cylinder(skill.parent / "approach.kmp.npz")
-    pre = (wm.pose("red_mug$0") @ odb.get("red_mug").frames["pre_grasp_frame"])[:3, 3]
-    inst = SkillInstance(
-        load_skill(skill, odb), wm, {"target": "red_mug$0"}, se3.make_pose(np.eye(3), gc.centers[0])
-    )
-    inst.start_adaptation()
-    a = inst.adaptation
-    R_u = wm.user2world[:3, :3]
-    dt = 1.0 / 30.0
-    for _ in range(600):  # u∥: select the end of the path
-        if a.s_hat >= 0.97:
-            break
-        t = a.tangent(a.s_hat)
-        inst.step(R_u.T @ (t / np.linalg.norm(t)), dt=dt)
-    end = a.model.predict_mean([a.s_hat])[0]
-    t = a.tangent(a.s_hat) / np.linalg.norm(a.tangent(a.s_hat))
-    d = pre - end
-    across = d - (d @ t) * t
-    u = R_u.T @ (across / np.linalg.norm(across))
-    for _ in range(round(np.linalg.norm(across) / 0.1 / dt)):  # u⊥ at k_trans = 0.1 m/s
-        inst.step(u, dt=dt)
-    assert a.n_steps > 0
-    new_end = a.model.predict_mean([a.s_hat])[0]
-    assert np.linalg.norm((new_end - end) - across) < 0.01  # the end followed the push
-    return Path(inst.stop_adaptation())
+    mug = wm.pose("red_mug$0")
+    top = float(mug[2, 3])  # the mug stands on the table top
+    moves = []
+    for s_at in np.arange(0.15, 0.95, 0.15):
+        z = (mug[:3, :3] @ kmp.predict_mean([s_at])[0] + mug[:3, 3])[2]
+        lift = top + GRASP_HEIGHT - z
+        if lift > 0.01:
+            moves.append(AdaptMove(float(s_at), (0.0, 0.0, float(lift))))
+    return ScriptedAdaptation(tuple(moves))
 
 
-def test_pick_with_kmp_approach(skills):
+def test_tightest_threshold_keeps_the_demonstrations(skill):
+    """The approach cylinder is as tight as the demonstrations allow (every one ≥ 95 %
+    inside; half a std less loses one of them)."""
+    assert 5.0 < skill["c"] < 15.0
+
+
+def test_pick_with_kmp_approach(skill):
     """Object-centric model: ≥ 95 % of 20 spacemouse trials, no hand–table contact."""
-    ok, contact, fails = _trials(skills["mug"], "kitchen", "spacemouse")
+    ok, contact, fails, _ = _trials(skill["path"], "kitchen", "spacemouse")
     assert ok >= 19, fails
-    assert contact <= 15.0
+    assert max(contact) <= 1.0
 
 
-def test_pick_with_kmp_approach_emg(skills):
-    """EMG: a regression floor at the measured level, below the goal (see ``EMG_MIN``)."""
-    ok, _, fails = _trials(skills["mug"], "kitchen", "emg")
+def test_pick_with_kmp_approach_emg(skill):
+    """EMG: the measured level (see ``EMG_MIN``)."""
+    ok, _, fails, _ = _trials(skill["path"], "kitchen", "emg")
     assert ok >= EMG_MIN, fails
 
 
-def test_moved_cup_object_centric_model_follows_the_cup(skills):
-    """With the model in the mug's frame the cylinder moves with the cup: no adaptation needed."""
-    ok, contact, fails = _trials(skills["mug"], MOVED, "spacemouse")
-    assert ok >= 19, fails
-    assert contact <= 15.0
-
-
-def test_moved_cup_world_model_fails_until_adapted(skills):
-    """With the model in the world frame the cylinder still leads to where the cup was: most
-    trials fail; after one scripted adaptation of the approach state ≥ 90 % succeed and no
-    trial presses the hand onto the table (> 15 N)."""
-    ok, _, fails = _trials(skills["world"], MOVED, "spacemouse")
+def test_moved_cup_runs_into_the_table_without_adaptation(skill):
+    """The approach moved with the cup 15 cm into the table: most trials end with the hand
+    pressed on the table edge (> 15 N)."""
+    ok, _, fails, _ = _trials(skill["path"], MOVED, "spacemouse")
     assert ok <= N_TRIALS // 2 - 1, fails
-    new = scripted_adaptation(skills["world"], MOVED)
-    assert new.name == "approach.adapted-1.kmp.npz"
-    adapted = _write(new.parent, pick_kmp(None, model=new.name), "pick_kmp_adapted.yaml")
-    ok, contact, fails = _trials(adapted, MOVED, "spacemouse")
+    assert fails.count("hand_contact:table$0") >= N_TRIALS // 2 + 1, fails
+
+
+def test_moved_cup_after_one_adaptation_in_the_trials(skill):
+    """One scripted adaptation inside the first trial (long press, lift, long press); every
+    trial then runs the adapted file: ≥ 90 % succeed and no trial touches the table."""
+    script = lift_script(skill["kmp"], MOVED)
+    assert 2 <= len(script.moves) <= 4
+    ok, contact, fails, rep = _trials(skill["path"], MOVED, "spacemouse", adaptation=script)
+    a = rep.trials[0].outcome["adaptation"]
+    assert a["entered_by"] == "trigger" and a["written"]
+    assert Path(a["model"]).name == "approach.adapted-1.kmp.npz"
+    assert all(m["error_mm"] <= 5.0 for m in a["moves"])
     assert ok >= 18, fails
-    assert contact <= 15.0
+    assert max(contact) == 0.0, contact

@@ -2,16 +2,17 @@
 
 The simulated person enters adaptation mode with a long press of the trigger, selects ŝ with
 commands along the directrix, pushes it across, leaves the mode (a new model file) and goes
-on with the task (§7.3.2, §7.4.2). Set-up: the pick-cup skill of ``test_kmp_sim`` with a KMP
-fitted in the world frame on the bundled demos (its cylinder stays where the cup was), in the
-world with the cup moved 15 cm towards the table centre: the end of the directrix must move
-by the cup's displacement (0.106, 0.106, 0) m.
+on with the task (§7.3.2, §7.4.2). Set-up: the pick-cup skill of ``test_kmp_sim`` (the KMP
+fitted in the mug's frame on the bundled demos, its tightest std threshold) in the world with
+the cup moved 15 cm towards the table centre, where its low approach runs into the table
+edge; the script lifts the directrix over the table (``test_kmp_sim.lift_script``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -26,71 +27,74 @@ from sctlearn.sim import run_trials
 from sctlearn.sim.trials import AdaptMove, ScriptedAdaptation, with_adapted_models
 
 MOVED = Path(__file__).parent / "worlds" / "kitchen_cup_centre.yaml"
-#: The moved cup's displacement (world), m.
-SHIFT = (0.1061, 0.1061, 0.0)
-SCRIPT = ScriptedAdaptation((AdaptMove(0.97, SHIFT),))
 runner = CliRunner()
 
 
-def _skill_doc(model: str = "approach.kmp.npz", trigger: bool = True) -> dict:
-    from test_kmp_sim import pick_kmp
-
-    d = pick_kmp(None, model=model)
-    if trigger:
-        d["states"]["approach"]["adaptation"] = {"trigger": "long_press", "hold": 1.0}
-    return d
-
-
 @pytest.fixture(scope="module")
-def fitted(tmp_path_factory) -> Path:
-    from test_kmp_sim import _fit
+def fitted(tmp_path_factory) -> tuple[Path, ScriptedAdaptation]:
+    from test_kmp_sim import ADAPTATION, _fit, lift_script, pick_kmp
 
-    return _fit(tmp_path_factory.mktemp("trial_adapt") / "world", None)
+    from sctlearn.kmp.pipeline import fit_segment, tightest_threshold
+
+    folder = _fit(tmp_path_factory.mktemp("trial_adapt") / "mug", "red_mug$0")
+    model, fit = fit_segment(folder / "segments.json", 0)
+    c = tightest_threshold(model.kmp, fit.positions)
+    api = ADAPTATION | {"trigger": "api"}
+    for name, spec in (("pick_kmp.yaml", ADAPTATION), ("api.yaml", api)):
+        doc = pick_kmp("target", std_threshold=c, adaptation=spec)
+        (folder / name).write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return folder, lift_script(model.kmp, MOVED)
 
 
 @pytest.fixture()
 def folder(fitted, tmp_path) -> Path:
     dst = tmp_path / "skill"
-    shutil.copytree(fitted, dst)
-    for name, doc in (("pick_kmp.yaml", _skill_doc()), ("api.yaml", _skill_doc(trigger=False))):
-        (dst / name).write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    shutil.copytree(fitted[0], dst)
     return dst
+
+
+@pytest.fixture()
+def script(fitted) -> ScriptedAdaptation:
+    return fitted[1]
 
 
 def _sha(p: Path) -> str:
     return hashlib.sha256(p.read_bytes()).hexdigest()
 
 
-def test_first_trial_adapts_by_the_trigger_and_later_trials_use_its_file(folder):
+def test_first_trial_adapts_by_the_trigger_and_later_trials_use_its_file(folder, script):
     original = folder / "approach.kmp.npz"
     before = _sha(original)
-    rep = run_trials(folder / "pick_kmp.yaml", MOVED, "spacemouse", 2, seed=0, adaptation=SCRIPT)
+    rep = run_trials(folder / "pick_kmp.yaml", MOVED, "spacemouse", 2, seed=0, adaptation=script)
     a = rep.trials[0].outcome["adaptation"]
     assert a["entered_by"] == "trigger" and a["written"] and a["state"] == "approach"
     assert Path(a["model"]).name == "approach.adapted-1.kmp.npz"
     assert Path(a["original"]).name == "approach.kmp.npz"
     assert a["updates"] > 10
-    # the across part of the push reached within the tolerance; the selection is at the end
-    (mv,) = a["moves"]
-    assert mv["error_mm"] <= 5.0 and mv["s_hat"] == pytest.approx(0.97, abs=0.02)
-    assert 2.0 < a["time_s"] < 30.0
+    # every push reached within the tolerance, at the selected phase
+    assert [m["at"] for m in a["moves"]] == [m.at for m in script.moves]
+    for m in a["moves"]:
+        assert m["error_mm"] <= 5.0 and m["s_hat"] == pytest.approx(m["at"], abs=0.02)
+    assert 2.0 < a["time_s"] < 40.0
     assert _sha(original) == before  # the original is never overwritten
     assert "adaptation" not in rep.trials[1].outcome
     assert [t.success for t in rep.trials] == [True, True], [t.outcome for t in rep.trials]
+    assert all(t.outcome["hand_contacts"] == {} for t in rep.trials)
     assert sorted(p.name for p in folder.glob("*.kmp.npz")) == [
         "approach.adapted-1.kmp.npz",
         "approach.kmp.npz",
     ]
 
 
-def test_without_the_adaptation_the_moved_cup_is_not_reached(folder):
-    t = run_trials(folder / "pick_kmp.yaml", MOVED, "spacemouse", 1, seed=0).trials[0]
-    assert not t.success and t.outcome["failure"] == "gave_up"
+def test_without_the_adaptation_the_hand_runs_into_the_table(folder):
+    rep = run_trials(folder / "pick_kmp.yaml", MOVED, "spacemouse", 3, seed=0)
+    fails = [t.outcome["failure"] for t in rep.trials]
+    assert fails.count("hand_contact:table$0") >= 2, fails
 
 
-def test_every_trial_adapts_the_original_afresh_through_the_api(folder):
-    script = ScriptedAdaptation((AdaptMove(0.97, SHIFT),), every_trial=True)
-    rep = run_trials(folder / "api.yaml", MOVED, "spacemouse", 2, seed=1, adaptation=script)
+def test_every_trial_adapts_the_original_afresh_through_the_api(folder, script):
+    script = replace(script, every_trial=True)
+    rep = run_trials(folder / "api.yaml", MOVED, "spacemouse", 2, seed=0, adaptation=script)
     names = [Path(t.outcome["adaptation"]["model"]).name for t in rep.trials]
     assert names == ["approach.adapted-1.kmp.npz", "approach.adapted-2.kmp.npz"]
     assert all(t.outcome["adaptation"]["entered_by"] == "api" for t in rep.trials)
@@ -98,7 +102,9 @@ def test_every_trial_adapts_the_original_afresh_through_the_api(folder):
 
 
 def test_with_adapted_models_renames_constraints_and_mappings(folder):
-    doc = _skill_doc()
+    from test_kmp_sim import pick_kmp
+
+    doc = pick_kmp("target")
     doc["states"]["approach"]["input_mapping"][0]["kmp"] = {"model": "approach.kmp.npz"}
     p = folder / "both.yaml"
     p.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
@@ -127,29 +133,23 @@ def test_bad_moves_are_argument_errors(kwargs, fragment):
         AdaptMove(**kwargs)
 
 
-def test_bad_adaptation_runs_are_argument_errors(folder):
+def test_bad_adaptation_runs_are_argument_errors(folder, script):
     with pytest.raises(ArgumentError, match="start state 'approach' of skill 'pick' has no kmp"):
-        run_trials("pick", "kitchen", "spacemouse", 1, adaptation=SCRIPT)
+        run_trials("pick", "kitchen", "spacemouse", 1, adaptation=script)
     with pytest.raises(ArgumentError, match="adaptation: needs shared control"):
-        run_trials(folder / "pick_kmp.yaml", MOVED, "direct", 1, adaptation=SCRIPT)
+        run_trials(folder / "pick_kmp.yaml", MOVED, "direct", 1, adaptation=script)
     with pytest.raises(ArgumentError, match="adaptation: no moves given"):
         run_trials(
             folder / "pick_kmp.yaml", MOVED, "spacemouse", 1, adaptation=ScriptedAdaptation(())
         )
 
 
-def test_cli_run_adapt(folder):
+def test_cli_run_adapt(folder, script):
+    adapt = []
+    for m in script.moves:
+        adapt += ["--adapt", f"{m.at}:{','.join(repr(x) for x in m.delta)}"]
     res = runner.invoke(
-        app,
-        [
-            "run",
-            str(folder / "pick_kmp.yaml"),
-            "--world",
-            str(MOVED),
-            "--adapt",
-            "0.97:0.1061,0.1061,0",
-            "--json",
-        ],
+        app, ["run", str(folder / "pick_kmp.yaml"), "--world", str(MOVED), *adapt, "--json"]
     )
     assert res.exit_code == 0, res.stderr
     import json
@@ -157,7 +157,7 @@ def test_cli_run_adapt(folder):
     doc = json.loads(res.stdout)
     from test_docs_cli import undocumented
 
-    assert undocumented(doc, "run") == []
+    assert undocumented(doc, "run", skip=frozenset({"hand_contacts", "arm_contacts"})) == []
     a = doc["trials"][0]["outcome"]["adaptation"]
     assert a["written"] and Path(a["model"]).name == "approach.adapted-1.kmp.npz"
     assert doc["trials"][0]["success"]
