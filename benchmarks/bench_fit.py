@@ -1,6 +1,6 @@
 """Benchmarks of constraint fitting. Run by hand:
 
-    python benchmarks/bench_fit.py speed [BASELINE]   # 9 models, M=20, 4 segments x 400 poses
+    python benchmarks/bench_fit.py speed [BASELINE [JOBS]]  # 9 models, M=20, 4 seg x 400 poses
     python benchmarks/bench_fit.py vector             # vectorised cost vs per-pose loop
     python benchmarks/bench_fit.py study [K] [M]      # 9K + 3(K+2) cases (K=8: 102), M=20
     python benchmarks/bench_fit.py ransac             # Plane / Line / Cylinder vs pyransac3d
@@ -23,13 +23,7 @@ from sctlearn import se3
 from sctlearn.fit.fitting import model_cost, population_cost
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
 from sctlearn.fit.specs import FitData, get_spec
-from sctlearn.fit.synthetic import (
-    GENERATED,
-    make_case,
-    make_segment,
-    out_of_limits,
-    parameter_errors,
-)
+from sctlearn.fit.synthetic import GENERATED, make_segment, parameter_errors
 
 
 def drawer_segments(seed: int = 0) -> list[SegmentInput]:
@@ -99,6 +93,11 @@ def speed_side_by_side(baseline: str, jobs: int = 2, restarts: int = 20) -> dict
         "baseline_wall_s": base["wall_s"],
         "new_wall_s": new["wall_s"],
         "speed_up": round(base["wall_s"] / new["wall_s"], 2),
+        # with jobs=1 the main process does all the work: CPU seconds, the figure that does
+        # not depend on the machine's load
+        "baseline_cpu_s": base["cpu_s_main_process"],
+        "new_cpu_s": new["cpu_s_main_process"],
+        "cpu_speed_up": round(base["cpu_s_main_process"] / new["cpu_s_main_process"], 2),
         "baseline_suggested": base["suggested"],
         "new_suggested": new["suggested"],
         "cost_rel_diff_max": round(max(rel), 4),
@@ -228,6 +227,7 @@ def study(per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
     ``per_class`` make_segment cases per class plus ``per_class + 2`` make_approach cases
     per solid (8 → 102 cases, as tests/fit/test_fit_accuracy.py's slow test)."""
     from sctlearn.constraints import FIT_VOLUMES
+    from sctlearn.fit.synthetic import make_case, out_of_limits  # (not in old baselines)
 
     plan = [(m, "segment", 1000 + i) for m in GENERATED for i in range(per_class)]
     plan += [(m, "approach", 2000 + i) for m in FIT_VOLUMES for i in range(per_class + 2)]
@@ -268,7 +268,9 @@ def study(per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "speed"
     if what == "speed":
-        if len(sys.argv) > 2:
+        if len(sys.argv) > 3:
+            speed_side_by_side(sys.argv[2], jobs=int(sys.argv[3]))
+        elif len(sys.argv) > 2:
             speed_side_by_side(sys.argv[2])
         else:
             speed()

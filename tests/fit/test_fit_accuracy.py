@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sctlearn.constraints import FIT_VOLUMES
+from sctlearn.constraints import FIT_SURFACES, FIT_VOLUMES
 from sctlearn.fit.fitting import fit_model
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
 from sctlearn.fit.synthetic import (
@@ -45,20 +45,23 @@ def test_noise_free_fit_is_exact():
     assert fit.cost < 1e-4
 
 
-def test_true_model_is_suggested():
+@pytest.mark.parametrize("kind", ["surface", "volume"])
+def test_true_model_is_suggested(kind):
+    """One make_segment case per model, fitted with the models of its class (the suggestion is
+    made within a class; the slow study fits all nine)."""
+    models = FIT_SURFACES if kind == "surface" else FIT_VOLUMES
     segs, truths = [], []
-    for i, model in enumerate(GENERATED):
-        seg = make_segment(model, random_state=10 + i)
+    for i, model in enumerate(models):
+        seg = make_segment(model, random_state=10 + GENERATED.index(model))
         segs.append(SegmentInput(i, seg.poses))
         truths.append(seg.truth)
-    rep = fit_segments(segs, restarts=2, seed=0, jobs=2)
-    got = [s["suggested"][t.kind] for s, t in zip(rep.segments, truths, strict=True)]
-    assert got == list(GENERATED)
-    for s in rep.segments:  # Table 6.1-like: rows sorted by cost within each class
-        for cls in ("surfaces", "volumes"):
-            costs = [r["cost"] for r in s[cls]]
-            assert costs == sorted(costs)
-            assert all(np.isfinite(r["bic"]) for r in s[cls])
+    rep = fit_segments(segs, models=",".join(models), restarts=2, seed=0, jobs=2)
+    got = [s["suggested"][kind] for s in rep.segments]
+    assert got == list(models)
+    for s in rep.segments:  # Table 6.1-like: rows sorted by cost within the class
+        costs = [r["cost"] for r in s[f"{kind}s"]]
+        assert costs == sorted(costs)
+        assert all(np.isfinite(r["bic"]) for r in s[f"{kind}s"])
 
 
 def test_prismatic_pull_suggested_over_lower_cost_plane():

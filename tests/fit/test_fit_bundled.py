@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sctlearn.constraints import FIT_SURFACES
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
 from sctlearn.io import load_demonstration
 
@@ -36,8 +37,10 @@ def suggested():
         "lift": ("pick_cup", "lift", False),
     }
     segs = [SegmentInput(i, phase(*c)) for i, c in enumerate(cases.values())]
-    rep = fit_segments(segs, restarts=3, seed=0, jobs=2)
-    return {k: s for k, s in zip(cases, rep.segments, strict=True)}
+    # the approach is judged on both classes, the other phases on their surfaces only
+    approach = fit_segments(segs[:1], restarts=3, seed=0, jobs=2).segments
+    rest = fit_segments(segs[1:], models=",".join(FIT_SURFACES), restarts=3, seed=0, jobs=2)
+    return {k: s for k, s in zip(cases, approach + rest.segments, strict=True)}
 
 
 def test_bundled_pull_door_lift(suggested):
@@ -49,21 +52,9 @@ def test_bundled_pull_door_lift(suggested):
         assert 0.0007 < s["noise"]["position_m"] < 0.0013
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the six approaches share one orientation (identical in every demo) along paths "
-    "within 2.6 cm of a straight line over 30 cm: Prismatic is what the recordings show "
-    "(see docs/fit.md); the demo generator would have to vary the approach (goal not met)",
-)
-def test_bundled_drawer_approach_surface_is_not_prismatic(suggested):
-    assert suggested["approach"]["suggested"]["surface"] != "Prismatic"
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="the recordings are not a cone: the six simulated approaches leave one home pose, "
-    "end within 1.5 cm of each other and bow apart by up to 2.6 cm in between (a spindle, "
-    "see docs/fit.md); the demo generator would have to spread the start poses",
-)
-def test_bundled_drawer_approach_volume_is_the_cone(suggested):
+def test_bundled_drawer_approach_is_a_cone_not_a_prismatic_surface(suggested):
+    """The regenerated drawer demos start from spread poses and converge on the handle: the
+    approach fills a cone (thesis §6.3.3), so its volume is the Cone and its surface is not
+    Prismatic."""
     assert suggested["approach"]["suggested"]["volume"] == "Cone"
+    assert suggested["approach"]["suggested"]["surface"] != "Prismatic"

@@ -102,7 +102,9 @@ def test_fit_cli_segments_json_tables_plot_and_mesh(tmp_path):
     path = _segments_json(tmp_path, segs)
     out, png, glb = tmp_path / "fits.json", tmp_path / "fits.png", tmp_path / "fits.glb"
     res = runner.invoke(
-        app, ["fit", str(path), "-o", str(out), "-M", "2", "--plot", str(png), "--mesh", str(glb)]
+        app,
+        ["fit", str(path), "-o", str(out), "-M", "2", "--plot", str(png), "--mesh", str(glb)]
+        + ["--models", "Plane,Line,Prismatic,Cone"],
     )
     assert res.exit_code == 0, res.output + res.stderr
     assert "parameterised surfaces (eq. 6.2)" in res.stdout

@@ -153,7 +153,8 @@ def test_unknown_model_lists_valid_names():
 def test_position_only_data_skips_orientation_models():
     seg = make_segment("Line", random_state=1)
     H = se3.make_pose(None, seg.poses[:, :3, 3])
-    rep = fit_segments([SegmentInput(0, H, has_orientation=False)], restarts=1)
+    surfaces = ",".join(FIT_SURFACES)  # (the volumes have nothing to skip here)
+    rep = fit_segments([SegmentInput(0, H, has_orientation=False)], models=surfaces, restarts=1)
     s = rep.segments[0]
     assert s["position_only"] is True
     skipped = {x["model"] for x in s["skipped"]}

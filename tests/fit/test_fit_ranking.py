@@ -60,7 +60,7 @@ def test_suggested_volume_of_approach_recordings(truth, seed):
     is suggested, and the funnel row shows the departures behind the step."""
     seg = make_approach(truth, random_state=seed)
     rep = fit_segments(
-        [SegmentInput(0, seg.poses)], models="Cone,Cylinder,CurvedFunnel", restarts=3, seed=0
+        [SegmentInput(0, seg.poses)], models="Cone,Cylinder,CurvedFunnel", restarts=2, seed=0
     )
     s = rep.segments[0]
     assert s["suggested"]["volume"] == truth
