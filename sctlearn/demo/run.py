@@ -249,6 +249,11 @@ def _top_states(rank_doc: dict[str, Any]) -> list[dict[str, Any]]:
 #: ranking and the library / direct-control trials, which nothing waits for.
 PRIORITY = {"fit": 0, "learned": 1, "trace": 1, "rank": 2, "library": 3, "direct": 3}
 
+#: Trials per unit of work: a batch of ``--trials`` trials is queued in parts of at most this
+#: many (each part seeds its trials as the whole batch would), so the last units are short and
+#: both workers stay busy to the end.
+TRIAL_PART = 3
+
 
 def _timed(fn: Callable[..., Any], *args: Any) -> tuple[Any, float, float]:
     """``fn(*args)`` with its wall and CPU seconds (of the process that ran it)."""
@@ -549,14 +554,16 @@ class _TaskRun:
     def _queue_trials(self, jobs: list[TrialJob]) -> None:
         for job in jobs:
             job = replace(job, max_time=self.opts["max_trial_s"])
-            self._trials_left += 1
-            self._sched.add(
-                (PRIORITY["trace" if job.record else job.role], self.index),
-                stages.run_trial_job,
-                (job,),
-                self._trial_done,
-                self._trial_started,
-            )
+            parts = [job] if job.record else _trial_parts(job, TRIAL_PART)
+            self._trials_left += len(parts)
+            for part in parts:
+                self._sched.add(
+                    (PRIORITY["trace" if job.record else job.role], self.index),
+                    stages.run_trial_job,
+                    (part,),
+                    self._trial_done,
+                    self._trial_started,
+                )
 
     def _learned(self, res: tuple[dict[str, Any], float, float]) -> None:
         out = res[0]
@@ -610,7 +617,7 @@ class _TaskRun:
         summ, name = self.summ, self.task.name
         order = {k: i for i, k in enumerate(("learned", "library", "direct"))}
         docs = sorted(self._trial_docs, key=lambda d: (order[d["role"]], d["user"]))
-        runs = {d["key"]: d for d in docs if d["key"] != "trace"}
+        runs = _join_parts([d for d in docs if d["key"] != "trace"])
         write_json(self.tdir / "trials.json", {"task": name, "runs": list(runs.values())})
         summ.trials = {k: _trial_summary(d) for k, d in runs.items()}
         summ.shared_direct_ratio = {
@@ -627,6 +634,33 @@ class _TaskRun:
             self._trials_cpu,
             ", ".join(f"{k} {100 * v['success_rate']:.0f} %" for k, v in summ.trials.items()),
         )
+
+
+def _trial_parts(job: TrialJob, size: int) -> list[TrialJob]:
+    """``job`` as consecutive parts of at most ``size`` trials (trial indices kept)."""
+    return [
+        replace(job, first=job.first + k, trials=min(size, job.trials - k))
+        for k in range(0, job.trials, size)
+    ]
+
+
+def _join_parts(docs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The run documents of trial parts joined per ``key``, trials in index order, with the
+    success rate and median time of the whole batch (as one ``sctlearn run`` reports them)."""
+    from sctlearn.sim.results import RunReport, TrialResult
+
+    by_key: dict[str, list[dict[str, Any]]] = {}
+    for d in docs:
+        by_key.setdefault(d["key"], []).append(d)
+    runs = {}
+    for key, parts in by_key.items():
+        trials = sorted((t for d in parts for t in d["trials"]), key=lambda t: t["trial"])
+        d0 = parts[0]
+        report = RunReport(
+            d0["skill"], d0["world"], d0["user"], d0["control"], [TrialResult(**t) for t in trials]
+        )
+        runs[key] = {**d0, **report.to_dict()}
+    return runs
 
 
 # --------------------------------------------------------------------------- public API

@@ -403,6 +403,9 @@ class TrialJob:
         Write the trials as an MCAP trace here.
     max_time : float
         Time limit of a trial, s (``sctlearn run``'s 120 s).
+    first : int
+        Index of the batch's first trial in its series (a series split into parts runs
+        trials ``first … first + trials − 1``, each seeded as in one run).
     """
 
     task: str
@@ -414,6 +417,7 @@ class TrialJob:
     world: str = "kitchen"
     record: str | None = None
     max_time: float = 120.0
+    first: int = 0
 
     @property
     def key(self) -> str:
@@ -463,6 +467,7 @@ def run_trial_job(job: TrialJob) -> dict[str, Any]:
         seed=job.seed,
         record=job.record,
         max_time=job.max_time,
+        first=job.first,
     )
     doc = report.to_dict()
     doc.update(task=job.task, role=job.role, key=job.key)

@@ -121,6 +121,7 @@ def run_trials(
     vary: bool = True,
     physics: str = "kinematic",
     adaptation: ScriptedAdaptation | None = None,
+    first: int = 0,
 ) -> RunReport:
     """Run ``trials`` seeded trials of ``skill`` in ``world`` with a simulated user.
 
@@ -167,6 +168,10 @@ def run_trials(
         trial (:func:`~sctlearn.sim.trials.adaptation_phase`, §7.3.2): in the first trial only
         — later trials run with the model file it wrote — or in every trial
         (``every_trial``). Shared control only.
+    first : int
+        Index of the first trial: the run is trials ``first … first + trials − 1`` of a
+        longer series (trial ``k`` is seeded ``[seed, k]``), so a series run in parts gives
+        the same trials as one run (not with a first-trial-only ``adaptation``).
 
     Raises
     ------
@@ -177,6 +182,10 @@ def run_trials(
     """
     if trials < 1:
         raise ArgumentError(f"trials: need at least 1 trial, got {trials}")
+    if first < 0 or (first and adaptation is not None and not adaptation.every_trial):
+        raise ArgumentError(
+            f"first: must be ≥ 0, and 0 with a first-trial-only adaptation, got {first}"
+        )
     if user not in USER_MODELS:
         raise ArgumentError(
             f"user: unknown user model {user!r} (choose from {', '.join(USER_MODELS)})"
@@ -218,7 +227,7 @@ def run_trials(
     rec = Recorder() if record is not None else None
     results = []
     ids = [oid for oid in sw.objects if oid in wm.instances]
-    for k in range(trials):
+    for k in range(first, first + trials):
         tseed = int(np.random.SeedSequence([seed, k]).generate_state(1)[0])
         setup = None
         if vary:
@@ -242,7 +251,7 @@ def run_trials(
         if rec is not None:
             rec.t_offset = rec.t[-1] + 1.0 if rec.t else 0.0
         if progress is not None:
-            progress(k + 1)
+            progress(k + 1 - first)
     if rec is not None:
         rec.write(record, sw)
     return RunReport(sk.name, str(Path(wpath).name), user, control, results)
