@@ -500,7 +500,7 @@ def _pick_plan(world: SimWorld, seed: int, tries: int = 200) -> _PickPlan | None
     """Seeded start pose and incline of a pick_cup demonstration (None: no table edge).
 
     The start lies 28-40 cm (horizontally) from the nominal pre-grasp at a bearing of
-    25-40° from ``−a`` towards the home side, on the incline (±1.5 cm), with the home
+    32-45° from ``−a`` towards the home side, on the incline (±1.5 cm), with the home
     orientation tilted by up to :data:`START_TILT_DEG`; it and the path to the pre-grasp
     must be reachable and clear (as in :func:`start_pose`).
     """
