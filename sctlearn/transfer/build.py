@@ -23,6 +23,12 @@
   otherwise the distance to the next segment's first poses (radius 2× their spread over the
   demos, within [1.5, 3] cm); the last state exits on the trigger.
 
+Demos that **carry their object** (a pour: the hand holds the bottle from the first sample; see
+:func:`_held_object`) get a held entity ``grasped`` and the object it is brought to (found in
+the world file) as ``target``, every number in that receiver's frame; a turn of the held object
+becomes an AxialRotation of its tip with a Box range, and a pause or the turn back on the same
+arc continues that state (docs/transfer.md "Demos that carry their object").
+
 The YAML carries comments on where each number came from; it is validated before writing.
 """
 
