@@ -291,9 +291,11 @@ def adaptation_phase(
     dict
         ``{"model": file the skill now uses, "written": bool, "updates": int,
         "original": the model file adapted, "state": str, "time_s": float,
-        "entered_by": "trigger"|"api", "moves": [{"at", "s_hat", "error_mm", "along_mm"}, ...],
-        "hand_contacts": {...}}`` — the hand contacts of the phase itself (they do not fail
-        the trial, see :func:`shared_trial`).
+        "entered_by": "trigger"|"api"|None, "moves": [{"at", "s_hat", "error_mm", "along_mm"},
+        ...], "hand_contacts": {...}}`` — ``entered_by`` is None when the person never got
+        into the mode within ``max_time`` (an interface whose trigger cannot be held for a
+        long press: the EMG decoder gives pulses); ``hand_contacts`` are the contacts of the
+        phase itself (they do not fail the trial, see :func:`shared_trial`).
     """
     from sctlearn.sct import RobotStatus
     from sctlearn.sct.adaptation import AdaptationEnd
@@ -307,12 +309,13 @@ def adaptation_phase(
     stage, k = "enter", 0
     moves: list[dict[str, Any]] = []
     goal: NDArray[np.float64] | None = None
-    end = {"model": "", "written": False, "updates": 0}
+    end = {"model": original, "written": False, "updates": 0}
     contacts_before = dict(sim.world.hand_contacts)
     k_trans = float(inst.skill.parameters.get("k_trans", 0.08))
+    entered = False
     if not by_trigger:
         inst.start_adaptation()
-        stage = "select"
+        stage, entered = "select", True
     while sim.t - t0 < script.max_time and stage != "done":
         if tick % USER_UPDATE == 0:
             a = inst.adaptation
@@ -323,7 +326,7 @@ def adaptation_phase(
             if stage == "enter":
                 want = not inst.adapting
                 if inst.adapting:
-                    stage = "release"
+                    stage, entered = "release", True
             elif stage == "release":
                 if not want:
                     stage = "select"
@@ -399,7 +402,7 @@ def adaptation_phase(
         "original": original,
         "state": state,
         "time_s": round(sim.t - t0, 3),
-        "entered_by": "trigger" if by_trigger else "api",
+        "entered_by": ("trigger" if by_trigger else "api") if entered else None,
         "moves": moves,
         "hand_contacts": phase_contacts,
     }

@@ -40,9 +40,9 @@ REPO = Path(__file__).resolve().parents[2]
 PICK = sorted(str(p) for p in (REPO / "demos" / "pick_cup").glob("*.mcap"))
 MOVED = Path(__file__).parent / "worlds" / "kitchen_cup_centre.yaml"
 N_TRIALS = 20
-#: EMG successes out of 20 this skill reaches (measured 4/20; the goal of 16/20 is NOT met —
-#: the library ``pick`` skill reaches 20 % with EMG in this simulator too, docs/benchmarks.md)
-EMG_MIN = 3
+#: EMG successes out of 20 required (the goal, ≥ 80 %; measured 20/20 with the simulated EMG
+#: person of sim/users.py as of this test's last figures, docs/kmp.md)
+EMG_MIN = 16
 runner = CliRunner()
 
 
@@ -157,7 +157,7 @@ def lift_script(kmp, world: Path) -> ScriptedAdaptation:
         z = (mug[:3, :3] @ kmp.predict_mean([s_at])[0] + mug[:3, 3])[2]
         lift = top + GRASP_HEIGHT - z
         if lift > 0.01:
-            moves.append(AdaptMove(float(s_at), (0.0, 0.0, float(lift))))
+            moves.append(AdaptMove(round(float(s_at), 2), (0.0, 0.0, float(lift))))
     return ScriptedAdaptation(tuple(moves))
 
 
@@ -175,7 +175,7 @@ def test_pick_with_kmp_approach(skill):
 
 
 def test_pick_with_kmp_approach_emg(skill):
-    """EMG: the measured level (see ``EMG_MIN``)."""
+    """EMG: ≥ 80 % of 20 trials (``EMG_MIN``)."""
     ok, _, fails, _ = _trials(skill["path"], "kitchen", "emg")
     assert ok >= EMG_MIN, fails
 

@@ -184,3 +184,15 @@ def test_cli_adapt_on_a_skill_without_kmp_is_one_error():
         runner.invoke(app, ["run", "pick", "--adapt", "0.5:0,0,0.1"]),
         "--adapt: start state 'approach' of skill 'pick' has no kmp active constraint",
     )
+
+
+def test_an_emg_person_cannot_hold_the_trigger_for_the_long_press(folder, script):
+    """The EMG decoder's trigger is a pulse: the long press never happens, the phase ends at
+    its time limit without entering the mode, nothing is written, the trial goes on."""
+    short = replace(script, max_time=4.0)
+    t = run_trials(folder / "pick_kmp.yaml", MOVED, "emg", 1, seed=0, adaptation=short).trials[0]
+    a = t.outcome["adaptation"]
+    assert a["entered_by"] is None and not a["written"] and a["updates"] == 0
+    assert a["model"] == a["original"] and a["moves"] == []
+    assert a["time_s"] == pytest.approx(4.0, abs=0.05)
+    assert sorted(p.name for p in folder.glob("*.kmp.npz")) == ["approach.kmp.npz"]

@@ -54,25 +54,34 @@ def _instance(path: Path, world) -> SkillInstance:  # noqa: F811
     return SkillInstance(load_skill(path), world, {"target": "red_mug$0"}, H0)
 
 
+def _across_up(a, world) -> tuple[np.ndarray, np.ndarray]:  # noqa: F811
+    """The upward direction normal to the directrix at ŝ: model frame, and as a command (the
+    user frame is the world here)."""
+    t = a.tangent(a.s_hat) / np.linalg.norm(a.tangent(a.s_hat))
+    up = np.array([0.0, 0.0, 1.0]) - t[2] * t
+    up /= np.linalg.norm(up)
+    return up, world.pose("red_mug$0")[:3, :3] @ up
+
+
 def test_api_across_command_displaces_mean_at_selection(folder, world) -> None:  # noqa: F811
-    """1 s of a full upward command (world z = mug z, across the directrix) moves the mean at ŝ
-    by k_trans·1 s = 10 cm up, leaves its x, y there to < 1 mm (decorrelated, eq. 7.8), and the
-    mean far from ŝ (single pattern, P = 1) by less than the deformation at ŝ."""
+    """1 s of a full command across the directrix at ŝ (the upward direction normal to it; the
+    approach climbs) moves the mean at ŝ by k_trans·1 s = 10 cm along that command and leaves ŝ
+    where it was; the mean far from ŝ (single pattern, P = 1) moves by less than at ŝ."""
     inst = _instance(adapt_skill(folder, "a.yaml"), world)
     inst.start_adaptation()
     assert inst.adapting
     a = inst.adaptation
     s0 = a.s_hat
     kmp0 = load_model(folder / "approach.kmp.npz").kmp
+    up, u = _across_up(a, world)
     for _ in range(30):
-        inst.step([0.0, 0.0, 1.0], dt=DT)
+        inst.step(u, dt=DT)
     assert abs(a.s_hat - s0) < 0.02
     d = a.model.predict_mean([a.s_hat])[0] - kmp0.predict_mean([a.s_hat])[0]
-    assert d[2] == pytest.approx(K_TRANS * 1.0, rel=0.05)
-    assert np.abs(d[:2]).max() < 1e-3
+    np.testing.assert_allclose(d, K_TRANS * 1.0 * up, atol=0.005)
     far = 0.0 if s0 > 0.5 else 1.0
     d_far = a.model.predict_mean([far])[0] - kmp0.predict_mean([far])[0]
-    assert np.linalg.norm(d_far) < 0.5 * d[2]
+    assert np.linalg.norm(d_far) < 0.5 * np.linalg.norm(d)
     # the hand followed the adapted directrix point at ŝ (up to the velocity limit lag)
     p_hand = local(world, inst.ee_target)[:3, 3]
     p_sel = a.model.predict_mean([a.s_hat])[0]
@@ -86,12 +95,13 @@ def test_along_command_moves_selection_only(folder, world) -> None:  # noqa: F81
     inst.start_adaptation()
     a = inst.adaptation
     s0 = a.s_hat
-    t_loc = a.tangent(s0) / np.linalg.norm(a.tangent(s0))
-    t_world = world.pose("red_mug$0")[:3, :3] @ t_loc  # user frame = world here
-    for _ in range(15):
-        inst.step(t_world, dt=DT)
-    ds_expected = K_TRANS * 0.5 / np.linalg.norm(a.tangent(s0))
-    assert a.s_hat - s0 == pytest.approx(ds_expected, rel=0.15)
+    ds_expected = 0.0
+    for _ in range(15):  # 0.5 s along the directrix, following its turns
+        t_loc = a.tangent(a.s_hat)
+        ds_expected += K_TRANS * DT / np.linalg.norm(t_loc)
+        u = world.pose("red_mug$0")[:3, :3] @ (t_loc / np.linalg.norm(t_loc))  # user = world
+        inst.step(u, dt=DT)
+    assert a.s_hat - s0 == pytest.approx(ds_expected, rel=1e-6)
     assert a.n_steps == 0
     before = sorted(p.name for p in folder.iterdir())
     assert inst.stop_adaptation() == str(folder / "approach.kmp.npz")
@@ -104,8 +114,9 @@ def test_exit_writes_new_file_and_skill_goes_on_with_it(folder, world) -> None: 
     inst = _instance(adapt_skill(folder, "a.yaml"), world)
     inst.step([0.0, 0.0, 0.0], dt=DT)
     inst.start_adaptation()
-    for _ in range(20):
-        inst.step([0.0, 0.0, 1.0], dt=DT)
+    _, u = _across_up(inst.adaptation, world)
+    for _ in range(30):
+        inst.step(u, dt=DT)
     adapted_kmp = inst.adaptation.model
     s_sel = inst.adaptation.s_hat
     path = Path(inst.stop_adaptation())
@@ -119,7 +130,7 @@ def test_exit_writes_new_file_and_skill_goes_on_with_it(folder, world) -> None: 
     assert m.meta["adapted_from"] == "approach.kmp.npz"
     assert m.frame == load_model(orig).frame and m.object_class == "red_mug"
     # the running state now constrains to the adapted cylinder: a pose on the adapted
-    # directrix (6.7 cm above the original one there) is left where it is
+    # directrix (10 cm across the original one there, outside its cylinder) is left as it is
     p_new = m.kmp.predict_mean([s_sel])[0]
     _, gc0 = load_cylinder(orig)
     assert gc0.normalized_radius(p_new[None])[0] > 1.5

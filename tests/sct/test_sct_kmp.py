@@ -202,7 +202,7 @@ def test_outside_pose_is_projected_inside(inst_factory, world, model_dir) -> Non
     np.testing.assert_allclose(P[:3, :3], H[:3, :3], atol=1e-12)
     np.testing.assert_allclose(inst.project(P), P, atol=1e-12)
     assert inst.constraint_distances(P)[0] < 1e-9
-    assert inst.constraint_distances(H)[0] > 2.0 * gc.semi_axes[i, 0] - 1e-9
+    assert inst.constraint_distances(H)[0] > 1.9 * gc.semi_axes[i, 0]  # ≈ 2 radii (curved)
     # a pose inside the cylinder is left where it is
     H_in = mug @ se3.make_pose(R, gc.centers[i] + 0.5 * gc.semi_axes[i, 1] * gc.axes[i, 1])
     np.testing.assert_allclose(inst.project(H_in), H_in, atol=1e-12)
