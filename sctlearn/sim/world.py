@@ -73,6 +73,8 @@ HAND_POINTS = np.array(
         for signs in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
     ]
 )
+#: Farthest hand point from the EE point, m.
+HAND_REACH = float(np.linalg.norm(HAND_POINTS, axis=1).max())
 #: Thickness of a table's top slab (m), as in the MuJoCo backend.
 TABLE_SLAB_M = 0.03
 
@@ -560,6 +562,9 @@ class SimWorld:
             R, o = H[:3, :3], H[:3, 3]
             lo = np.array([-half[0], -half[1], top - TABLE_SLAB_M])
             hi = np.array([half[0], half[1], top])
+            ee = (M[:3, 3] - o) @ R
+            if np.any(ee < lo - HAND_REACH) or np.any(ee > hi + HAND_REACH):
+                continue  # no hand point can reach the slab
             before = None
             if prev is not None:
                 before = (HAND_POINTS @ prev[:3, :3].T + (prev[:3, 3] - o)) @ R
