@@ -30,9 +30,9 @@ from sctlearn.transfer.rank import rank_segments, segments_from_document
 REPO = Path(__file__).resolve().parents[2]
 runner = CliRunner()
 pytestmark = pytest.mark.slow
-#: where the learned skills stay below the goal (≥ 80 % EMG): the success rate of 20 seeded
-#: trials they reach, less 5 points, so that a regression shows
-RATE_FLOORS = {("drawer", "emg"): 0.05, ("cabinet", "emg"): 0.20}
+#: the EMG goal (≥ 80 % of 20 seeded trials) for the trained EMG person of sim/users.py
+#: (docs/sim.md "The EMG person"); measured 100 % (drawer) and 85 % (cabinet), docs/transfer.md
+RATE_FLOORS = {("drawer", "emg"): 0.80, ("cabinet", "emg"): 0.80}
 
 
 def _segment_at(doc: dict, t: float) -> int:
@@ -175,9 +175,8 @@ def learned_cabinet(experiment) -> Path:
     return out
 
 
-# with the spacemouse both learned skills meet the ≥ 95 % goal (measured 100 % and 95 % with
-# these fits); with EMG they do not (80 % goal) and are asserted at what they reach (RATE_FLOORS;
-# measured 10 % and 25 %; docs/transfer.md "Learned skills in simulation")
+# with the spacemouse both learned skills meet the ≥ 95 % goal, with the trained EMG person the
+# ≥ 80 % goal (RATE_FLOORS; docs/transfer.md "Learned skills in simulation")
 @pytest.mark.parametrize(
     ("which", "user", "floor"),
     [
