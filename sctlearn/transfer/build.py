@@ -73,6 +73,9 @@ RANGE_MARGIN = 0.15
 #: Room (m) a learned constraint leaves around the demonstrated motion for the perception
 #: error: the robot sees the object ~1 cm (σ) off its true pose, the demos saw it exactly.
 PERCEPTION_MARGIN = 0.02
+#: A free-space volume led from the hand's start reaches this many times the farthest
+#: demonstrated start from its entry (another instance of the task may start farther away).
+START_REACH = 2.0
 #: Contact force (N, p95 of |f|) above which a state asks for the high torque level.
 HIGH_FORCE = 20.0
 #: The demos carry their object when every one starts with the hand within this (m,
@@ -422,7 +425,11 @@ def _widen_volume(
 
 
 def _towards_start(
-    model: str, kw: dict[str, Any], entry: NDArray[np.float64], frames: dict[str, Any]
+    model: str,
+    kw: dict[str, Any],
+    entry: NDArray[np.float64],
+    frames: dict[str, Any],
+    st: _SegStats | None = None,
 ) -> str | None:
     """Point a free-space volume that leads onto ``entry`` from wherever the hand starts.
 
@@ -433,7 +440,10 @@ def _towards_start(
     towards ``EE.START_OF_STATE``
     (``{origin_frame: EE.START_OF_STATE, orientation_to_frame: target.F, axis: -X}``): the
     volume narrows from the hand's start onto that frame, as the approach cone of §6.4.1
-    does. Returns the note, or None when no frame is close enough (the fitted axis stays).
+    does. The hand may start farther than in the demos (another object, the robot placed
+    elsewhere): the volume reaches :data:`START_REACH` times the farthest demonstrated start
+    (``st``'s first poses) from the entry, if it was shorter. Returns the note, or None when no
+    frame is close enough (the fitted axis stays).
     """
     if model not in ("Cone", "CurvedFunnel", "Cylinder") or not frames:
         return None
@@ -448,9 +458,18 @@ def _towards_start(
         "orientation_to_frame": ref,
         "axis": "-X",
     }
+    longer = ""
+    if st is not None:
+        reach = max(float(np.linalg.norm(P[0, :3, 3] - entry)) for P in st.poses if len(P))
+        if START_REACH * reach > float(kw["length"]):
+            kw["length"] = START_REACH * reach
+            longer = (
+                f"; {START_REACH:g}x the farthest demonstrated start ({reach:.3f} m) long, "
+                "for a hand that starts farther"
+            )
     return (
         f"axis: from {ref} ({100 * gap:.1f} cm from where the next segment starts) towards "
-        "the hand's position at the state's start, so the volume leads there from any side"
+        f"the hand's position at the state's start, so the volume leads there from any side{longer}"
     )
 
 
@@ -524,7 +543,7 @@ def _constraint(
         if note:
             notes.append(note)
         if entry is not None:
-            note = _towards_start(model, kwargs, entry, frames or {})
+            note = _towards_start(model, kwargs, entry, frames or {}, st)
             if note:
                 notes.append(note)
     em: dict[str, Any] = {"name": model, "frame": "EE", "reference": "target", "kwargs": kwargs}
