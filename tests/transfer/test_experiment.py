@@ -118,11 +118,10 @@ def test_door_swing_matches_no_state(experiment):
     swing = _segment_at(cab, 14.0) - 1
     cols = [j for j, c in enumerate(res.constrained) if c]
     best_swing = min(min(res.l_ac[swing, j], res.l_im_ac[swing, j]) for j in cols)
-    # measured on the bundled demos with start poses spread around home: swing 0.169 against
-    # the approach match 0.117 (the drawer's approach cone is 10-22° wide, so part of the
-    # swing near the handle lies in it) and the push match 0.003
-    assert best_swing >= 1.3 * max(matched), (best_swing, matched)
-    assert best_swing >= 30.0 * min(matched), (best_swing, matched)
+    # thesis §6.4: the swing's best cost is at least 3x the matched ones (measured with
+    # sctlearn fit's defaults on the regenerated demos: swing 0.168, approach 0.000 — the
+    # learned approach funnel reaches twice the farthest demonstrated start — push 0.002)
+    assert best_swing >= 3.0 * max(matched), (best_swing, matched)
     # and the ranking says so: even its best state costs half of free motion or more
     assert _segment_at(cab, 14.0) in res.unmatched()
 
