@@ -16,6 +16,7 @@ poses in Python.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -228,13 +229,21 @@ def so3_exp(w: npt.ArrayLike) -> NDArray[np.float64]:
 
     Rodrigues' formula ``I + a·[w]× + b·[w]×²`` with ``a = sin θ/θ``, ``b = (1 − cos θ)/θ²``
     (Taylor series below θ = 1e-8), in plain numpy: no per-call overhead for small batches.
+    One vector ``(3,)`` takes a scalar path with the same operations in the same order (the
+    same numbers to the last bit).
     """
     w_arr = np.asarray(w, dtype=np.float64)
     th = np.sqrt(np.einsum("...i,...i->...", w_arr, w_arr))
+    if w_arr.shape == (3,):
+        return _so3_exp1(w_arr, float(th))
     small = th < 1e-8
-    t = np.where(small, 1.0, th)
-    a = np.where(small, 1.0 - th * th / 6.0, np.sin(t) / t)
-    b = np.where(small, 0.5 - th * th / 24.0, (1.0 - np.cos(t)) / (t * t))
+    if small.any():
+        t = np.where(small, 1.0, th)
+        a = np.where(small, 1.0 - th * th / 6.0, np.sin(t) / t)
+        b = np.where(small, 0.5 - th * th / 24.0, (1.0 - np.cos(t)) / (t * t))
+    else:  # np.where with no small angle: the same numbers
+        a = np.sin(th) / th
+        b = (1.0 - np.cos(th)) / (th * th)
     x, y, z = w_arr[..., 0], w_arr[..., 1], w_arr[..., 2]
     R = np.empty((*w_arr.shape[:-1], 3, 3))
     R[..., 0, 0] = 1.0 - b * (y * y + z * z)
@@ -249,6 +258,23 @@ def so3_exp(w: npt.ArrayLike) -> NDArray[np.float64]:
     return R
 
 
+def _so3_exp1(w: NDArray[np.float64], th: float) -> NDArray[np.float64]:
+    """:func:`so3_exp` of one rotation vector ``(3,)`` with angle ``th`` in scalar arithmetic
+    (each element computed as the batched formula computes it)."""
+    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    if th < 1e-8:
+        a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
+    else:
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+    return np.array(
+        [
+            [1.0 - b * (y * y + z * z), -a * z + b * x * y, a * y + b * x * z],
+            [a * z + b * x * y, 1.0 - b * (x * x + z * z), -a * x + b * y * z],
+            [-a * y + b * x * z, a * x + b * y * z, 1.0 - b * (x * x + y * y)],
+        ]
+    )
+
+
 #: Below this cosine of the angle (θ ≳ 2.69 rad) :func:`so3_log` reads the axis from the
 #: symmetric part of R, where the skew part ``2 sin θ · axis`` has lost its digits.
 _LOG_SYMMETRIC_BELOW = -0.9
@@ -261,26 +287,26 @@ def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
     (accurate near 0 and π). The axis is ``v/‖v‖`` except near π (cos θ < −0.9), where it is
     the dominant column of the symmetric part ``(R + Rᵀ)/2 − cos θ·I = (1 − cos θ)·a aᵀ``,
     signed by ``v``. The branches are mutually exclusive masks. At exactly π the
-    sign of the axis is arbitrary (both vectors are logarithms).
+    sign of the axis is arbitrary (both vectors are logarithms). :func:`_so3_log1` is the
+    scalar version for one matrix.
     """
     R_arr = np.asarray(R, dtype=np.float64)
     c = 0.5 * (R_arr[..., 0, 0] + R_arr[..., 1, 1] + R_arr[..., 2, 2] - 1.0)
-    v = np.stack(
-        [
-            R_arr[..., 2, 1] - R_arr[..., 1, 2],
-            R_arr[..., 0, 2] - R_arr[..., 2, 0],
-            R_arr[..., 1, 0] - R_arr[..., 0, 1],
-        ],
-        axis=-1,
-    )
+    v = np.empty((*R_arr.shape[:-2], 3))
+    np.subtract(R_arr[..., 2, 1], R_arr[..., 1, 2], out=v[..., 0])
+    np.subtract(R_arr[..., 0, 2], R_arr[..., 2, 0], out=v[..., 1])
+    np.subtract(R_arr[..., 1, 0], R_arr[..., 0, 1], out=v[..., 2])
     s2 = np.sqrt(np.einsum("...i,...i->...", v, v))  # 2 sin θ
     theta = np.arctan2(0.5 * s2, c)
     small = theta < 1e-6
-    # θ / (2 sin θ), series 1/2 + θ²/12 near 0
-    f = np.where(small, 0.5 + theta * theta / 12.0, theta / np.where(small, 1.0, s2))
+    if small.any():
+        # θ / (2 sin θ), series 1/2 + θ²/12 near 0
+        f = np.where(small, 0.5 + theta * theta / 12.0, theta / np.where(small, 1.0, s2))
+    else:  # np.where with no small angle: the same numbers
+        f = theta / s2
     w = v * f[..., None]
     near_pi = c < _LOG_SYMMETRIC_BELOW
-    if np.any(near_pi):
+    if near_pi.any():
         Rp, cp, vp, tp = R_arr[near_pi], c[near_pi], v[near_pi], theta[near_pi]
         B = 0.5 * (Rp + np.swapaxes(Rp, -1, -2)) - cp[:, None, None] * np.eye(3)
         k = np.argmax(np.diagonal(B, axis1=-2, axis2=-1), axis=-1)
@@ -289,6 +315,29 @@ def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
         sign = np.where(np.einsum("ni,ni->n", axis, vp) < 0.0, -1.0, 1.0)
         w[near_pi] = axis * (sign * tp)[:, None]
     return w
+
+
+def _so3_log1(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`so3_log` of one rotation matrix ``(3, 3)`` in scalar arithmetic.
+
+    The same angle formula, the same near-π branch (``cos θ < −0.9``: axis from the
+    symmetric part) and the same small-angle series; ``tests/test_se3.py`` checks the two
+    paths against each other near 0 and near π.
+    """
+    r = R.tolist()
+    c = 0.5 * (r[0][0] + r[1][1] + r[2][2] - 1.0)
+    vx, vy, vz = r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]
+    s2 = math.sqrt(vx * vx + vy * vy + vz * vz)  # 2 sin θ
+    theta = math.atan2(0.5 * s2, c)
+    if c >= _LOG_SYMMETRIC_BELOW:
+        f = 0.5 + theta * theta / 12.0 if theta < 1e-6 else theta / s2
+        return np.array([vx * f, vy * f, vz * f])
+    B = 0.5 * (R + R.T) - c * np.eye(3)
+    k = int(np.argmax(np.diag(B)))
+    axis = B[:, k] / math.sqrt(float(B[:, k] @ B[:, k]))
+    if float(axis @ np.array([vx, vy, vz])) < 0.0:
+        axis = -axis
+    return axis * theta
 
 
 def _so3_left_jacobian_coeffs(theta: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
@@ -510,37 +559,37 @@ def limit_velocity(
         raise DataError("limit_velocity: v_max, w_max and dt must be non-negative")
     N = np.asarray(H_new, dtype=np.float64)
     P = np.asarray(H_prev, dtype=np.float64)
-    N, P = np.broadcast_arrays(N, P)
+    if N.shape != P.shape:
+        N, P = np.broadcast_arrays(N, P)
+    NR, PR = N[..., :3, :3], P[..., :3, :3]
     d = N[..., :3, 3] - P[..., :3, 3]
-    dn = np.linalg.norm(d, axis=-1)
-    max_t = v_max * dt
+    dn = np.sqrt(np.einsum("...i,...i->...", d, d))
+    max_t, max_r = v_max * dt, w_max * dt
+    w = so3_log(NR @ np.swapaxes(PR, -1, -2))
+    wn = np.sqrt(np.einsum("...i,...i->...", w, w))
+    out = np.array(N)
+    out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
+    over_t = dn > max_t
+    over_r = wn > max_r
     if synchronized:
-        w = so3_log(N[..., :3, :3] @ np.swapaxes(P[..., :3, :3], -1, -2))
-        wn = np.linalg.norm(w, axis=-1)
-        s = np.ones(dn.shape)
-        s = np.where(dn > max_t, max_t / np.maximum(dn, _EPS), s)
-        s = np.minimum(s, np.where(wn > w_max * dt, w_max * dt / np.maximum(wn, _EPS), 1.0))
+        s = np.where(over_t, max_t / np.maximum(dn, _EPS), 1.0)
+        s = np.minimum(s, np.where(over_r, max_r / np.maximum(wn, _EPS), 1.0))
         lim = s < 1.0
-        if not np.any(lim):
-            return N.copy()
-        H_lim = make_pose(
-            so3_exp(w * s[..., None]) @ P[..., :3, :3], P[..., :3, 3] + s[..., None] * d
-        )
-        return np.where(lim[..., None, None], H_lim, N)
-    scale_t = np.where(dn > max_t, max_t / np.maximum(dn, _EPS), 1.0)
-    p = P[..., :3, 3] + scale_t[..., None] * d
-
-    R_rel = N[..., :3, :3] @ np.swapaxes(P[..., :3, :3], -1, -2)
-    w = so3_log(R_rel)
-    wn = np.linalg.norm(w, axis=-1)
-    max_r = w_max * dt
-    over = wn > max_r
-    R = N[..., :3, :3].copy()
-    if np.any(over):
-        scale_r = np.where(over, max_r / np.maximum(wn, _EPS), 1.0)
-        R_lim = so3_exp(w * scale_r[..., None]) @ P[..., :3, :3]
-        R = np.where(over[..., None, None], R_lim, R)
-    return make_pose(R, p)
+        if not lim.any():
+            return out
+        R_lim = so3_exp(w * s[..., None]) @ PR
+        p_lim = P[..., :3, 3] + s[..., None] * d
+        out[..., :3, :3] = np.where(lim[..., None, None], R_lim, NR)
+        out[..., :3, 3] = np.where(lim[..., None], p_lim, N[..., :3, 3])
+        return out
+    if over_t.any():
+        scale_t = np.where(over_t, max_t / np.maximum(dn, _EPS), 1.0)
+        out[..., :3, 3] = P[..., :3, 3] + scale_t[..., None] * d
+    if over_r.any():
+        scale_r = np.where(over_r, max_r / np.maximum(wn, _EPS), 1.0)
+        R_lim = so3_exp(w * scale_r[..., None]) @ PR
+        out[..., :3, :3] = np.where(over_r[..., None, None], R_lim, NR)
+    return out
 
 
 def orthonormalize(R: npt.ArrayLike) -> NDArray[np.float64]:

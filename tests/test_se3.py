@@ -254,9 +254,9 @@ def test_relative_angle_matches_log(HA, HB):
 
 
 # ------------------------------------------------------------------ one set of rotation maps
-# se3 holds the batched maps (numpy); sctlearn._rotations.rot_log1 is the one single-pose fast
-# path. Parity between them, and with scipy's quaternion-based conversion as an independent
-# oracle, near 0, in the bulk, across the near-π branch switch (cos θ = −0.9) and at π.
+# se3 holds the maps (numpy), with a scalar path for one rotation (sctlearn._rotations.rot_log1).
+# Parity between them, and with scipy's quaternion-based conversion as an independent oracle,
+# near 0, in the bulk, across the near-π branch switch (cos θ = −0.9) and at π.
 PARITY_ANGLES = [0.0, 1e-12, 1e-7, 1e-6, 1e-3, 0.5, 2.0, 2.69, 2.70, np.pi - 1e-3]
 PARITY_ANGLES += [np.pi - 1e-6, np.pi - 1e-9, np.pi]
 
@@ -281,6 +281,9 @@ def test_so3_log_single_pose_fast_path_parity(theta, rng):
     np.testing.assert_allclose(batched, oracle, atol=1e-12, rtol=0)
     np.testing.assert_allclose(se3.so3_exp(batched), R, atol=1e-12, rtol=0)
     np.testing.assert_allclose(se3.so3_exp(axes * theta), R, atol=1e-12, rtol=0)
+    # one vector takes the scalar path: the same numbers as the batch, to the last bit
+    one_exp = np.stack([se3.so3_exp(w) for w in axes * theta])
+    np.testing.assert_array_equal(one_exp, se3.so3_exp(axes * theta))
 
 
 def test_euler_matches_scipy(rng):

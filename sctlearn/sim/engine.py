@@ -19,6 +19,7 @@ safety stop (§3.4.3) fires when its force magnitude exceeds the active threshol
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,6 +44,8 @@ __all__ = ["EdanSim", "SimStatus", "SAFETY_LEVELS", "WRENCH_SIGN"]
 #: Force thresholds (N) of the safety stop (§3.4.3) by ``torque_safety_level``
 #: (:class:`~sctlearn.sim.config.SafetyLevels`).
 SAFETY_LEVELS = {k: SAFETY.threshold(k) for k in ("default", "normal", "low", "high")}
+
+_SQRT2 = np.sqrt(2.0)
 
 
 @dataclass
@@ -158,6 +161,7 @@ class EdanSim:
             self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         self._noise_state = self.rng.normal(size=6)
+        self._noise_key: tuple[float, float, float] | None = None
         self.world.reset()
         chair = self.world.chair_start.copy()
         if chair_offset is not None:
@@ -230,7 +234,8 @@ class EdanSim:
             # arm itself (reach, joint limits) are not external forces; the hand also carries
             # the held object
             wrench = impedance_wrench(D, M, K, self.world.held_weight())
-            f = float(np.linalg.norm(wrench[:3]))
+            f3 = wrench[:3]
+            f = math.sqrt(float(f3 @ f3))  # = np.linalg.norm (sqrt of the dot product)
             self.max_force = max(self.max_force, f)
             if f > self.safety.threshold(self.safety_level):
                 stop = True
@@ -280,12 +285,16 @@ class EdanSim:
         within [-3, 3] N"); white noise of that size would fire the 5 N relative thresholds
         of the library skills at random.
         """
-        rho = float(np.exp(-dt / self.noise_tau))
-        self._noise_state = rho * self._noise_state + np.sqrt(1 - rho * rho) * self.rng.normal(
-            size=6
-        )
-        u = erf(self._noise_state / np.sqrt(2.0))  # uniform on (-1, 1)
-        return u * np.r_[[self.noise] * 3, [0.1 * self.noise] * 3]
+        key = (dt, self.noise_tau, self.noise)
+        if key != self._noise_key:  # per period length: the same numbers every period
+            rho = float(np.exp(-dt / self.noise_tau))
+            half = np.array([self.noise] * 3 + [0.1 * self.noise] * 3)
+            self._noise_coef = (rho, np.sqrt(1 - rho * rho), half)
+            self._noise_key = key
+        rho, gain, half = self._noise_coef
+        self._noise_state = rho * self._noise_state + gain * self.rng.normal(size=6)
+        u = erf(self._noise_state / _SQRT2)  # uniform on (-1, 1)
+        return u * half
 
     def contact_points(self) -> list[tuple[NDArray[np.float64], float]]:
         """Physics contacts of the last period as ``(point (3,), normal force N)``: none in the
@@ -350,8 +359,11 @@ class EdanSim:
             return status, frame, frame
         linear, frame = self.interp.period(ee_sct, v_max=v_max, w_max=w_max)
         m = self._substeps()
-        idx = np.linspace(0, frame.shape[0] - 1, m + 1)[1:].round().astype(int)
-        status = self._control(frame[idx], frame.shape[0] / self.rate)
+        if m == 1:  # the controller runs once, at the period's last sample
+            targets = frame[-1:]
+        else:
+            targets = frame[np.linspace(0, frame.shape[0] - 1, m + 1)[1:].round().astype(int)]
+        status = self._control(targets, frame.shape[0] / self.rate)
         return status, linear, frame
 
     def step_direct(

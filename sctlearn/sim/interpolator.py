@@ -15,6 +15,8 @@ samples of ``E_FRAME`` up to the next target, in closed form and as one vectoris
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
@@ -24,7 +26,33 @@ from sctlearn import se3
 from sctlearn._rotations import rot_exp, rot_log, rot_log1
 from sctlearn.errors import ArgumentError
 
+try:  # the C routine lfilter calls for a first-order filter with initial conditions
+    from scipy.signal._sigtools import _linear_filter
+except ImportError:  # pragma: no cover - another SciPy layout: the public function
+    _linear_filter = None
+
 __all__ = ["FrameInterpolator"]
+
+
+def _first_order(
+    b: NDArray[np.float64], a: NDArray[np.float64], x: NDArray[np.float64], zi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``lfilter(b, a, x, axis=0, zi=zi)[0]`` for float64 ``b`` (1,), ``a`` (2,), ``x`` (n, 6)
+    and ``zi`` (1, 6): the same C routine, without the wrapper's per-call argument checks
+    (a third of a period's time)."""
+    if _linear_filter is None:
+        return lfilter(b, a, x, axis=0, zi=zi)[0]
+    return _linear_filter(b, a, x, 0, zi)[0]
+
+
+def _poses(R: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Poses ``(n, 4, 4)`` from rotations ``(n, 3, 3)`` and positions ``(n, 3)`` (as
+    :func:`sctlearn.se3.make_pose`)."""
+    H = np.zeros((R.shape[0], 4, 4))
+    H[:, :3, :3] = R
+    H[:, :3, 3] = p
+    H[:, 3, 3] = 1.0
+    return H
 
 
 class FrameInterpolator:
@@ -69,6 +97,8 @@ class FrameInterpolator:
         self.dt = 1.0 / self.rate
         self.tau = float(tau)
         self._a = 1.0 - np.exp(-self.dt / self.tau) if tau > 0 else 1.0
+        self._b_f = np.atleast_1d(np.asarray([self._a], dtype=np.float64))
+        self._a_f = np.atleast_1d(np.asarray([1.0, -(1.0 - self._a)], dtype=np.float64))
         self.linear = H.copy()  # piece-wise linear (unfiltered) pose
         self.stage1 = H.copy()  # first filter stage
         self.output = H.copy()  # E_FRAME (second stage)
@@ -114,36 +144,44 @@ class FrameInterpolator:
         frame : ndarray, shape (n, 4, 4)
             Filtered samples ``E_FRAME`` at ``dt`` spacing; ``frame[-1]`` is the new output.
         """
-        T = se3.check_poses(target, "interpolator target")
+        T = np.asarray(target, dtype=np.float64)
+        if T.shape != (4, 4) or not np.isfinite(T).all():
+            se3.check_poses(T, "interpolator target")  # raises the typed error
         if n is None:
             n = self.samples_per_period()
         v = self.v_max if v_max is None else min(float(v_max), self.v_max)
         w = self.w_max if w_max is None else min(float(w_max), self.w_max)
         P = self.linear
-        d = float(np.linalg.norm(T[:3, 3] - P[:3, 3]))
+        dp = T[:3, 3] - P[:3, 3]
+        d = math.sqrt(float(dp @ dp))  # = np.linalg.norm (sqrt of the dot product)
         r_rel = rot_log1(T[:3, :3] @ P[:3, :3].T)
-        theta = float(np.linalg.norm(r_rel))
+        theta = math.sqrt(float(r_rel @ r_rel))
         T_m = max(d / v, theta / w)
         T_q = max(T_m, 1.0 / self.sct_rate)
         s = np.minimum(1.0, np.arange(1, n + 1) * self.dt / T_q)
-        lin_p = P[:3, 3] + s[:, None] * (T[:3, 3] - P[:3, 3])
+        lin_p = P[:3, 3] + s[:, None] * dp
         lin_R = rot_exp(s[:, None] * r_rel) @ P[:3, :3]
-        linear = se3.make_pose(lin_R, lin_p)
+        linear = _poses(lin_R, lin_p)
         self.linear = linear[-1].copy()
 
         # second-order filter (two first-order stages), positions and tangent rotations
         a = self._a
-        b, den = [a], [1.0, -(1.0 - a)]
         R_ref = self.output[:3, :3]
         x = np.empty((n, 6))
         x[:, :3] = lin_p
         x[:, 3:] = rot_log(lin_R @ R_ref.T)
-        y1_0 = np.r_[self.stage1[:3, 3], rot_log1(self.stage1[:3, :3] @ R_ref.T)]
-        y2_0 = np.r_[self.output[:3, 3], np.zeros(3)]
-        y1, _ = lfilter(b, den, x, axis=0, zi=((1.0 - a) * y1_0)[None, :])
-        y2, _ = lfilter(b, den, y1, axis=0, zi=((1.0 - a) * y2_0)[None, :])
-        frame = se3.make_pose(rot_exp(y2[:, 3:]) @ R_ref, y2[:, :3])
-        self.stage1 = se3.make_pose(rot_exp(y1[-1, 3:]) @ R_ref, y1[-1, :3])
+        zi = np.zeros((1, 6))
+        zi[0, :3] = self.stage1[:3, 3]
+        zi[0, 3:] = rot_log1(self.stage1[:3, :3] @ R_ref.T)
+        y1 = _first_order(self._b_f, self._a_f, x, (1.0 - a) * zi)
+        zi[0, :3] = self.output[:3, 3]
+        zi[0, 3:] = 0.0
+        y2 = _first_order(self._b_f, self._a_f, y1, (1.0 - a) * zi)
+        frame = _poses(rot_exp(y2[:, 3:]) @ R_ref, y2[:, :3])
+        stage1 = np.eye(4)
+        stage1[:3, :3] = rot_exp(y1[-1, 3:]) @ R_ref  # one vector: the scalar path
+        stage1[:3, 3] = y1[-1, :3]
+        self.stage1 = stage1
         self.output = frame[-1].copy()
         return linear, frame
 

@@ -357,8 +357,8 @@ class WholeBodyController:
         base = self._base_p
         d = ee_target2world[:3, 3] - base
         dh = d[:2]
-        r = float(np.linalg.norm(d))
-        rh = float(np.linalg.norm(dh))
+        r = math.sqrt(float(d @ d))  # = np.linalg.norm (sqrt of the dot product)
+        rh = math.sqrt(float(dh @ dh))
         # hysteresis: start driving when leaving the band, stop once `margin` inside it
         if r > self.reach_max or r < self.reach_min:
             self._driving = True
@@ -371,9 +371,9 @@ class WholeBodyController:
         v_des = 2.0 * excess * dh / rh  # planar velocity of the base (m/s), P-gain 2/s
         yaw = self.chair[2]
         fwd = np.array([np.cos(yaw), np.sin(yaw)])
-        v = float(np.clip(fwd @ v_des, -self.v_chair, self.v_chair))
+        v = min(max(float(fwd @ v_des), -self.v_chair), self.v_chair)
         lateral = float(fwd[0] * v_des[1] - fwd[1] * v_des[0])
-        w = float(np.clip(2.0 * lateral, -self.w_chair, self.w_chair))
+        w = min(max(2.0 * lateral, -self.w_chair), self.w_chair)
         self.chair[0] += v * np.cos(yaw) * dt
         self.chair[1] += v * np.sin(yaw) * dt
         self.chair[2] += w * dt
@@ -412,7 +412,7 @@ class WholeBodyController:
             dq_null = self.elbow_gain * Je.T @ (elbow_goal - elbow)
             dq_null += self.posture_gain * (HOME_Q - self.q)
             dq += (_EYE8 - J_pinv @ J) @ dq_null
-            self.q = np.clip(self.q + dq, -JOINT_LIMITS, JOINT_LIMITS)
+            self.q = np.minimum(np.maximum(self.q + dq, -JOINT_LIMITS), JOINT_LIMITS)
             frames = self._frames()
         return self._chair_H @ frames[9]
 
