@@ -23,8 +23,12 @@ of a pose under the constraint, using the data's noise estimate (σ_p, σ_r of
 So a free dimension costs ``ln(range)`` per pose and a constrained one ``ln(√(2π)σ) + r²/2σ²``:
 constraining a dimension the data really holds still (range ≈ noise) wins by ~0.4 nats per pose
 and dimension, constraining one the data moves along loses by ``r²/2σ²``. Volumes (all (3, 3)
-DoFs) have positions uniform inside the solid (``ln V`` per pose) and a Gaussian fall-off of
-poses outside it.
+DoFs) have a normalised density of positions: uniform inside the solid and a Gaussian
+fall-off ``exp(−d²/2σ_v²)`` with the distance d outside it, over
+``Z = V + A·σ_v·√(π/2)`` (V the volume, A its surface, lateral plus end caps: the thin-shell
+integral of the fall-off), so ``ln L = −N ln Z − Σ d²/2σ_v²``. As for the surfaces,
+``σ_v = max(σ_p, RMS of d over the poses outside)``: a solid that leaves poses centimetres
+outside pays for the wider shell it needs instead of ``d²/2σ_p²`` per pose.
 
 **Nested models.** A ``CurvedFunnel`` with exponent 1 and neck 0 *is* a ``Cone``, and with
 neck = mouth a ``Cylinder``. Between such nested fits the likelihood above is not a usable
@@ -54,6 +58,7 @@ from sctlearn.constraints import ConstraintModel
 from sctlearn.constraints._kernels import perp_basis
 
 __all__ = [
+    "surface_area",
     "information",
     "suggest",
     "sort_rows",
@@ -105,6 +110,26 @@ def _gauss(r2: npt.NDArray[np.float64], dims: int, sigma_data: float) -> float:
     return float(-np.sum(r2) / (2 * sigma**2) - n * dims * np.log(np.sqrt(2 * np.pi) * sigma))
 
 
+def surface_area(model: ConstraintModel) -> float:
+    """Surface (m²) of a solid of revolution — lateral ``∫ 2π r √(1 + r'²) dh`` from its radius
+    profile (400 intervals) plus both end caps; 0 for other volumes (their fall-off is then
+    not normalised)."""
+    profile = getattr(type(model), "_profile", None)
+    prm = model.get_params()
+    if profile is None or "length" not in prm:
+        return 0.0
+    length = float(prm["length"])
+    shape = {k: v for k, v in prm.items() if k not in ("apex", "point", "direction", "length")}
+    h = np.linspace(0.0, length, 401)
+    try:
+        r = np.asarray(profile(h, length, **shape), dtype=np.float64)
+    except (NotImplementedError, TypeError):
+        return 0.0
+    f = 2 * np.pi * r * np.sqrt(1.0 + np.gradient(r, h) ** 2)
+    lateral = float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(h)))
+    return lateral + float(np.pi * (r[0] ** 2 + r[-1] ** 2))
+
+
 def information(
     model: ConstraintModel,
     poses: npt.ArrayLike,
@@ -139,7 +164,12 @@ def information(
     k = int(getattr(model, "n_params", 0))
     ll = 0.0
     if model.kind == "volume":
-        ll += -n * np.log(max(model.volume(), 1e-12)) - float(np.sum(rp2)) / (2 * sigma_pos**2)
+        outside = rp2 > 0.0
+        sig_v = (
+            max(sigma_pos, float(np.sqrt(np.mean(rp2[outside])))) if np.any(outside) else sigma_pos
+        )
+        z = model.volume() + surface_area(model) * sig_v * np.sqrt(np.pi / 2)
+        ll += -n * np.log(max(z, 1e-12)) - float(np.sum(rp2)) / (2 * sig_v**2)
     else:
         t, r = LIKELIHOOD_DOFS.get(model.name, model.dofs)
         floor_p = _GAUSS_WIDTH * sigma_pos
