@@ -7,9 +7,15 @@ import numpy as np
 import pytest
 
 from sctlearn import se3
-from sctlearn.constraints import CurvedFunnel, Line
+from sctlearn.constraints import Cone, CurvedFunnel, Cylinder, Line
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
-from sctlearn.fit.ranking import NESTED_SIGMAS, nested_deviation, suggest
+from sctlearn.fit.ranking import (
+    NESTED_SIGMAS,
+    information,
+    nested_deviation,
+    suggest,
+    surface_area,
+)
 from sctlearn.fit.synthetic import make_approach
 
 
@@ -71,3 +77,27 @@ def test_suggested_volume_of_approach_recordings(truth, seed):
         assert within == set()
     else:  # (over a cylinder's heights a far-apex cone is within the band too; BIC decides)
         assert truth in within
+
+
+def test_surface_area_of_the_solids():
+    r, L = 0.4 * np.tan(0.3), 0.4
+    cone = Cone([0, 0, 0], [1, 0, 0], 0.3, L)
+    assert surface_area(cone) == pytest.approx(np.pi * r * np.hypot(r, L) + np.pi * r * r)
+    cyl = Cylinder([0, 0, 0], [1, 0, 0], 0.05, 0.3)
+    assert surface_area(cyl) == pytest.approx(2 * np.pi * 0.05 * 0.3 + 2 * np.pi * 0.05**2)
+
+
+def test_volume_likelihood_is_normalised_with_the_outside_scale():
+    """ln L = −N ln Z − Σd²/2σ_v², Z = V + A·σ_v·√(π/2), σ_v = max(σ, RMS outside)."""
+    cyl = Cylinder([0, 0, 0], [1, 0, 0], 0.05, 0.3)
+    V, A, sigma = cyl.volume(), surface_area(cyl), 0.001
+    H = _axis_poses()  # all inside (r = 1 cm)
+    n = len(H)
+    info = information(cyl, H, sigma, 0.01)
+    assert info["loglik"] == pytest.approx(-n * np.log(V + A * sigma * np.sqrt(np.pi / 2)))
+    out = H[:1].copy()
+    out[0, :3, 3] = [0.1, 0.07, 0.0]  # 2 cm outside the wall
+    info = information(cyl, np.concatenate([H, out]), sigma, 0.01)
+    z = V + A * 0.02 * np.sqrt(np.pi / 2)
+    assert info["loglik"] == pytest.approx(-(n + 1) * np.log(z) - 0.5)
+    assert info["bic"] == pytest.approx(-2 * info["loglik"] + 7 * np.log(n + 1))
