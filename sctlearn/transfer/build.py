@@ -461,10 +461,14 @@ def _towards_start(
     longer = ""
     if st is not None:
         reach = max(float(np.linalg.norm(P[0, :3, 3] - entry)) for P in st.poses if len(P))
-        if START_REACH * reach > float(kw["length"]):
-            kw["length"] = START_REACH * reach
+        L, L2 = float(kw["length"]), START_REACH * reach
+        if L2 > L:
+            kw["length"] = L2
+            if model == "CurvedFunnel":  # the same profile, continued: r(h) unchanged for h <= L
+                r0, r1 = float(kw["neck_radius"]), float(kw["mouth_radius"])
+                kw["mouth_radius"] = r0 + (r1 - r0) * (L2 / L) ** float(kw["exponent"])
             longer = (
-                f"; {START_REACH:g}x the farthest demonstrated start ({reach:.3f} m) long, "
+                f"; continued to {START_REACH:g}x the farthest demonstrated start ({reach:.3f} m), "
                 "for a hand that starts farther"
             )
     return (
