@@ -51,13 +51,12 @@ def _fit(segs: Path, out: Path) -> None:
     out.write_text(json.dumps(report.document))
 
 
-@pytest.fixture(scope="module")
-def experiment(tmp_path_factory) -> dict:
-    d = tmp_path_factory.mktemp("sec64")
+def _learn_and_rank(d: Path, drawer_files: list[str], cabinet: Path) -> dict:
+    """Learn ``learned_drawer`` from ``drawer_files`` (segment → fit → build, suggested
+    models) in ``d`` and rank the segments of ``cabinet`` against it."""
     dsegs, dfits, learned = d / "drawer_segs.json", d / "drawer_fits.json", d / "drawer.yaml"
-    files = [str(REPO / "demos" / "open_drawer" / f"open_drawer_0{i}.mcap") for i in range(3)]
     res = runner.invoke(
-        app, ["segment", *files, "--object", "drawer_handle$0", "--out", str(dsegs)]
+        app, ["segment", *drawer_files, "--object", "drawer_handle$0", "--out", str(dsegs)]
     )
     assert res.exit_code == 0, res.stderr
     _fit(dsegs, dfits)
@@ -70,7 +69,6 @@ def experiment(tmp_path_factory) -> dict:
     )  # fmt: skip
     assert res.exit_code == 0, res.stderr
     csegs = d / "cabinet_segs.json"
-    cabinet = REPO / "demos" / "open_cabinet" / "open_cabinet_00.mcap"
     res = runner.invoke(
         app,
         [
@@ -91,6 +89,13 @@ def experiment(tmp_path_factory) -> dict:
     }
 
 
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory) -> dict:
+    files = [str(REPO / "demos" / "open_drawer" / f"open_drawer_0{i}.mcap") for i in range(3)]
+    cabinet = REPO / "demos" / "open_cabinet" / "open_cabinet_00.mcap"
+    return _learn_and_rank(tmp_path_factory.mktemp("sec64"), files, cabinet)
+
+
 def _argmin(res, row: int, mat) -> str:
     cols = [j for j, c in enumerate(res.constrained) if c]
     return res.states[min(cols, key=lambda j: mat[row, j])]
@@ -108,22 +113,73 @@ def test_cabinet_segments_match_the_learned_drawer_states(experiment, t_cab, t_d
     assert _argmin(res, row, res.l_im_ac) == want, (t_cab, res.l_im_ac[row])
 
 
-def test_door_swing_matches_no_state(experiment):
-    res, cab, dr = experiment["rank"], experiment["cabinet_doc"], experiment["drawer_doc"]
+def _swing_vs_matched(exp: dict, t_app: float, t_push: float, t_swing: float, t_dr: tuple):
+    """The door swing's best cost over the constrained states (min of L_AC, L_IM+AC) and the
+    costs of the approach / push at their matching drawer states (max of the two)."""
+    res, cab, dr = exp["rank"], exp["cabinet_doc"], exp["drawer_doc"]
     matched = []
-    for t_cab, t_dr in ((3.0, 2.0), (9.0, 6.3)):
+    for t_cab, t in zip((t_app, t_push), t_dr, strict=True):
         row = _segment_at(cab, t_cab) - 1
-        col = res.states.index(f"learned_drawer.segment_{_segment_at(dr, t_dr)}")
+        col = res.states.index(f"learned_drawer.segment_{_segment_at(dr, t)}")
         matched.append(max(res.l_ac[row, col], res.l_im_ac[row, col]))
-    swing = _segment_at(cab, 14.0) - 1
+    swing = _segment_at(cab, t_swing) - 1
     cols = [j for j, c in enumerate(res.constrained) if c]
     best_swing = min(min(res.l_ac[swing, j], res.l_im_ac[swing, j]) for j in cols)
+    return best_swing, matched
+
+
+def test_door_swing_matches_no_state(experiment):
+    best_swing, matched = _swing_vs_matched(experiment, 3.0, 9.0, 14.0, (2.0, 6.3))
     # thesis §6.4: the swing's best cost is at least 3x the matched ones (measured with
-    # sctlearn fit's defaults on the regenerated demos: swing 0.168, approach 0.000 — the
-    # learned approach funnel reaches twice the farthest demonstrated start — push 0.002)
+    # sctlearn fit's defaults on the regenerated demos: swing 0.168, approach 0.004 (L_IM+AC;
+    # L_AC 0) — the learned approach funnel reaches twice the farthest demonstrated start;
+    # without that the cabinet start 0.70 m from the handle lay 0.31 m beyond the 0.39 m
+    # funnel: 0.117, 1.4x — push 0.003)
     assert best_swing >= 3.0 * max(matched), (best_swing, matched)
     # and the ranking says so: even its best state costs half of free motion or more
-    assert _segment_at(cab, 14.0) in res.unmatched()
+    assert _segment_at(experiment["cabinet_doc"], 14.0) in experiment["rank"].unmatched()
+
+
+def _mid(truth: dict, k: int, phase: str) -> float:
+    p = next(p for p in truth["demos"][k]["phases"] if p["name"] == phase)
+    return 0.5 * (p["t_start"] + p["t_end"])
+
+
+#: demonstrator seeds held out from every setting of the generator, the fit and the build
+#: (the bundled demos are seed 0): measured swing / approach match 9.7x (seed 7; the learned
+#: approach there also fixes the orientation, which the cabinet's start turns 7° off) and
+#: 37.6x (seed 13), push matches 0.0026
+HELD_OUT_SEEDS = (7, 13)
+
+
+@pytest.mark.parametrize("seed", HELD_OUT_SEEDS)
+def test_sec64_on_held_out_demonstrator_seeds(tmp_path, seed):
+    """The §6.4 ranking on freshly recorded demos of other seeds (`sctlearn record`): 3 drawer
+    demos, 1 cabinet demo; segments found at the middle of truth.json's phases."""
+    for task, n in (("open_drawer", 3), ("open_cabinet", 1)):
+        res = runner.invoke(
+            app,
+            [
+                "record", "--task", task, "--demos", str(n), "--seed", str(seed),
+                "--out", str(tmp_path / task),
+            ],
+        )  # fmt: skip
+        assert res.exit_code == 0, res.stderr
+    files = sorted(str(f) for f in (tmp_path / "open_drawer").glob("*.mcap"))
+    exp = _learn_and_rank(tmp_path, files, tmp_path / "open_cabinet" / "open_cabinet_00.mcap")
+    dt = json.loads((tmp_path / "open_drawer" / "truth.json").read_text())
+    ct = json.loads((tmp_path / "open_cabinet" / "truth.json").read_text())
+    t_dr = (_mid(dt, 0, "approach"), _mid(dt, 0, "push_forward"))
+    t_cab = [_mid(ct, 0, p) for p in ("approach", "grasp", "open")]
+    res, cab, dr = exp["rank"], exp["cabinet_doc"], exp["drawer_doc"]
+    for t_c, t_d in zip(t_cab[:2], t_dr, strict=True):
+        row = _segment_at(cab, t_c) - 1
+        want = f"learned_drawer.segment_{_segment_at(dr, t_d)}"
+        assert _argmin(res, row, res.l_ac) == want, (seed, t_c, res.l_ac[row])
+        assert _argmin(res, row, res.l_im_ac) == want, (seed, t_c, res.l_im_ac[row])
+    best_swing, matched = _swing_vs_matched(exp, *t_cab, t_dr)
+    assert best_swing >= 3.0 * max(matched), (seed, best_swing, matched)
+    assert _segment_at(cab, t_cab[2]) in res.unmatched()
 
 
 def test_build_open_cabinet_from_transferred_states_and_a_fitted_swing(experiment):
