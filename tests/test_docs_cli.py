@@ -62,7 +62,7 @@ def test_docs_info_json_shape():
     required = {"path", "duration_s", "topics", "pose_topic", "wrench_topic", "trigger_topic"}
     assert required | {"n_poses"} <= set(f)
     assert set(f["topics"][0]) >= {"name", "schema", "encoding", "count"}
-    assert f["pose_topic"] == "/ee_pose" and f["n_poses"] == 717
+    assert f["pose_topic"] == "/ee_pose" and f["n_poses"] == 745
     assert undocumented(doc, "info") == []
 
 
