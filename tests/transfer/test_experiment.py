@@ -146,10 +146,12 @@ def _mid(truth: dict, k: int, phase: str) -> float:
 
 
 #: demonstrator seeds held out from every setting of the generator, the fit and the build
-#: (the bundled demos are seed 0): measured swing / approach match 9.7x (seed 7; the learned
-#: approach there also fixes the orientation, which the cabinet's start turns 7° off) and
-#: 37.6x (seed 13), push matches 0.0026
-HELD_OUT_SEEDS = (7, 13)
+#: (the bundled demos are seed 0): measured swing / approach match 9.7x (seed 7), 37.6x
+#: (seed 13) and 4.1x (seed 21), push matches 0.0025-0.0026. At seeds 7 and 21 the three
+#: drawer approaches turn the hand by < 20°, so the learned approach also fixes the
+#: orientation (build.MAX_ORIENTATION_SPREAD) and the cabinet approach, turning from its own
+#: start, pays for it: 7° / 19° mean (0.025 / 0.065 of its 0.027 / 0.067; position 0.001)
+HELD_OUT_SEEDS = (7, 13, 21)
 
 
 @pytest.mark.parametrize("seed", HELD_OUT_SEEDS)
