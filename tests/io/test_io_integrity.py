@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import IndexType, Writer
+from mcap.writer import CompressionType, IndexType, Writer
 
 from sctlearn.errors import DataWarning, InputFileError
 from sctlearn.io import load_demonstration
@@ -59,11 +59,19 @@ def test_integrity_summary_flip_is_an_error(tmp_path):
 def test_integrity_unindexed_chunks_are_checked(tmp_path):
     """Chunks of a file without a chunk index are CRC-checked too (the plain reader skips it)."""
     raw = tmp_path / "noindex.mcap"
-    _rewrite(DEMO, raw, use_summary_offsets=False, index_types=IndexType.NONE)
+    # uncompressed chunks: a flipped bit in zstd data can be one the decoder never reads (it
+    # was, for one regenerated demo), a flipped message byte always changes the chunk's CRC
+    _rewrite(
+        DEMO,
+        raw,
+        use_summary_offsets=False,
+        index_types=IndexType.NONE,
+        compression=CompressionType.NONE,
+    )
     with open(raw, "rb") as fh:
         assert not make_reader(fh).get_summary().chunk_indexes
     data = bytearray(raw.read_bytes())
-    data[len(data) // 3] ^= 0x10  # inside the (only) chunk
+    data[len(data) // 3] ^= 0x10  # inside a chunk's records
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
     with pytest.raises(InputFileError, match=r"bad\.mcap: corrupt MCAP file"):
