@@ -40,8 +40,12 @@ DEFAULT_N_COMPONENTS = 2
 #: Relative eigenvalue floor of a covariance (times the mean variance of the reference).
 COV_FLOOR = 1e-6
 #: A demonstration farther from the GMR mean than this many times the median of the others
-#: is reported as probably showing another task.
+#: is reported as probably showing another task ...
 OTHER_TASK_FACTOR = 4.0
+#: ... if it is also this fraction of the motion's size (the bounding-box diagonal of the GMR
+#: mean) away: demonstrations of one task that agree to millimetres and start a few
+#: centimetres apart are not another task.
+OTHER_TASK_EXTENT = 0.25
 
 
 @dataclass(frozen=True)
@@ -260,7 +264,8 @@ def gmm_reference(
 def _warn_other_task(
     ps: list[NDArray[np.float64]], vs: list[NDArray[np.float64]], gmm: GaussianMixture
 ) -> None:
-    """Warn about a demonstration much farther from the GMR mean than the others."""
+    """Warn about a demonstration much farther from the GMR mean than the others, and far on
+    the scale of the motion itself."""
     h = len(ps)
     if h < 3:
         return
@@ -268,9 +273,11 @@ def _warn_other_task(
     for i, (s, x) in enumerate(zip(ps, vs, strict=True)):
         mu, _ = gmr(gmm, s)
         dist[i] = float(np.sqrt(np.mean(np.sum((x - mu) ** 2, axis=1))))
+    path, _ = gmr(gmm, np.linspace(0.0, 1.0, 50))
+    size = float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
     for i in range(h):
         others = np.median(np.delete(dist, i))
-        if dist[i] > OTHER_TASK_FACTOR * max(others, 1e-12):
+        if dist[i] > OTHER_TASK_FACTOR * max(others, 1e-12) and dist[i] > OTHER_TASK_EXTENT * size:
             warnings.warn(
                 f"demonstration {i} is {dist[i] / max(others, 1e-12):.1f}x farther from the "
                 f"mean than the others (RMS {dist[i]:.3g}): another task mixed in?",

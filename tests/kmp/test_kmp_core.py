@@ -280,3 +280,15 @@ def test_repeated_actions_merge(corr_ref):
     once = kmp.copy().add_actions([0.4], [[3.0, 2.0, 2.0]])
     assert twice.action_s_.size == 1
     np.testing.assert_allclose(twice.predict_mean(q), once.predict_mean(q), rtol=0, atol=1e-14)
+
+
+def test_tight_demos_with_one_other_start_do_not_warn(rng):
+    """One task demonstrated to the millimetre, one demonstration starting 4 cm aside: 5x
+    farther from the mean than the others, but not far on the scale of the 0.3 m motion."""
+    s = np.linspace(0, 1, 120)
+    line = np.column_stack([0.3 * s, 0.1 * s, 0 * s])
+    values = [line + 0.0005 * rng.normal(size=line.shape) for _ in range(8)]
+    values[3] = values[3] + np.outer(np.clip(1 - 1.5 * s, 0, 1), [0.0, 0.0, 0.04])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DataWarning)
+        gmm_reference([s] * 8, values)
