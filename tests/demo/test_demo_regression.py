@@ -125,18 +125,19 @@ def test_full_segment_counts_are_the_true_phases(full_report, task):
 
 
 #: Suggested surface, cost, volume, cost per segment of the full run at the defaults
-#: (recorded 2026-12-16; costs in eq. 6.3 units, m + 0.2 m/rad). Regression values: the
-#: models must stay, the costs within :data:`COST_RTOL` (or :data:`COST_ATOL`).
+#: (recorded 2026-12-16 on the demos regenerated with spread start poses, with the nested
+#: volume step of sctlearn.fit.ranking; costs in eq. 6.3 units, m + 0.2 m/rad). Regression
+#: values: the models must stay, the costs within :data:`COST_RTOL` (or :data:`COST_ATOL`).
 SUGGESTED_TABLE = """
-open-drawer  Prismatic 0.01012 CurvedFunnel 0.00027 | Prismatic 0.00629 CurvedFunnel 0.00018
-             Prismatic 0.00286 CurvedFunnel 0.00022 | Prismatic 0.00286 CurvedFunnel 0.00018
-             Planar 0.00216 CurvedFunnel 0.00011
-open-cabinet Prismatic 0.00542 CurvedFunnel 0.00034 | Prismatic 0.00526 CurvedFunnel 0.00034
-             AxialRotation 0.00296 CurvedFunnel 0.00111 | Planar 0.00205 CurvedFunnel 0.00008
-pick-cup     Planar 0.00338 CurvedFunnel 0.00027 | Prismatic 0.00516 Cone 0.00031
-             Prismatic 0.00288 Cylinder 0.00022 | Prismatic 0.00283 Cylinder 0.00021
-pour         Prismatic 0.00366 CurvedFunnel 0.00047 | Planar 0.00431 Cylinder 0.00012
-             Planar 0.00405 CurvedFunnel 0.00022 | Planar 0.00432 CurvedFunnel 0.00020
+open-drawer  Line 0.05656 Cone 0.00325 | Prismatic 0.00419 Cone 0.00025
+             Prismatic 0.00291 Cylinder 0.00017 | Prismatic 0.00287 Cylinder 0.00022
+             Planar 0.00210 Cylinder 0.00011
+open-cabinet Plane 0.01928 Cone 0.00377 | Prismatic 0.00514 Cone 0.00031
+             AxialRotation 0.00294 CurvedFunnel 0.00118 | Planar 0.00204 Cylinder 0.00006
+pick-cup     Plane 0.00582 Cone 0.00048 | Prismatic 0.00521 Cone 0.00044
+             Prismatic 0.00286 Cone 0.00034 | Prismatic 0.00285 Cone 0.00039
+pour         Prismatic 0.00366 Cone 0.00046 | Planar 0.00431 Cylinder 0.00012
+             Planar 0.00405 Cone 0.00026 | Planar 0.00432 Cylinder 0.00013
 """
 
 
@@ -183,20 +184,22 @@ def test_full_open_drawer_pull_model(full_report):
 def test_full_library_skills_succeed(full_report, task):
     """The hand-written skills with the simulated spacemouse person: docs/sim.md documents
     70-100 % per task over 10 seeded trials (the persons vary by seed); with 10 trials here
-    at least half must succeed. The EMG person's 10-50 % is recorded, not asserted."""
+    at least half must succeed (recorded run: 10, 10, 8, 9 of 10; EMG 8, 10, 9, 9 of 10,
+    recorded, not asserted)."""
     tr = full_report["rows"][task]["trials"]
     assert tr["library/spacemouse"]["success_rate"] >= 0.5
     assert tr["library/spacemouse"]["n"] == tr["library/emg"]["n"] == 10
 
 
 _POUR = (
-    "the pour skill built from the suggested models does not finish the pour in the simulator "
-    "(0/10 spacemouse and EMG trials in the recorded run; the library skill: 9/10)"
+    "the learned pour (carried bottle, tip arc) spills where the library skill does not: 7/10 "
+    "spacemouse and 4/10 EMG trials in the recorded run, the library skill 9/10 and 9/10 "
+    "(docs/transfer.md: the person steers the hand while the spout is what must move)"
 )
 
 #: Least spacemouse success of the learned skill over its 10 trials: the recorded run's rate
-#: (open-drawer 10/10, open-cabinet 10/10, pick-cup 8/10 with the KMP approach) less one
-#: trial of margin for the simulated persons' variety.
+#: (open-drawer 10/10, open-cabinet 9/10, pick-cup 7/10 with the KMP approach; 20-trial runs
+#: in docs/transfer.md and docs/kmp.md) less up to one trial of margin.
 LEARNED_SPACEMOUSE = {"open-drawer": 0.9, "open-cabinet": 0.9, "pick-cup": 0.7}
 
 
@@ -225,8 +228,8 @@ def test_full_learned_skill_succeeds_with_the_spacemouse(full_report, task):
     ],
 )
 def test_full_learned_skill_with_emg_is_no_worse_than_the_library(full_report, task):
-    """The EMG person is the hard case for every skill (library 0-40 % in the recorded run);
-    the learned skill must do as well as the hand-written one, within two trials."""
+    """The learned skill with the trained EMG person does as well as the hand-written one,
+    within two trials (recorded run: learned 9, 10, 10 of 10; library 8, 10, 9 of 10)."""
     tr = full_report["rows"][task]["trials"]
     assert tr["learned/emg"]["success_rate"] >= tr["library/emg"]["success_rate"] - 0.2
 
