@@ -168,6 +168,27 @@ def _settled(mem: dict, d: float, t: float, near: float, settle_s: float) -> boo
     return d < near and t - mem.get("t_near", t) > settle_s
 
 
+def _via_pre_grasp(
+    m: dict,
+    obs: Observation,
+    pre: NDArray,
+    G: NDArray,
+    reach_m: float,
+    near_m: float,
+    settle_s: float,
+) -> tuple[str, NDArray]:
+    """The person's approach in two steps: to the pre-grasp ``pre``, then on to the grasp
+    frame ``G`` (world, m) once the hand is within ``reach_m`` of ``pre``, or within
+    ``near_m`` of it and no closer for ``settle_s`` (:func:`_settled`; m, s). Returns the
+    phase (``"reach"`` or ``"closer"``, kept in ``m["phase"]``) and the current sub-goal."""
+    phase = m.setdefault("phase", "reach")
+    d_pre = float(np.linalg.norm(obs.hand[:3, 3] - pre))
+    if phase == "reach" and (d_pre < reach_m or _settled(m, d_pre, obs.t, near_m, settle_s)):
+        m["phase"] = phase = "closer"
+        m.pop("near_best", None)
+    return phase, (pre if phase == "reach" else G)
+
+
 def _toward_plan(goal: NDArray, tol: float, slow: float = 0.03) -> Callable:
     def fn(ee: NDArray, ctx: TaskContext) -> tuple[NDArray, bool]:
         d = goal - ee[:3, 3]
@@ -377,13 +398,7 @@ class OpenCabinet(Task):
         r0 = G - hinge
         m["sign"] = 1.0 if float(np.cross([0.0, 0.0, 1.0], r0) @ x_obj) > 0 else -1.0
         pre = G + 0.10 * x_obj
-        phase = m.setdefault("phase", "reach")
-        d_pre = float(np.linalg.norm(hand - pre))
-        if phase == "reach" and (
-            d_pre < 0.012 or _settled(m, d_pre, obs.t, self.near_m, self.settle_s)
-        ):
-            m["phase"] = phase = "closer"
-        goal = pre if phase == "reach" else G
+        _, goal = _via_pre_grasp(m, obs, pre, G, 0.012, self.near_m, self.settle_s)
         return Goal(_toward(obs, goal), err=float(np.linalg.norm(hand - goal)))
 
     def success(self, ctx: TaskContext, done: bool) -> tuple[bool, dict[str, Any]]:
@@ -443,14 +458,7 @@ class Pick(Task):
         Gf = obs.frame(oid, "grasp_frame")
         G, approach = Gf[:3, 3], Gf[:3, 2]
         pre = G - 0.10 * approach
-        phase = m.setdefault("phase", "reach")
-        d_pre = float(np.linalg.norm(hand - pre))
-        if phase == "reach" and (
-            d_pre < 0.015 or _settled(m, d_pre, obs.t, 2 * self.near_m, self.settle_s)
-        ):
-            m["phase"] = phase = "closer"
-            m.pop("near_best", None)
-        goal = pre if phase == "reach" else G
+        phase, goal = _via_pre_grasp(m, obs, pre, G, 0.015, 2 * self.near_m, self.settle_s)
         d = float(np.linalg.norm(hand - goal))
         grasp = phase == "closer" and (
             d < self.grasp_m or _settled(m, d, obs.t, self.near_m, self.settle_s)
