@@ -964,6 +964,7 @@ def _tip_rotation(
     turns with it (1 DoF), as the tilt of Fig. 4.1 does with distance. Returns
     (constraints, notes, the model) — the model in the receiver frame, for the tip poses."""
     from sctlearn.constraints import AxialRotation
+    from sctlearn.fit.specs import circle_in_plane
 
     fit = _fit_row(row, "AxialRotation")
     a = _unit(fit["params"]["axis_direction"])
@@ -971,12 +972,7 @@ def _tip_rotation(
     p = H[:, :3, 3]
     # the circle of the tip about the fitted axis: least squares in the plane normal to it
     # (Kasa), from the tip positions (the hand is near the axis, the tip far from it)
-    e1 = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(a, e1)
-    x, y = p @ e1, p @ e2
-    sol = np.linalg.lstsq(np.c_[2 * x, 2 * y, np.ones_like(x)], x * x + y * y, rcond=None)[0]
-    centre = sol[0] * e1 + sol[1] * e2 + float(np.mean(p @ a)) * a
+    centre, radius = circle_in_plane(p, float(np.mean(p @ a)) * a, a)
     radial = p - centre
     radial -= (radial @ a)[:, None] * a
     r = np.linalg.norm(radial, axis=1)
@@ -987,7 +983,7 @@ def _tip_rotation(
     kw = {
         "axis_point": centre.tolist(),
         "axis_direction": a.tolist(),
-        "radius": float(np.sqrt(max(sol[2] + sol[0] ** 2 + sol[1] ** 2, 0.0))),
+        "radius": radius,
         "orientation": se3.quaternions_from_matrices(R_local).tolist(),
     }
     model = AxialRotation(**kw)
