@@ -209,22 +209,17 @@ class EmgParams(UserParams):
         person gives at least 1.3× the activity threshold they know (``min_command``), a
         novice does not know it.
         """
-        if experience not in EMG_PROFILES:
-            names = ", ".join(EMG_PROFILES)
-            raise ArgumentError(
-                f"experience: unknown EMG profile {experience!r} (choose from {names})"
-            )
-        k = EMG_PROFILES.index(experience)
-        r = {name: ranges[k] for name, ranges in EMG_RANGES.items()}
+        r = _profile(experience)
         person = _person(rng, r.pop("delay_s"), r.pop("noise"), r.pop("direction_error_deg"))
         drawn = {n: v if isinstance(v, float) else _u(rng, *v) for n, v in r.items()}
-        margin = drawn.pop("threshold_margin")
-        return cls(
-            **person,
-            **drawn,
-            experience=experience,
-            min_command=margin * drawn["threshold"],
-        )
+        return cls._of_profile(experience, {**person, **drawn})
+
+    @classmethod
+    def _of_profile(cls, experience: str, values: dict[str, Any]) -> EmgParams:
+        """The person of profile ``experience`` with the field ``values`` (and
+        ``threshold_margin``: ``min_command = margin · threshold``)."""
+        margin = values.pop("threshold_margin")
+        return cls(**values, experience=experience, min_command=margin * values["threshold"])
 
 
 #: What each EMG profile draws per trial, ``field: (trained, novice)``, each a ``(lo, hi)``
@@ -248,12 +243,19 @@ EMG_RANGES: dict[str, tuple[Any, Any]] = {
 }
 
 
+def _profile(experience: str) -> dict[str, Any]:
+    """The entries of :data:`EMG_RANGES` for profile ``experience`` (:data:`EMG_PROFILES`)."""
+    if experience not in EMG_PROFILES:
+        names = ", ".join(EMG_PROFILES)
+        raise ArgumentError(f"experience: unknown EMG profile {experience!r} (choose from {names})")
+    k = EMG_PROFILES.index(experience)
+    return {name: ranges[k] for name, ranges in EMG_RANGES.items()}
+
+
 def _nominal(experience: str) -> EmgParams:
     """The middle of a profile's ranges (its reference person)."""
-    k = EMG_PROFILES.index(experience)
-    mid = {n: v[k] if isinstance(v[k], float) else 0.5 * sum(v[k]) for n, v in EMG_RANGES.items()}
-    margin = mid.pop("threshold_margin")
-    return EmgParams(experience=experience, min_command=margin * mid["threshold"], **mid)
+    mid = {n: v if isinstance(v, float) else 0.5 * sum(v) for n, v in _profile(experience).items()}
+    return EmgParams._of_profile(experience, mid)
 
 
 @dataclass(frozen=True)
