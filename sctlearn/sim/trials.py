@@ -90,6 +90,15 @@ def _grasped_entity(sk: Any, b: dict[str, str]) -> str | None:
     return None
 
 
+def _contacts(sim: EdanSim) -> dict[str, dict[str, float]]:
+    """The trial's ``hand_contacts`` and ``arm_contacts``: object id → largest force, N (2 dp)."""
+    w = sim.world
+    return {
+        "hand_contacts": {k: round(f, 2) for k, f in w.hand_contacts.items()},
+        "arm_contacts": {k: round(f, 2) for k, f in w.arm_contacts.items()},
+    }
+
+
 def _trial_result(
     sim: EdanSim,
     tseed: int,
@@ -565,8 +574,7 @@ def shared_trial(
     outcome["longest_stall_s"] = round(person.longest_stall_s, 2)
     hard = any(f > HAND_CONTACT_FAIL_N for f in sim.world.hand_contacts.values())
     ok = ok and not safety_mode and not hard
-    outcome["hand_contacts"] = {k: round(f, 2) for k, f in sim.world.hand_contacts.items()}
-    outcome["arm_contacts"] = {k: round(f, 2) for k, f in sim.world.arm_contacts.items()}
+    outcome.update(_contacts(sim))
     outcome["target_corrections"] = corrections
     outcome["explorations"] = person.explorations
     if adapt_info is not None:
@@ -674,7 +682,6 @@ def direct_trial(
     ok = ok and not safety_mode
     outcome["safety_mode"] = safety_mode
     outcome["strain_corrections"] = user.corrections
-    outcome["hand_contacts"] = {k: round(f, 2) for k, f in sim.world.hand_contacts.items()}
-    outcome["arm_contacts"] = {k: round(f, 2) for k, f in sim.world.arm_contacts.items()}
+    outcome.update(_contacts(sim))
     outcome["failure"] = failure_reason(ok, outcome, sim, done, ctx.memory)
     return _trial_result(sim, tseed, ok, t, visited, outcome, user.mode_switches)
