@@ -566,14 +566,14 @@ class SimWorld:
             if np.any(ee < lo - HAND_REACH) or np.any(ee > hi + HAND_REACH):
                 continue  # no hand point can reach the slab
             before = None
-            if prev is not None:
-                before = (HAND_POINTS @ prev[:3, :3].T + (prev[:3, 3] - o)) @ R
             total = np.zeros(3)
             for _ in range(4):  # a push can bring a point on the slab's face into it
                 pts = (HAND_POINTS @ M[:3, :3].T + (M[:3, 3] - o)) @ R
                 inside = np.all((pts > lo) & (pts < hi), axis=1)
                 if not inside.any():
                     break
+                if before is None and prev is not None:  # only once a point is inside
+                    before = (HAND_POINTS @ prev[:3, :3].T + (prev[:3, 3] - o)) @ R
                 d = self._slab_push(pts[inside], None if before is None else before[inside], lo, hi)
                 M = M.copy()
                 M[:3, 3] += R @ d
