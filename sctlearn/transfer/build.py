@@ -956,13 +956,14 @@ def _reexpress_stats(st: _SegStats, M: NDArray[np.float64]) -> _SegStats:
 
 def _tip_rotation(
     st: _SegStats, k: int, row: dict[str, Any], held: _Held
-) -> tuple[list[dict[str, Any]], list[str], Any]:
+) -> tuple[list[dict[str, Any]], list[str], Any, float]:
     """The turn of a held object as an AxialRotation of its tip (``grasped.tip_frame``): the
     fitted axis (its direction and a point on it, receiver frame), the circle's centre and
     radius and the orientation in its radial frame from the tip poses of the segment. A
     translational command then moves the tip along the demonstrated arc and the object
     turns with it (1 DoF), as the tilt of Fig. 4.1 does with distance. Returns
-    (constraints, notes, the model) — the model in the receiver frame, for the tip poses."""
+    (constraints, notes, the model, its mean Dist from the tip poses) — the model in the
+    receiver frame, for the tip poses."""
     from sctlearn.constraints import AxialRotation
     from sctlearn.fit.specs import circle_in_plane
 
@@ -1003,7 +1004,7 @@ def _tip_rotation(
         f"(mean Dist {cost:.4f}); a command moves the tip along the arc and the object turns "
         "with it"
     ]
-    return [{"explicit_model": em}], notes, model
+    return [{"explicit_model": em}], notes, model, cost
 
 
 # --------------------------------------------------------------------------- build
@@ -1104,7 +1105,7 @@ def build_skill(
 
     # a held object's turn: an AxialRotation of its tip; a pause in it (or the turn back)
     # that lies on the same arc continues that state (groups of segments, one state each)
-    turns: dict[int, tuple[list[dict[str, Any]], list[str], Any]] = {}
+    turns: dict[int, tuple[list[dict[str, Any]], list[str], Any, float]] = {}
     groups: list[list[int]] = []
     joined: dict[int, str] = {}
     for k in range(1, n + 1):
@@ -1114,8 +1115,7 @@ def build_skill(
                 turns[k] = _tip_rotation(st, k, frows[k - 1], held)
         prev = groups[-1][0] if groups else None
         if prev in turns and st.event in _EVENTS_PAUSE and k not in sel and k not in trans:
-            model = turns[prev][2]
-            own = float(np.mean(model.distance(stats[prev - 1].all_poses @ held.ee2tip)))
+            _, _, model, own = turns[prev]
             tol = max(CONTINUE_TOLERANCE, 2.0 * own)
             dev = float(np.mean(model.distance(st.all_poses @ held.ee2tip)))
             if dev <= tol:
@@ -1211,7 +1211,7 @@ def build_skill(
             notes.append(note)
             model = sel[k] if k in sel else _default_model(st, row)
             if k in turns:
-                acs, cnotes, _ = turns[k]
+                acs, cnotes, _, _ = turns[k]
                 box, bnote = _tip_box([stats[j - 1] for j in grp], held)
                 state["active_constraints"] = [box, *acs]
                 notes.extend([*cnotes, bnote])
