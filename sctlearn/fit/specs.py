@@ -276,7 +276,7 @@ class ModelSpec:
     def distances(self, arrays: dict[str, Any], p: Array, R: Array, alpha: float) -> Array | None:
         """Pose distances ``(P, N)`` (eq. 6.1) of poses ``p`` ``(N, 3)``, ``R`` ``(N, 3, 3)``
         to the decoded population ``arrays`` from matrix products, without forming the
-        projections (Plane, Line, Planar, Prismatic); None: use the model's kernel."""
+        projections (every model but AxialRotation); None: use the model's kernel."""
         return None
 
 
@@ -349,10 +349,7 @@ class _ReferenceOrientation(ModelSpec):
         t = (Rf @ R0.reshape(-1, 9).T).T
         if "normal" in arrays:  # Planar: twist about the normal allowed
             n = arrays["normal"][:, 0]
-            K = np.zeros((len(n), 3, 3))
-            K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -n[:, 2], n[:, 1], -n[:, 0]
-            K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = n[:, 2], -n[:, 1], n[:, 0]
-            b = (Rf @ (K @ R0).reshape(-1, 9).T).T
+            b = (Rf @ (se3.skew(n) @ R0).reshape(-1, 9).T).T
             w2 = np.maximum(1.0 + t, 1e-300)
             c2 = (w2 * w2 + b * b) / (4.0 * w2)
         else:  # Prismatic: fixed orientation
