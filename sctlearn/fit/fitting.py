@@ -127,16 +127,12 @@ def population_cost(
     arrays = spec.decode(X, data)
     p, R = data.p_fit, data.R_fit
     mode = {"mode": projection} if cls.kind == "volume" else {}
-    fast = spec.distances(arrays, p, R, alpha, **mode)
-    if fast is not None:  # from matrix products (every model but ArcCircle / AxialRotation)
-        cost = fast.mean(axis=-1)
-        if cls.kind == "volume":
-            cost = cost + beta * spec.volume(arrays)  # type: ignore[attr-defined]
-        return cost
-    p2, R2 = cls._kernel(p, R, **arrays, **mode)  # type: ignore[attr-defined]
-    d = np.linalg.norm(p2 - p, axis=-1)
-    if R2 is not None and alpha:
-        d = d + alpha * se3.relative_angle(R2, R)
+    d = spec.distances(arrays, p, R, alpha, **mode)  # matrix products (all but AxialRotation)
+    if d is None:
+        p2, R2 = cls._kernel(p, R, **arrays, **mode)  # type: ignore[attr-defined]
+        d = np.linalg.norm(p2 - p, axis=-1)
+        if R2 is not None and alpha:
+            d = d + alpha * se3.relative_angle(R2, R)
     cost = d.mean(axis=-1)
     if cls.kind == "volume":
         cost = cost + beta * spec.volume(arrays)  # type: ignore[attr-defined]
