@@ -274,6 +274,13 @@ class _SegStats:
     def all_poses(self) -> NDArray[np.float64]:
         return np.concatenate(self.poses)
 
+    def orientation_spread(self) -> tuple[NDArray[np.float64], float]:
+        """Chordal mean (3, 3) of the hand's orientations and the largest angle (rad) of one
+        from it."""
+        R = self.all_poses[:, :3, :3]
+        M = _mean_rotation(R)
+        return M, float(np.max(se3.relative_angle(R, M[None])))
+
     def speed_p95(self, window: float = 0.2) -> float:
         """p95 of the hand speed (m/s) over ``window``-second chords (sensor noise averaged)."""
         v = []
@@ -607,9 +614,7 @@ def _kmp_constraint(
 
 
 def _orientation_fix(st: _SegStats) -> tuple[dict[str, Any], str] | None:
-    R = st.all_poses[:, :3, :3]
-    M = _mean_rotation(R)
-    spread = float(np.max(se3.relative_angle(R, M[None])))
+    M, spread = st.orientation_spread()
     if spread > MAX_ORIENTATION_SPREAD:
         return None
     if st.touches():  # the hand keeps the orientation it took hold with (the object may turn)
@@ -874,8 +879,7 @@ def _held_object(stats: list[_SegStats], object_id: str, cname: str, world: Any)
 def _turns(st: _SegStats) -> bool:
     """The hand turns the object in this segment: its orientation spreads by more than
     :data:`MAX_ORIENTATION_SPREAD` (no orientation DoF fix can hold it)."""
-    R = st.all_poses[:, :3, :3]
-    return float(np.max(se3.relative_angle(R, _mean_rotation(R)[None]))) > MAX_ORIENTATION_SPREAD
+    return st.orientation_spread()[1] > MAX_ORIENTATION_SPREAD
 
 
 def _reexpress_row(row: dict[str, Any], M: NDArray[np.float64]) -> dict[str, Any]:
