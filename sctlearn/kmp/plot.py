@@ -21,7 +21,7 @@ def plot_kmp(
     phases: Sequence[NDArray[np.float64]] = (),
     values: Sequence[NDArray[np.float64]] = (),
     std_threshold: float = 1.0,
-    labels: Sequence[str] = ("x", "y", "z"),
+    labels: Sequence[str] = ("x (m)", "y (m)", "z (m)"),
 ) -> None:
     """Write a PNG: each output dimension against the phase, demos in grey, the KMP mean
     (eq. 7.1) and ``± std_threshold`` standard deviations of eq. 7.2 (Fig. 7.10 left)."""
