@@ -274,6 +274,10 @@ class _SegStats:
     def all_poses(self) -> NDArray[np.float64]:
         return np.concatenate(self.poses)
 
+    def first_position(self) -> NDArray[np.float64]:
+        """Mean position (3,) of the hand at the segment's start over the demos, m."""
+        return np.mean([P[0, :3, 3] for P in self.poses if len(P)], axis=0)
+
     def orientation_spread(self) -> tuple[NDArray[np.float64], float]:
         """Chordal mean (3, 3) of the hand's orientations and the largest angle (rad) of one
         from it."""
@@ -491,7 +495,7 @@ def _anchor_at_contact(st: _SegStats, kw: dict[str, Any]) -> str:
     demos' mean first pose of the segment maps onto the start; a Prismatic keeps the hand's
     orientation at the start (the object may have turned since the demos)."""
     d = _unit(kw["direction"])
-    first = np.mean([P[0, :3, 3] for P in st.poses if len(P)], axis=0)
+    first = st.first_position()
     t0 = float((first - np.asarray(kw["point"])) @ d)
     lo, hi = kw["range"]
     kw["point"] = {"origin_frame": "EE.START_OF_STATE", "axis": "position"}
@@ -509,7 +513,7 @@ def _anchor_hinge_at_contact(st: _SegStats, kw: dict[str, Any]) -> str:
     direction in the object frame and its fitted offset from the demos' mean first pose of
     the segment, now taken from the hand where the state starts (the grasp locates the
     handle; the hinge is where it is relative to the handle)."""
-    first = np.mean([P[0, :3, 3] for P in st.poses if len(P)], axis=0)
+    first = st.first_position()
     off = np.asarray(kw["axis_point"], dtype=np.float64) - first
     kw["axis_point"] = {
         "origin_frame": "EE.START_OF_STATE",
@@ -1226,11 +1230,7 @@ def build_skill(
                 notes.extend(cnotes)
             elif model is not None:
                 nxt_st = stats[last] if last < n else None
-                entry = (
-                    None
-                    if nxt_st is None or nxt_st.touches()
-                    else np.mean([P[0, :3, 3] for P in nxt_st.poses if len(P)], axis=0)
-                )
+                entry = None if nxt_st is None or nxt_st.touches() else nxt_st.first_position()
                 acs, cnotes = _constraint(st, k, row, model, entry, frames)
                 state["active_constraints"] = acs
                 notes.extend(cnotes)
