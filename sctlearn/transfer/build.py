@@ -374,9 +374,10 @@ def _unit(v: Any) -> NDArray[np.float64]:
 
 
 def _radius_at(kw: dict[str, Any], h: float) -> float:
-    """Radius (m) of a fitted CurvedFunnel at height ``h`` ∈ [0, length] along its axis."""
+    """Radius (m) of a fitted CurvedFunnel at height ``h`` >= 0 along its axis (beyond its
+    length: the same profile, continued)."""
     L, r0, r1 = float(kw["length"]), float(kw["neck_radius"]), float(kw["mouth_radius"])
-    return r0 + (r1 - r0) * (min(max(h, 0.0), L) / L) ** float(kw["exponent"])
+    return r0 + (r1 - r0) * (max(h, 0.0) / L) ** float(kw["exponent"])
 
 
 def _widen_volume(
@@ -474,10 +475,9 @@ def _towards_start(
         reach = max(float(np.linalg.norm(P[0, :3, 3] - entry)) for P in st.poses if len(P))
         L, L2 = float(kw["length"]), START_REACH * reach
         if L2 > L:
-            kw["length"] = L2
             if model == "CurvedFunnel":  # the same profile, continued: r(h) unchanged for h <= L
-                r0, r1 = float(kw["neck_radius"]), float(kw["mouth_radius"])
-                kw["mouth_radius"] = r0 + (r1 - r0) * (L2 / L) ** float(kw["exponent"])
+                kw["mouth_radius"] = _radius_at(kw, L2)
+            kw["length"] = L2
             longer = (
                 f"; continued to {START_REACH:g}x the farthest demonstrated start ({reach:.3f} m), "
                 "for a hand that starts farther"
