@@ -70,6 +70,11 @@ def _print(doc: dict[str, Any], written: list[Path]) -> None:
         head += f": {seg['n_poses']} poses"
         if seg["position_only"]:
             head += ", position-only (orientation models skipped)"
+        nz = seg["noise"]
+        head += (
+            f"; noise {1000 * nz['position_m']:.2f} mm jitter, surfaces scored at "
+            f"{1000 * nz['selection_position_m']:.2f} mm"
+        )
         con.print(f"[bold]{head}[/bold]")
         for kind, eq in (("surface", "6.2"), ("volume", "6.3")):
             rows = seg[f"{kind}s"]
@@ -152,8 +157,11 @@ def fit(
     surfaces by eq. 6.2, volumes by eq. 6.3. The suggested model of a class is the
     model with the lowest BIC, from a likelihood that uses the data's noise estimate (see
     docs/fit.md), so a drawer pull is suggested as Prismatic even though a Plane fits it
-    slightly better; a CurvedFunnel whose profile departs from a Cone or Cylinder by less
-    than 2 noise σ is suggested as that nested model (column 'departs from').
+    slightly better. Surfaces are scored with one noise scale per segment: the jitter, or 2 %
+    of the segment's extent if larger (a hand's path strays smoothly by more than the
+    jitter, and that wobble is not evidence for a Plane or a huge arc). A CurvedFunnel whose
+    profile departs from a Cone or Cylinder by less than 2 noise σ is suggested as that
+    nested model (column 'departs from').
 
     Position-only recordings skip the orientation models (Planar, Prismatic,
     AxialRotation), said in the output. --models ...,KMP adds the KMP generalized cylinder

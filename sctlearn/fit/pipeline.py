@@ -36,7 +36,14 @@ from sctlearn.fit.fitting import (
     restart_seed,
 )
 from sctlearn.fit.kmp_volume import KMP, fit_kmp_row, kmp_file_name
-from sctlearn.fit.ranking import information, nested_deviation, sort_rows, suggest
+from sctlearn.fit.ranking import (
+    PATH_NOISE_FRACTION,
+    information,
+    nested_deviation,
+    selection_noise,
+    sort_rows,
+    suggest,
+)
 from sctlearn.fit.specs import FitData
 from sctlearn.io.demonstration import Demonstration
 
@@ -506,6 +513,7 @@ def fit_segments(
         if seg.index in kmp_rows:
             volumes.append(kmp_rows[seg.index])
         surfaces, volumes = sort_rows(surfaces), sort_rows(volumes)
+        sel_p, sel_r = selection_noise(H, data.noise_pos, data.noise_rot, data.has_orientation)
         seg_docs.append(
             {
                 "index": seg.index,
@@ -518,6 +526,8 @@ def fit_segments(
                 "noise": {
                     "position_m": float(data.noise_pos),
                     "rotation_rad": float(data.noise_rot),
+                    "selection_position_m": sel_p,
+                    "selection_rotation_rad": sel_r,
                 },
                 "suggested": {
                     "surface": suggest(surfaces),
@@ -540,6 +550,7 @@ def fit_segments(
             "max_poses": max_poses,
             "search_poses": search_poses,
             "suggestion": "bic+nested",
+            "path_noise_fraction": PATH_NOISE_FRACTION,
             "wall_seconds": round(wall, 3),
         },
         "segments": seg_docs,

@@ -8,27 +8,42 @@ information criterion**
     BIC = −2 ln L + k ln N,
 
 with k the model's geometric parameters and N the poses. The likelihood is a generative model
-of a pose under the constraint, using the data's noise estimate (σ_p, σ_r of
-:func:`sctlearn.fit.specs.noise_estimate`):
+of a pose under the constraint, with one noise scale per segment that every model shares
+(:func:`selection_noise`):
 
 * along the c_p constrained translational and c_r constrained rotational dimensions, the
-  residual between the pose and its projection is Gaussian with the per-axis scale
-  ``max(σ_data, σ_model)`` (σ_model: the RMS of the model's own residuals per constrained
-  axis — a model cannot be more certain than the measurement, and is not credited with noise
-  it does not explain);
+  residual between the pose and its projection is Gaussian with the segment's σ_p, σ_r —
+  the same for every model, so a model that misses the data pays ``r²/2σ²`` for it, as in
+  the articulation models of Sturm et al. (their model selection also scores every model
+  with one fixed observation σ: 1 cm by default in their ROS stack);
 * along the free dimensions, the projected poses are uniform over the range they cover
   (ranges along the principal axes of the projected positions — arc length for circles —
   and of the projected rotation vectors, each at least ``√(2πe)·σ``, the width of the noise).
 
-So a free dimension costs ``ln(range)`` per pose and a constrained one ``ln(√(2π)σ) + r²/2σ²``:
-constraining a dimension the data really holds still (range ≈ noise) wins by ~0.4 nats per pose
-and dimension, constraining one the data moves along loses by ``r²/2σ²``. Volumes (all (3, 3)
+So a free dimension costs ``ln(range)`` per pose and a constrained one ``ln(√(2π)σ) + r²/2σ²``.
+
+**The noise scale.** σ_p = max(jitter, κ·D_p) and σ_r = max(jitter, κ·D_r), κ =
+:data:`PATH_NOISE_FRACTION` = 2 %: the sample-to-sample jitter of
+:func:`sctlearn.fit.specs.noise_estimate`, or κ times the segment's extent D (its range along
+the first principal axis of the positions, and of the rotation vectors about their mean),
+whichever is larger. The second term is the path's own variation: a hand, or a compliant arm
+pulling a handle, strays from the mechanism's path by an amount that grows with the motion
+(signal-dependent noise), and it strays *smoothly* — on the real drawer tracks of Sturm et
+al. the residual across a straight line is 1.3–3.5 mm RMS with lag-1 autocorrelation
+0.82–0.92 while the jitter is 0.5 mm. Scored with the jitter alone, such wobble is "structure"
+that a Plane or a 4 m ArcCircle explains; below κ·D it is not evidence for extra freedom.
+At the scale of those mechanisms (45 cm) κ·D is 9 mm, about the articulation stack's 1 cm.
+For the study's synthetic segments (2 mm white noise, 20–45 cm) it is 4–9 mm; every
+surface suggestion there is the same for κ between 2 % and 4 % (docs/fit.md).
+
+Volumes (all (3, 3)
 DoFs) have a normalised density of positions: uniform inside the solid and a Gaussian
 fall-off ``exp(−d²/2σ_v²)`` with the distance d outside it, over
 ``Z = V + A·σ_v·√(π/2)`` (V the volume, A its surface, lateral plus end caps: the thin-shell
-integral of the fall-off), so ``ln L = −N ln Z − Σ d²/2σ_v²``. As for the surfaces,
-``σ_v = max(σ_p, RMS of d over the poses outside)``: a solid that leaves poses centimetres
-outside pays for the wider shell it needs instead of ``d²/2σ_p²`` per pose.
+integral of the fall-off), so ``ln L = −N ln Z − Σ d²/2σ_v²``, with
+``σ_v = max(σ_p, RMS of d over the poses outside)`` and σ_p the jitter: a solid that leaves
+poses centimetres outside pays for the wider shell it needs instead of ``d²/2σ_p²`` per pose.
+(Volumes describe the region the poses fill, not a path, so the path term does not apply.)
 
 **Nested models.** A ``CurvedFunnel`` with exponent 1 and neck 0 *is* a ``Cone``, and with
 neck = mouth a ``Cylinder``. Between such nested fits the likelihood above is not a usable
@@ -63,8 +78,10 @@ __all__ = [
     "suggest",
     "sort_rows",
     "nested_deviation",
+    "selection_noise",
     "LIKELIHOOD_DOFS",
     "NESTED_SIGMAS",
+    "PATH_NOISE_FRACTION",
 ]
 
 #: (translational, rotational) free dimensions of each surface model as the likelihood sees
@@ -78,7 +95,9 @@ LIKELIHOOD_DOFS: dict[str, tuple[int, int]] = {
     "AxialRotation": (1, 0),
 }
 _GAUSS_WIDTH = float(np.sqrt(2 * np.pi * np.e))
-MODEL_SIGMA = True
+#: κ: the surface likelihood's noise is at least this fraction of the segment's extent
+#: (module docstring, "The noise scale")
+PATH_NOISE_FRACTION = 0.02
 #: a funnel whose profile departs from a nested model's by less than this many position-noise
 #: σ over the data's heights is suggested as that nested model (module docstring)
 NESTED_SIGMAS = 2.0
@@ -99,15 +118,58 @@ def _ranges(X: npt.NDArray[np.float64], k: int, floor: float) -> npt.NDArray[np.
     return np.maximum(np.ptp(t, axis=0), floor)
 
 
-def _gauss(r2: npt.NDArray[np.float64], dims: int, sigma_data: float) -> float:
-    """Log-likelihood of squared residuals ``r2`` ``(N,)`` of ``dims`` Gaussian axes."""
+def _gauss(r2: npt.NDArray[np.float64], dims: int, sigma: float) -> float:
+    """Log-likelihood of squared residuals ``r2`` ``(N,)`` of ``dims`` Gaussian axes of scale
+    ``sigma``."""
     if dims == 0:
         return 0.0
     n = len(r2)
-    sigma = sigma_data
-    if MODEL_SIGMA:
-        sigma = max(sigma, float(np.sqrt(np.sum(r2) / (n * dims))))
     return float(-np.sum(r2) / (2 * sigma**2) - n * dims * np.log(np.sqrt(2 * np.pi) * sigma))
+
+
+def _extent(X: npt.NDArray[np.float64]) -> float:
+    """Range of points ``(N, d)`` along their first principal axis."""
+    return float(_ranges(X, 1, 0.0)[0]) if len(X) > 1 else 0.0
+
+
+def _mean_frame_log(R: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Rotation vectors ``(N, 3)`` of rotations ``(N, 3, 3)`` about their chordal mean."""
+    return se3.so3_log(R @ np.swapaxes(se3.orthonormalize(R.sum(axis=0)), -1, -2))
+
+
+def selection_noise(
+    poses: npt.ArrayLike,
+    sigma_pos: float,
+    sigma_rot: float,
+    has_orientation: bool = True,
+    fraction: float = PATH_NOISE_FRACTION,
+) -> tuple[float, float]:
+    """The noise scale every surface model of a segment is scored with (module docstring).
+
+    Parameters
+    ----------
+    poses : (N, 4, 4)
+        The segment's poses.
+    sigma_pos, sigma_rot : float
+        Jitter estimates (m, rad per axis), :func:`sctlearn.fit.specs.noise_estimate`.
+    has_orientation : bool
+        False: the rotation scale is ``sigma_rot`` unchanged.
+    fraction : float
+        κ (0: the jitter alone).
+
+    Returns
+    -------
+    sigma_p, sigma_r : float
+        ``max(sigma_pos, κ·D_p)`` and ``max(sigma_rot, κ·D_r)``, D the range along the first
+        principal axis of the positions (m) and of the rotation vectors about their mean
+        (rad).
+    """
+    H = se3.check_poses(poses, "poses", batch=True)
+    sp = max(float(sigma_pos), fraction * _extent(H[:, :3, 3]))
+    sr = float(sigma_rot)
+    if has_orientation:
+        sr = max(sr, fraction * _extent(_mean_frame_log(H[:, :3, :3])))
+    return sp, sr
 
 
 def surface_area(model: ConstraintModel) -> float:
@@ -136,6 +198,7 @@ def information(
     sigma_pos: float,
     sigma_rot: float,
     has_orientation: bool = True,
+    path_noise_fraction: float = PATH_NOISE_FRACTION,
 ) -> dict[str, float]:
     """Log-likelihood and BIC of a fitted model on poses ``(N, 4, 4)`` (module docstring).
 
@@ -145,9 +208,12 @@ def information(
         A fitted surface or volume model.
     poses : (N, 4, 4)
     sigma_pos, sigma_rot : float
-        Noise estimates, m and rad per axis.
+        Jitter estimates, m and rad per axis (surfaces are scored with
+        :func:`selection_noise` of them, volumes with ``sigma_pos``).
     has_orientation : bool
         False: orientation terms are left out (position-only recordings).
+    path_noise_fraction : float
+        κ of :func:`selection_noise` (surfaces only).
 
     Returns
     -------
@@ -171,6 +237,9 @@ def information(
         z = model.volume() + surface_area(model) * sig_v * np.sqrt(np.pi / 2)
         ll += -n * np.log(max(z, 1e-12)) - float(np.sum(rp2)) / (2 * sig_v**2)
     else:
+        sigma_pos, sigma_rot = selection_noise(
+            H, sigma_pos, sigma_rot, has_orientation, path_noise_fraction
+        )
         t, r = LIKELIHOOD_DOFS.get(model.name, model.dofs)
         floor_p = _GAUSS_WIDTH * sigma_pos
         if model.name in ("ArcCircle", "AxialRotation") and t == 1:
@@ -186,7 +255,7 @@ def information(
             widths = _ranges(p2, t, floor_p)
         ll += -n * float(np.sum(np.log(np.maximum(widths, 1e-12)))) + _gauss(rp2, 3 - t, sigma_pos)
         if has_orientation:
-            w = se3.so3_log(R2 @ np.swapaxes(se3.orthonormalize(R2.sum(axis=0)), -1, -2))
+            w = _mean_frame_log(R2)
             widths_r = _ranges(w, r, _GAUSS_WIDTH * sigma_rot)
             ll += -n * float(np.sum(np.log(np.maximum(widths_r, 1e-12)))) + _gauss(
                 rr2, 3 - r, sigma_rot

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.signal import lfilter
 
 from sctlearn import se3
 from sctlearn.constraints import (
@@ -41,6 +42,7 @@ __all__ = [
     "SyntheticSegment",
     "make_segment",
     "make_approach",
+    "with_wobble",
     "make_case",
     "parameter_errors",
     "out_of_limits",
@@ -216,6 +218,56 @@ def make_segment(
         clean.append(cl)
         demos.append(no)
     return SyntheticSegment(truth=truth, demos=demos, clean=clean)
+
+
+def with_wobble(
+    segment: SyntheticSegment,
+    wobble: float = 0.0015,
+    correlation: float = 0.9,
+    jitter: float = 0.0005,
+    random_state: int | np.random.Generator | None = None,
+) -> SyntheticSegment:
+    """The segment's clean positions with *correlated* noise instead of white noise.
+
+    Real tracks stray from the mechanism's path smoothly (a compliant arm, a hand, a marker
+    tracker): each demonstration gets, per axis, a stationary AR(1) process of scale
+    ``wobble`` and lag-1 correlation ``correlation`` plus white ``jitter``. Orientations
+    keep the segment's noisy ones.
+
+    Parameters
+    ----------
+    segment : SyntheticSegment
+        From :func:`make_segment` or :func:`make_approach`.
+    wobble : float
+        Stationary standard deviation of the AR(1) part, m per axis.
+    correlation : float
+        Lag-1 correlation, in [0, 1).
+    jitter : float
+        White noise, m per axis.
+    random_state : int or Generator
+
+    Returns
+    -------
+    SyntheticSegment
+        Same truth and clean poses.
+    """
+    if not 0.0 <= correlation < 1.0:
+        raise ValueError(f"correlation must be in [0, 1), got {correlation}")
+    rng = (
+        random_state
+        if isinstance(random_state, np.random.Generator)
+        else np.random.default_rng(random_state)
+    )
+    demos = []
+    for clean, noisy in zip(segment.clean, segment.demos, strict=True):
+        n = len(clean)
+        step = rng.standard_normal((n, 3)) * wobble * np.sqrt(1.0 - correlation**2)
+        step[0] = rng.standard_normal(3) * wobble  # the stationary start
+        e = lfilter([1.0], [1.0, -correlation], step, axis=0)  # e[i] = ρ e[i−1] + step[i]
+        H = noisy.copy()
+        H[:, :3, 3] = clean[:, :3, 3] + e + rng.standard_normal((n, 3)) * jitter
+        demos.append(H)
+    return SyntheticSegment(truth=segment.truth, demos=demos, clean=segment.clean)
 
 
 def make_approach(

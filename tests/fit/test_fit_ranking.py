@@ -5,14 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sctlearn import se3
 from sctlearn.constraints import Cone, CurvedFunnel, Cylinder, Line
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
 from sctlearn.fit.ranking import (
     NESTED_SIGMAS,
+    PATH_NOISE_FRACTION,
     information,
     nested_deviation,
+    selection_noise,
     suggest,
     surface_area,
 )
@@ -101,3 +105,60 @@ def test_volume_likelihood_is_normalised_with_the_outside_scale():
     z = V + A * 0.02 * np.sqrt(np.pi / 2)
     assert info["loglik"] == pytest.approx(-(n + 1) * np.log(z) - 0.5)
     assert info["bic"] == pytest.approx(-2 * info["loglik"] + 7 * np.log(n + 1))
+
+
+# ------------------------------------------------------------------ the surfaces' noise scale
+def test_selection_noise_is_the_jitter_or_the_path_term():
+    rng = np.random.default_rng(0)
+    p = np.zeros((400, 3))
+    p[:, 0] = np.linspace(0.0, 0.45, 400)
+    R = se3.so3_exp(np.outer(np.linspace(0.0, 0.5, 400), [0.0, 0.0, 1.0]))
+    H = se3.make_pose(R, p + rng.normal(0.0, 1e-3, p.shape))
+    sp, sr = selection_noise(H, 0.0005, 0.001)
+    assert sp == pytest.approx(PATH_NOISE_FRACTION * 0.45, rel=0.02)  # 45 cm → 9 mm
+    assert sr == pytest.approx(PATH_NOISE_FRACTION * 0.5, rel=0.02)  # 0.5 rad → 10 mrad
+    assert selection_noise(H, 0.02, 0.3) == (0.02, 0.3)  # a jitter above the path term
+    assert selection_noise(H, 0.0005, 0.001, has_orientation=False)[1] == 0.001
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), scale=st.floats(0.2, 5.0))
+def test_selection_noise_is_invariant_to_the_frame_and_scales_with_the_motion(seed, scale):
+    rng = np.random.default_rng(seed)
+    p = rng.normal(0.0, 0.1, (60, 3)) * [3.0, 1.0, 0.3]
+    H = se3.make_pose(se3.so3_exp(rng.normal(0.0, 0.3, (60, 3))), p)
+    sp, sr = selection_noise(H, 1e-6, 1e-6)
+    G = se3.make_pose(se3.so3_exp(rng.normal(0.0, 2.0, 3)), rng.normal(0.0, 1.0, 3))
+    moved = G @ H  # the same motion seen from another world frame (rotation vectors about
+    sp2, sr2 = selection_noise(moved, 1e-6, 1e-6)  # the mean turn with the frame)
+    assert sp2 == pytest.approx(sp, rel=1e-9)
+    assert sr2 == pytest.approx(sr, rel=1e-6)
+    Hs = H.copy()
+    Hs[:, :3, 3] *= scale
+    assert selection_noise(Hs, 1e-6, 1e-6)[0] == pytest.approx(scale * sp, rel=1e-9)
+
+
+def _wobbly_line(seed: int, n: int = 300, rho: float = 0.9, wobble: float = 0.003):
+    """A 45 cm straight pull whose positions stray from the line with AR(1) noise of
+    ``wobble`` m stationary scale (lag-1 correlation ``rho``) plus 0.5 mm jitter."""
+    rng = np.random.default_rng(seed)
+    e = np.zeros((n, 3))
+    e[0] = rng.normal(0.0, wobble, 3)
+    step = rng.normal(0.0, wobble * np.sqrt(1 - rho**2), (n, 3))
+    for i in range(1, n):
+        e[i] = rho * e[i - 1] + step[i]
+    d = np.array([0.6, 0.8, 0.0])
+    p = np.outer(np.linspace(0.0, 0.45, n), d) + e + rng.normal(0.0, 5e-4, (n, 3))
+    return se3.make_pose(np.eye(3), p)
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13])
+def test_a_line_with_correlated_wobble_is_a_line(seed):
+    """The correlated wobble of real tracks (3 mm, lag-1 0.9): scored with the 0.5 mm jitter
+    alone, Plane or a large ArcCircle explains it; with the path term the Line is suggested.
+    (Seeds and wobble settings not used to choose κ.)"""
+    seg = SegmentInput(0, _wobbly_line(seed), has_orientation=False)
+    rep = fit_segments([seg], models="Plane,Line,ArcCircle", restarts=2, seed=0)
+    s = rep.segments[0]
+    assert s["noise"]["position_m"] < 0.0012
+    assert s["suggested"]["surface"] == "Line", s["surfaces"]

@@ -59,13 +59,6 @@ def _sturm(datasets_dir, kind):
     return files, _load(files)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the tracks deviate from a line by 1.3-3.5 mm RMS across it with lag-1 "
-    "autocorrelation 0.82-0.92 (tracking wobble, 3-7x the 0.5 mm white-noise estimate); the "
-    "BIC treats residuals as independent, and for 4 of the 8 tracks a Plane or a large "
-    "ArcCircle (sagitta 4-7 mm) explains that wobble better than Line (goal not met)",
-)
 def test_real_drawers_suggest_prismatic_or_line(datasets_dir):
     files, demos = _sturm(datasets_dir, "drawer")
     assert all(not d.has_orientation for d in demos)
@@ -74,6 +67,10 @@ def test_real_drawers_suggest_prismatic_or_line(datasets_dir):
         assert seg["position_only"]
         assert {s["model"] for s in seg["skipped"]} == {"Prismatic", "AxialRotation"}
         assert seg["suggested"]["surface"] in ("Prismatic", "Line"), (f.name, seg["surfaces"])
+        # the tracks wobble 1.3-3.5 mm RMS across the line (lag-1 autocorrelation 0.82-0.92)
+        # over 45 cm: the selection noise is the 2 % path term (9 mm), not the 0.5 mm jitter
+        assert seg["noise"]["position_m"] < 0.001
+        assert 0.008 < seg["noise"]["selection_position_m"] < 0.0095
 
 
 @pytest.mark.parametrize("kind", ["left_door", "right_door"])
