@@ -4,11 +4,15 @@
     python benchmarks/bench_fit.py vector             # vectorised cost vs per-pose loop
     python benchmarks/bench_fit.py study [K] [M]      # 9K + 3(K+2) cases (K=8: 102), M=20
     python benchmarks/bench_fit.py ransac             # Plane / Line / Cylinder vs pyransac3d
+    python benchmarks/bench_fit.py same BASELINE [K]  # the study: BASELINE's fits, today's rule
 
 ``speed BASELINE`` also runs the same fit with an older sctlearn (a folder holding its
 ``sctlearn/`` package, e.g. ``git archive fbcb714 sctlearn | tar -x -C /tmp/base``) in a
-subprocess, and compares suggestions and costs side by side. Results go into
-docs/benchmarks.md by hand.
+subprocess, and compares suggestions and costs side by side. ``same BASELINE`` fits the
+accuracy study's segments (K per class, default 8) with BASELINE's defaults in a subprocess,
+scores BASELINE's fitted models with today's suggestion rule and compares them with today's
+fits: whether the faster fitting changed any suggestion, and by how much the costs differ.
+Results go into docs/benchmarks.md by hand.
 """
 
 from __future__ import annotations
@@ -265,6 +269,116 @@ def study(per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
     return out
 
 
+_SAME_CODE = """
+import json, sys
+import numpy as np
+from sctlearn.fit.pipeline import SegmentInput, fit_segments
+z = np.load(sys.argv[1])
+segs = [SegmentInput(i, z[f"p{i}"]) for i in range(int(z["n"]))]
+rep = fit_segments(segs, restarts=int(z["restarts"]), seed=7, jobs=int(z["jobs"]))
+out = [{r["model"]: [r["cost"], r["params"]] for r in s["surfaces"] + s["volumes"]}
+       for s in rep.segments]
+print(json.dumps(out))
+"""
+
+
+def same_results(baseline: str, per_class: int = 8, restarts: int = 20, jobs: int = 2) -> dict:
+    """The accuracy study's segments fitted by ``baseline`` (its defaults, in a subprocess) and
+    by this checkout; both sets of fitted models are scored with *this* checkout's
+    suggestion rule, so the comparison isolates what the fitting (search, subsample,
+    polish) changed: the suggestions per class, and the relative cost differences."""
+    import os
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from sctlearn.constraints import FIT_VOLUMES, get_model_class
+    from sctlearn.fit.ranking import information, nested_deviation, suggest
+    from sctlearn.fit.specs import noise_estimate
+    from sctlearn.fit.synthetic import make_case
+
+    plan = [(m, "segment", 1000 + i) for m in GENERATED for i in range(per_class)]
+    plan += [(m, "approach", 2000 + i) for m in FIT_VOLUMES for i in range(per_class + 2)]
+    poses = [make_case(m, g, sd).poses for m, g, sd in plan]
+    with tempfile.TemporaryDirectory() as tmp:
+        npz = Path(tmp) / "segs.npz"
+        np.savez(
+            npz,
+            n=len(poses),
+            restarts=restarts,
+            jobs=jobs,
+            **{f"p{i}": p for i, p in enumerate(poses)},
+        )
+        t0 = time.perf_counter()
+        res = subprocess.run(
+            [sys.executable, "-c", _SAME_CODE, str(npz)],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**os.environ, "PYTHONPATH": baseline},
+            cwd=baseline,
+        )
+        base_wall = time.perf_counter() - t0
+    base = json.loads(res.stdout.strip().splitlines()[-1])
+    t0 = time.perf_counter()
+    rep = fit_segments(
+        [SegmentInput(i, p) for i, p in enumerate(poses)], restarts=restarts, seed=7, jobs=jobs
+    )
+    new_wall = time.perf_counter() - t0
+    differ, rel, true_rel = [], {}, {}
+    for (m, _g, sd), H, seg, b in zip(plan, poses, rep.segments, base, strict=True):
+        sp, sr = noise_estimate(H[:, :3, 3], H[:, :3, :3])
+        for kind in ("surface", "volume"):
+            rows = []
+            for r in seg[f"{kind}s"]:
+                cls = get_model_class(r["model"])
+                model = cls(**b[r["model"]][1])
+                row = {
+                    "model": r["model"],
+                    "cost": b[r["model"]][0],
+                    "bic": information(model, H, sp, sr)["bic"],
+                }
+                if kind == "volume":
+                    row["nested"] = nested_deviation(model, H)
+                rows.append(row)
+                d = (r["cost"] - b[r["model"]][0]) / max(abs(b[r["model"]][0]), 1e-12)
+                rel.setdefault(r["model"], []).append(d)
+                if r["model"] == m:
+                    true_rel.setdefault(m, []).append(d)
+            if kind != get_model_class(m).kind:
+                continue  # the study judges the class of the truth only
+            theirs = suggest(rows, sp if kind == "volume" else None)
+            if theirs != seg["suggested"][kind]:
+                differ.append(
+                    {
+                        "case": f"{m} {sd}",
+                        "class": kind,
+                        "baseline_fit": theirs,
+                        "today": seg["suggested"][kind],
+                    }
+                )
+    out = {
+        "cases": len(plan),
+        "baseline_wall_s": round(base_wall, 1),
+        "new_wall_s": round(new_wall, 1),
+        "suggestions_differ": differ,
+        "true_model_cost_rel_diff": {
+            m: {
+                "median": round(float(np.median(v)), 5),
+                "max_abs": round(float(np.max(np.abs(v))), 4),
+                "within_1_percent": f"{int(np.sum(np.abs(v) <= 0.01))}/{len(v)}",
+            }
+            for m, v in true_rel.items()
+        },
+        "all_rows_cost_rel_diff_median": {m: round(float(np.median(v)), 5) for m, v in rel.items()},
+        "all_rows_within_1_percent": {
+            m: f"{int(np.sum(np.abs(v) <= 0.01))}/{len(v)}" for m, v in rel.items()
+        },
+    }
+    print(json.dumps(out, indent=1))
+    return out
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "speed"
     if what == "speed":
@@ -276,6 +390,8 @@ if __name__ == "__main__":
             speed()
     elif what == "ransac":
         ransac()
+    elif what == "same":
+        same_results(sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 8)
     elif what == "vector":
         vector()
     elif what == "study":
@@ -284,4 +400,4 @@ if __name__ == "__main__":
             int(sys.argv[3]) if len(sys.argv) > 3 else 20,
         )
     else:
-        raise SystemExit(f"unknown benchmark {what!r} (speed, vector, study, ransac)")
+        raise SystemExit(f"unknown benchmark {what!r} (speed, vector, study, ransac, same)")

@@ -1,10 +1,13 @@
 """The surface suggestion on real tracks and on correlated-noise data, per path-noise fraction.
 
-    python benchmarks/bench_selection.py [--out results.json]
+    python benchmarks/bench_selection.py [--baseline DIR] [--out results.json]
 
 Every set is fitted once (surface models only); the fitted models are then re-scored with the
-BIC of :mod:`sctlearn.fit.ranking` at κ = 0 (the jitter alone, the rule before), 1, 2 (the
-default), 3 and 4 % of the segment's extent, so the columns differ only in κ. A case counts
+BIC of :mod:`sctlearn.fit.ranking` at κ = 0 (one fixed σ: the jitter alone), 1, 2 (the
+default), 3 and 4 % of the segment's extent, so these columns differ only in κ.
+``--baseline DIR`` (a folder holding an older ``sctlearn/``, e.g.
+``git archive b864cbd sctlearn | tar -x -C /tmp/base``) adds its suggestions on the same
+segments (fitted by it, in a subprocess) as the column ``baseline``. A case counts
 as right when the suggestion is the mechanism's class (prismatic: Line or Prismatic;
 revolute: ArcCircle or AxialRotation; the synthetic sets: the generating model). Sets without
 a documented truth (Sturm's ``cabinet_two`` and ``kitchen``) are listed with the suggestions
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -124,7 +128,39 @@ def _rescore(rep, segs: list[SegmentInput]) -> list[dict[float, str]]:
     return out
 
 
-def run() -> dict:
+_BASELINE_CODE = """
+import json, sys
+import numpy as np
+from sctlearn.fit.pipeline import SegmentInput, fit_segments
+z = np.load(sys.argv[1])
+segs = [SegmentInput(i, z[f"p{i}"], bool(z[f"q{i}"])) for i in range(int(z["n"]))]
+rep = fit_segments(segs, models=str(z["models"]), restarts=int(z["restarts"]), seed=0, jobs=2)
+print(json.dumps([s["suggested"]["surface"] for s in rep.segments]))
+"""
+
+
+def _baseline(baseline: Path, segs: list[SegmentInput], models: str, restarts: int) -> list[str]:
+    """The suggested surfaces of an older sctlearn (``baseline/sctlearn``) on ``segs``."""
+    import os
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        arrays = {f"p{i}": s.poses for i, s in enumerate(segs)}
+        arrays |= {f"q{i}": np.array(s.has_orientation) for i, s in enumerate(segs)}
+        np.savez(Path(tmp) / "segs.npz", n=len(segs), models=models, restarts=restarts, **arrays)
+        res = subprocess.run(
+            [sys.executable, "-c", _BASELINE_CODE, str(Path(tmp) / "segs.npz")],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**os.environ, "PYTHONPATH": str(baseline)},
+            cwd=baseline,
+        )
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def run(baseline: Path | None = None) -> dict:
     t0 = time.perf_counter()
     plans = []  # (name, segments, truth per segment or None, models, restarts)
     for name, segs, truth in _sturm_sets():
@@ -170,12 +206,14 @@ def run() -> dict:
         rep = fit_segments(segs, models=models, restarts=restarts, seed=0, jobs=2)
         got = _rescore(rep, segs)
         row: dict = {"set": name, "n": len(segs)}
-        for k in FRACTIONS:
-            picks = [g[k] for g in got]
+        columns = {f"{100 * k:g}%": [g[k] for g in got] for k in FRACTIONS}
+        if baseline is not None:
+            columns = {"baseline": _baseline(baseline, segs, models, restarts)} | columns
+        for col, picks in columns.items():
             if truths is None:
-                row[f"{100 * k:g}%"] = dict(Counter(picks))
+                row[col] = dict(Counter(picks))
             else:
-                row[f"{100 * k:g}%"] = sum(p in t for p, t in zip(picks, truths, strict=True))
+                row[col] = sum(p in t for p, t in zip(picks, truths, strict=True))
         rows.append(row)
         print(json.dumps(row), flush=True)
     return {"rows": rows, "wall_s": round(time.perf_counter() - t0, 1)}
@@ -183,8 +221,9 @@ def run() -> dict:
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", type=Path, help="folder holding an older sctlearn/")
     ap.add_argument("--out", type=Path, help="write the results as JSON")
     args = ap.parse_args()
-    res = run()
+    res = run(args.baseline)
     if args.out:
         args.out.write_text(json.dumps(res, indent=1), encoding="utf-8")

@@ -32,9 +32,11 @@ pulling a handle, strays from the mechanism's path by an amount that grows with 
 al. the residual across a straight line is 1.3–3.5 mm RMS with lag-1 autocorrelation
 0.82–0.92 while the jitter is 0.5 mm. Scored with the jitter alone, such wobble is "structure"
 that a Plane or a 4 m ArcCircle explains; below κ·D it is not evidence for extra freedom.
-At the scale of those mechanisms (45 cm) κ·D is 9 mm, about the articulation stack's 1 cm.
-For the study's synthetic segments (2 mm white noise, 20–45 cm) it is 4–9 mm; every
-surface suggestion there is the same for κ between 2 % and 4 % (docs/fit.md).
+At the scale of those mechanisms (45 cm) κ·D is 9 mm, about the articulation stack's 1 cm;
+on the study's synthetic surface segments (2 mm white noise) 4–17 mm. Every surface
+suggestion of the study, of the Sturm drawers and doors and of the correlated synthetic
+sets is the same for κ between 2 % and 4 % (``benchmarks/bench_selection.py``,
+docs/fit.md).
 
 Volumes (all (3, 3)
 DoFs) have a normalised density of positions: uniform inside the solid and a Gaussian
