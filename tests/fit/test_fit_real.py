@@ -131,3 +131,29 @@ def test_real_circular_wiping_suggests_plane(datasets_dir):
     assert got.count("Plane") >= len(got) - 1, [
         (s["suggested"], s["surfaces"]) for s in rep.segments
     ]
+
+
+#: other folders of the Sturm set (their mechanism, at least this many of the tracks suggested
+#: as its class; regression values of docs/fit.md's per-set table). The sliding cabinet (3/8:
+#: regrasps jump the path 1-2 cm sideways) and the folders without a documented mechanism
+#: are not asserted.
+OTHER_STURM = {
+    "drawer_one": (("Line", "Prismatic"), 9),
+    "cabinet_one": (("ArcCircle", "AxialRotation"), 10),
+    "microwave": (("ArcCircle", "AxialRotation"), 2),
+    "second_set/dishwasher": (("ArcCircle", "AxialRotation"), 7),
+    "mechanisms_iros_2010/dishwasher": (("ArcCircle", "AxialRotation"), 8),
+}
+
+
+@pytest.mark.parametrize("folder", list(OTHER_STURM))
+def test_real_other_mechanisms(datasets_dir, folder):
+    d = datasets_dir / "sturm_articulation" / folder
+    if not d.is_dir():
+        pytest.skip(f"{d} is not present")
+    files = sorted(d.glob("*.log"))
+    demos = _load(files)
+    rep = fit_segments(segments_from_demos(demos), models=MODELS, restarts=1, seed=0, jobs=2)
+    allowed, least = OTHER_STURM[folder]
+    got = [s["suggested"]["surface"] for s in rep.segments]
+    assert sum(g in allowed for g in got) >= least, got
