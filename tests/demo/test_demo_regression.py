@@ -126,18 +126,20 @@ def test_full_segment_counts_are_the_true_phases(full_report, task):
 
 #: Suggested surface, cost, volume, cost per segment of the full run at the defaults
 #: (recorded 2026-12-16 on the demos regenerated with spread start poses, with the nested
-#: volume step of sctlearn.fit.ranking; costs in eq. 6.3 units, m + 0.2 m/rad). Regression
+#: volume step and the surfaces' one noise scale per segment of sctlearn.fit.ranking — the
+#: latter turned open-drawer 0 Line → Plane, open-cabinet 1 Prismatic → Planar and pour 1-3
+#: Planar → Plane; costs in eq. 6.3 units, m + 0.2 m/rad). Regression
 #: values: the models must stay, the costs within :data:`COST_RTOL` (or :data:`COST_ATOL`).
 SUGGESTED_TABLE = """
-open-drawer  Line 0.05656 Cone 0.00325 | Prismatic 0.00419 Cone 0.00025
+open-drawer  Plane 0.02447 Cone 0.00325 | Prismatic 0.00419 Cone 0.00025
              Prismatic 0.00291 Cylinder 0.00017 | Prismatic 0.00287 Cylinder 0.00022
              Planar 0.00210 Cylinder 0.00011
-open-cabinet Plane 0.01928 Cone 0.00377 | Prismatic 0.00514 Cone 0.00031
+open-cabinet Plane 0.01928 Cone 0.00377 | Planar 0.00274 Cone 0.00031
              AxialRotation 0.00294 CurvedFunnel 0.00118 | Planar 0.00204 Cylinder 0.00006
 pick-cup     Plane 0.00582 Cone 0.00048 | Prismatic 0.00521 Cone 0.00044
              Prismatic 0.00286 Cone 0.00034 | Prismatic 0.00285 Cone 0.00039
-pour         Prismatic 0.00366 Cone 0.00046 | Planar 0.00431 Cylinder 0.00012
-             Planar 0.00405 Cone 0.00026 | Planar 0.00432 Cylinder 0.00013
+pour         Prismatic 0.00366 Cone 0.00046 | Plane 0.00223 Cylinder 0.00012
+             Plane 0.00080 Cone 0.00026 | Plane 0.00226 Cylinder 0.00013
 """
 
 
