@@ -594,7 +594,9 @@ LIBRARY_STATES = [
     ("open_drawer", "push_forward", {"target": "drawer_handle$0"}, 1e-9),
     ("open_drawer", "pull_open", {"target": "drawer_handle$0"}, 1e-9),
     ("open_cabinet", "reach.go_closer", {"target": "cabinet$0"}, 1e-9),
-    ("open_cabinet", "pull_open", {"target": "cabinet$0"}, 1e-9),
+    # the velocity limit after the door's projection shortens a step along its chord, which
+    # leaves the arc by up to step²/8R (micrometres; 9.9e-9 m found by hypothesis)
+    ("open_cabinet", "pull_open", {"target": "cabinet$0"}, 1e-5),
     ("pour", "translational", {"grasped": "thermos$0", "target": "red_mug$0"}, 1e-9),
     ("pour", "pour", {"grasped": "thermos$0", "target": "red_mug$0"}, 1e-9),
     # the tilt depends on the position, so its target moves: only approximately monotone
