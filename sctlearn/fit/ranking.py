@@ -33,10 +33,10 @@ al. the residual across a straight line is 1.3–3.5 mm RMS with lag-1 autocorre
 0.82–0.92 while the jitter is 0.5 mm. Scored with the jitter alone, such wobble is "structure"
 that a Plane or a 4 m ArcCircle explains; below κ·D it is not evidence for extra freedom.
 At the scale of those mechanisms (45 cm) κ·D is 9 mm, about the articulation stack's 1 cm;
-on the study's synthetic surface segments (2 mm white noise) 4–17 mm. Every surface
-suggestion of the study, of the Sturm drawers and doors and of the correlated synthetic
-sets is the same for κ between 2 % and 4 % (``benchmarks/bench_selection.py``,
-docs/fit.md).
+on the study's synthetic surface segments (2 mm white noise) 4–17 mm. For κ between 2 %
+and 4 %, every set of ``benchmarks/bench_selection.py`` with a documented truth — the Sturm
+drawers and doors, 192 synthetic surface segments, two correlated synthetic sets — gets the
+same number right, except the sliding cabinet (docs/fit.md).
 
 Volumes (all (3, 3)
 DoFs) have a normalised density of positions: uniform inside the solid and a Gaussian
@@ -73,6 +73,7 @@ import numpy.typing as npt
 from sctlearn import se3
 from sctlearn.constraints import ConstraintModel
 from sctlearn.constraints._kernels import perp_basis
+from sctlearn.errors import ArgumentError
 
 __all__ = [
     "surface_area",
@@ -166,6 +167,8 @@ def selection_noise(
         principal axis of the positions (m) and of the rotation vectors about their mean
         (rad).
     """
+    if not fraction >= 0.0:
+        raise ArgumentError(f"the path-noise fraction must be >= 0, got {fraction}")
     H = se3.check_poses(poses, "poses", batch=True)
     sp = max(float(sigma_pos), fraction * _extent(H[:, :3, 3]))
     sr = float(sigma_rot)

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.signal import lfilter
 
 from sctlearn import se3
 from sctlearn.constraints import Cone, CurvedFunnel, Cylinder, Line
+from sctlearn.errors import ArgumentError
 from sctlearn.fit.pipeline import SegmentInput, fit_segments
 from sctlearn.fit.ranking import (
     NESTED_SIGMAS,
@@ -119,6 +121,9 @@ def test_selection_noise_is_the_jitter_or_the_path_term():
     assert sr == pytest.approx(PATH_NOISE_FRACTION * 0.5, rel=0.02)  # 0.5 rad → 10 mrad
     assert selection_noise(H, 0.02, 0.3) == (0.02, 0.3)  # a jitter above the path term
     assert selection_noise(H, 0.0005, 0.001, has_orientation=False)[1] == 0.001
+    assert selection_noise(H, 0.0005, 0.001, fraction=0.0) == (0.0005, 0.001)
+    with pytest.raises(ArgumentError, match="path-noise fraction must be >= 0"):
+        selection_noise(H, 0.0005, 0.001, fraction=-0.01)
 
 
 @settings(max_examples=25, deadline=None)
@@ -138,27 +143,27 @@ def test_selection_noise_is_invariant_to_the_frame_and_scales_with_the_motion(se
     assert selection_noise(Hs, 1e-6, 1e-6)[0] == pytest.approx(scale * sp, rel=1e-9)
 
 
-def _wobbly_line(seed: int, n: int = 300, rho: float = 0.9, wobble: float = 0.003):
-    """A 45 cm straight pull whose positions stray from the line with AR(1) noise of
-    ``wobble`` m stationary scale (lag-1 correlation ``rho``) plus 0.5 mm jitter."""
+def _wobbly_line(seed: int, n: int = 300, rho: float = 0.9) -> np.ndarray:
+    """A 45 cm straight pull whose positions stray from the line with AR(1) noise (lag-1
+    correlation ``rho``), 3 mm sideways and 1.2 mm vertically (stationary scales, as on the
+    Sturm drawer tracks), plus 0.5 mm jitter."""
     rng = np.random.default_rng(seed)
-    e = np.zeros((n, 3))
-    e[0] = rng.normal(0.0, wobble, 3)
-    step = rng.normal(0.0, wobble * np.sqrt(1 - rho**2), (n, 3))
-    for i in range(1, n):
-        e[i] = rho * e[i - 1] + step[i]
-    d = np.array([0.6, 0.8, 0.0])
-    p = np.outer(np.linspace(0.0, 0.45, n), d) + e + rng.normal(0.0, 5e-4, (n, 3))
-    return se3.make_pose(np.eye(3), p)
+    d, side, up = np.array([0.6, 0.8, 0.0]), np.array([-0.8, 0.6, 0.0]), np.array([0.0, 0.0, 1.0])
+    step = rng.standard_normal((n, 2)) * np.sqrt(1 - rho**2)
+    step[0] = rng.standard_normal(2)
+    e = lfilter([1.0], [1.0, -rho], step, axis=0) * [0.003, 0.0012]
+    p = np.outer(np.linspace(0.0, 0.45, n), d) + np.outer(e[:, 0], side) + np.outer(e[:, 1], up)
+    return se3.make_pose(np.eye(3), p + rng.normal(0.0, 5e-4, (n, 3)))
 
 
-@pytest.mark.parametrize("seed", [11, 12, 13])
+@pytest.mark.parametrize("seed", [21, 22, 23])
 def test_a_line_with_correlated_wobble_is_a_line(seed):
-    """The correlated wobble of real tracks (3 mm, lag-1 0.9): scored with the 0.5 mm jitter
-    alone, Plane or a large ArcCircle explains it; with the path term the Line is suggested.
-    (Seeds and wobble settings not used to choose κ.)"""
+    """The correlated, mostly sideways wobble of real tracks: scored with the ~0.7 mm jitter
+    — one σ for all models, or σ widened per model as before 2026-12-16 (measured: Plane on
+    these three seeds) — a Plane explains it; with the path term the Line is suggested."""
     seg = SegmentInput(0, _wobbly_line(seed), has_orientation=False)
     rep = fit_segments([seg], models="Plane,Line,ArcCircle", restarts=2, seed=0)
     s = rep.segments[0]
-    assert s["noise"]["position_m"] < 0.0012
+    assert s["noise"]["position_m"] < 0.001
+    assert s["noise"]["selection_position_m"] == pytest.approx(0.02 * 0.45, rel=0.05)
     assert s["suggested"]["surface"] == "Line", s["surfaces"]
