@@ -294,7 +294,6 @@ def same_results(baseline: str, per_class: int = 8, restarts: int = 20, jobs: in
 
     from sctlearn.constraints import FIT_VOLUMES, get_model_class
     from sctlearn.fit.ranking import information, nested_deviation, suggest
-    from sctlearn.fit.specs import noise_estimate
     from sctlearn.fit.synthetic import make_case
 
     plan = [(m, "segment", 1000 + i) for m in GENERATED for i in range(per_class)]
@@ -327,7 +326,8 @@ def same_results(baseline: str, per_class: int = 8, restarts: int = 20, jobs: in
     new_wall = time.perf_counter() - t0
     differ, rel, true_rel = [], {}, {}
     for (m, _g, sd), H, seg, b in zip(plan, poses, rep.segments, base, strict=True):
-        sp, sr = noise_estimate(H[:, :3, 3], H[:, :3, :3])
+        sp, sr = seg["noise"]["position_m"], seg["noise"]["rotation_rad"]
+        scale = (seg["noise"]["selection_position_m"], seg["noise"]["selection_rotation_rad"])
         for kind in ("surface", "volume"):
             rows = []
             for r in seg[f"{kind}s"]:
@@ -336,7 +336,7 @@ def same_results(baseline: str, per_class: int = 8, restarts: int = 20, jobs: in
                 row = {
                     "model": r["model"],
                     "cost": b[r["model"]][0],
-                    "bic": information(model, H, sp, sr)["bic"],
+                    "bic": information(model, H, sp, sr, scale=scale)["bic"],
                 }
                 if kind == "volume":
                     row["nested"] = nested_deviation(model, H)

@@ -472,6 +472,7 @@ def fit_segments(
     for seg in segments:
         data = datas[seg.index]
         H = se3.make_pose(data.R, data.p)
+        scale = selection_noise(H, data.noise_pos, data.noise_rot, data.has_orientation)
         surfaces, volumes = [], []
         for name in names:
             key = (seg.index, name)
@@ -489,7 +490,9 @@ def fit_segments(
             )
             fits[key] = fit
             cls = get_model_class(name)
-            info = information(fit.model, H, data.noise_pos, data.noise_rot, data.has_orientation)
+            info = information(
+                fit.model, H, data.noise_pos, data.noise_rot, data.has_orientation, scale=scale
+            )
             row: dict[str, Any] = {
                 "model": name,
                 "cost": fit.cost,
@@ -513,7 +516,6 @@ def fit_segments(
         if seg.index in kmp_rows:
             volumes.append(kmp_rows[seg.index])
         surfaces, volumes = sort_rows(surfaces), sort_rows(volumes)
-        sel_p, sel_r = selection_noise(H, data.noise_pos, data.noise_rot, data.has_orientation)
         seg_docs.append(
             {
                 "index": seg.index,
@@ -526,8 +528,8 @@ def fit_segments(
                 "noise": {
                     "position_m": float(data.noise_pos),
                     "rotation_rad": float(data.noise_rot),
-                    "selection_position_m": sel_p,
-                    "selection_rotation_rad": sel_r,
+                    "selection_position_m": scale[0],
+                    "selection_rotation_rad": scale[1],
                 },
                 "suggested": {
                     "surface": suggest(surfaces),

@@ -204,6 +204,7 @@ def information(
     sigma_rot: float,
     has_orientation: bool = True,
     path_noise_fraction: float = PATH_NOISE_FRACTION,
+    scale: tuple[float, float] | None = None,
 ) -> dict[str, float]:
     """Log-likelihood and BIC of a fitted model on poses ``(N, 4, 4)`` (module docstring).
 
@@ -219,6 +220,9 @@ def information(
         False: orientation terms are left out (position-only recordings).
     path_noise_fraction : float
         κ of :func:`selection_noise` (surfaces only).
+    scale : (float, float), optional
+        The segment's :func:`selection_noise`, when the caller scores several models on the
+        same poses (then ``path_noise_fraction`` is not used).
 
     Returns
     -------
@@ -242,7 +246,7 @@ def information(
         z = model.volume() + surface_area(model) * sig_v * np.sqrt(np.pi / 2)
         ll += -n * np.log(max(z, 1e-12)) - float(np.sum(rp2)) / (2 * sig_v**2)
     else:
-        sigma_pos, sigma_rot = selection_noise(
+        sigma_pos, sigma_rot = scale or selection_noise(
             H, sigma_pos, sigma_rot, has_orientation, path_noise_fraction
         )
         t, r = LIKELIHOOD_DOFS.get(model.name, model.dofs)
